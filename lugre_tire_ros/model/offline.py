@@ -2,26 +2,32 @@
 
 Equal to initialize(u_0) and then output(u_k), step(u_k) for every k, but vectorised over
 time, as the model allows: the closure depends only on the inputs, so every z(t, b) at every
-RK4 node of every step is computed in one pass; with the inputs held, each step is an affine
-map M_(k+1) = Phi_k M_k + gamma_k of the moments (its sub-steps composed), and so is a
-re-derivation of the moments from the closure (Phi = 0); the maps are then chained by a
-blocked scan. The same decisions as the live path (sub-step counts, re-derivation times) are
-taken, so the two agree to rounding; histories whose transit exceeds the closure's capacity
-(where the live path switches to its particle anchor) are run by the live path instead.
+RK4 node of every step is computed in one pass (each step at its own 2 count + 1 nodes).
+With the inputs held, A = -C0_d I + |omega r| N per direction d (N the nilpotent shift), so
+every RK4 matrix of a step is a polynomial in N per direction (rk4.step_coefficients), and
+so is the step's map M_(k+1) = Phi_k M_k + gamma_k, its sub-steps composed: Phi_k = R^count,
+and gamma_k is a polynomial in N applied to the boundary and source columns, accumulated by
+Horner over the sub-steps. A re-derivation of the moments from the closure is the map
+Phi = 0; the maps are chained by a blocked scan on the polynomial coefficients. The same
+decisions as the live path (sub-step counts, re-derivation times) are taken, so the two
+agree to rounding; histories whose transit exceeds the closure's capacity (where the live
+path switches to its particle anchor) are run by the live path instead.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from . import distributed
 from .base import Kinematics, TireInputs
-from .closure import FOREVER, derive_records, gather
+from .closure import FOREVER, derive_records
+from .distributed import MAX_PANELS
 from .exact import MAX_INFLOW_SUBSTEPS, RESYNC_DAMPING, RESYNC_PER_TRANSIT, ExactLumpedModel
 from .friction import relax
-from .rk4 import STEP_RATE_LIMIT, matrices_of, step_coefficients, substep_counts
+from .rk4 import STEP_RATE_LIMIT, step_coefficients, substep_counts
 
-CHUNK = 2048       # steps per vectorised block (bounds memory)
-SCAN_BLOCK = 64    # steps per block of the affine scan
+CHUNK = 8192       # steps per block of node evaluation (bounds memory)
+SCAN_BLOCK = 128   # steps per block of the affine scans
+# Packed record fields for the closure's query: S, Lambda (2), alpha (2), P (2), Q (2).
+QUERY_FIELDS = np.r_[0, 2:4, 10:16]
 
 
 def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
@@ -47,18 +53,23 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     if np.any(np.arange(T) + offset + 2 - lo > history.capacity):
         return _live(model, inputs, resume)
     lay = model.layout
+    J = lay.shift_powers.shape[1]
     moments0, z0 = model.moments.copy(), model.z_ends.copy()
-    phi = np.empty((T, n, lay.shift.shape[0], lay.shift.shape[0]))
-    gamma = np.empty((T, n, lay.shift.shape[0]))
+    phi = np.empty((T, n, 2, J))
+    gamma = np.empty((T, n, len(lay.direction)))
     z_after = np.empty((T, n, 2, len(lay.ends)))
     counts_all = np.empty((T, n), dtype=np.int64)
+    closure = _Closure(records, lo, offset)
     for start in range(0, T, CHUNK):
         sl = slice(start, min(T, start + CHUNK))
-        phi[sl], gamma[sl], z_after[sl], counts_all[sl] = _chunk(model, records, sl, offset, w[sl], vr[sl], c0[sl])
-    for k, i, exact in _resyncs(model, records, lo, offset, w, c0):
-        phi[k, i] = 0.0
-        gamma[k, i] = exact
-    moments = _scan(phi, gamma, moments0)                                   # (T + 1, n, K): state at t_k
+        phi[sl], gamma[sl], z_after[sl], counts_all[sl] = _chunk(model, closure, sl, w[sl], vr[sl], c0[sl])
+    resyncs = _resyncs(model, w, c0)
+    if resyncs:
+        steps, tires = np.array(resyncs).T
+        phi[steps, tires] = 0.0
+        gamma[steps, tires] = _moments_from_records(model, records, tires, lo[steps], offset + steps + 1)
+        model.resyncs += len(resyncs)
+    moments = _affine_scan(phi, gamma, moments0, _poly_compose, _PolyApply(lay))   # (T + 1, n, K)
     z_ends = np.concatenate([z0[None], z_after[:-1]])                       # (T, n, 2, E)
     out = model.forces(kin_flat, moments[:-1].reshape(T * n, -1), z_ends.reshape(T * n, 2, -1), flat)
     model.moments, model.z_ends = moments[-1], z_after[-1]
@@ -91,16 +102,8 @@ def _records(model, base, w, vr, c0) -> np.ndarray:
     records[:, R0:, 2:4] = last[:, None, 2:4] + np.cumsum(c0 * h, axis=0).transpose(1, 0, 2)
     records[:, R0:, 1] = w.T
     records[:, R0:, 6:8], records[:, R0:, 8:10] = vr.transpose(1, 0, 2), c0.transpose(1, 0, 2)
-    decay = np.exp(-c0 * h).transpose(1, 0, 2)
-    gain = relax(vr, c0, h).transpose(1, 0, 2)
-    for i in range(n):
-        for d in range(2):
-            y = float(last[i, 4 + d])
-            values = []
-            for a, b in zip(decay[i, :, d].tolist(), gain[i, :, d].tolist()):
-                y = a * y + b
-                values.append(y)
-            records[i, R0:, 4 + d] = values
+    y = _affine_scan(np.exp(-c0 * h), relax(vr, c0, h), last[:, 4:6], np.multiply, np.multiply)
+    records[:, R0:, 4:6] = y[1:].transpose(1, 0, 2)
     derive_records(records[:, R0:])
     return records
 
@@ -115,84 +118,212 @@ def _first_records(records, length, offset) -> np.ndarray:
     return np.minimum(first, offset + np.arange(T))
 
 
-def _chunk(model, records, sl, offset, w, vr, c0):
-    """(Phi, gamma, z at the step ends, sub-step counts) for the steps in sl (step k starts at
-    record offset + k)."""
-    lay, h, m = model.layout, model.period, w.shape[0]
-    n = w.shape[1]
-    steps = np.arange(sl.start, sl.stop)
-    tires = np.broadcast_to(np.arange(n), (m, n)).reshape(-1)
-    last = np.repeat(steps + offset, n)                                     # record index of t_k
-    wf, vrf, c0f = w.reshape(-1), vr.reshape(-1, 2), c0.reshape(-1, 2)
+class _Closure:
+    """The records packed for the queries of the offline path (flat over tires)."""
+
+    def __init__(self, records, lo, offset):
+        self.records, self.lo, self.offset = records, lo, offset
+        self.size = records.shape[1]
+        self.flat = records.reshape(-1, records.shape[-1])
+        self.query = np.ascontiguousarray(records[:, :, QUERY_FIELDS]).reshape(-1, len(QUERY_FIELDS))
+        self.inflow = records[:, :, 16:18].max(axis=2).reshape(-1)
+
+    def entries(self, tire_bounds, steps: slice, s_query, last):
+        """Flat index (tire * R + record) of the record each characteristic entered in: nodes of
+        tire i are s_query[tire_bounds[i]:tire_bounds[i + 1]] (N, E); last (N,) bounds it."""
+        first = int(self.lo[steps.start - 1]) if steps.start > 0 else 0
+        stop = self.offset + steps.stop
+        index = np.empty(s_query.shape, dtype=np.int64)
+        for tire in range(len(tire_bounds) - 1):
+            a, b = tire_bounds[tire], tire_bounds[tire + 1]
+            index[a:b] = np.searchsorted(self.records[tire, first:stop, 0], s_query[a:b], side="right")
+            index[a:b] += first + tire * self.size
+        np.minimum(index, last[:, None], out=index)
+        return index
+
+
+class _Nodes:
+    """Ragged RK4 nodes of a set of rows: row r has nodes q = 0 .. 2 counts[r], at offsets
+    q h / (2 counts[r]) into its step."""
+
+    def __init__(self, counts, period):
+        self.sizes = 2 * counts + 1
+        self.starts = np.cumsum(self.sizes) - self.sizes
+        self.row = np.repeat(np.arange(len(counts)), self.sizes)
+        q = np.arange(len(self.row)) - self.starts[self.row]
+        self.offsets = (0.5 * (period / counts))[self.row] * q             # as the live path: 0.5 h * q
+
+
+def _chunk(model, closure: _Closure, sl, w, vr, c0):
+    """(Phi coefficients (m, n, 2, J), gamma (m, n, K), z at the step ends (m, n, 2, E), sub-step
+    counts (m, n)) of the steps in sl (step k starts at record offset + k); rows tire-major."""
+    lay, h = model.layout, model.period
+    m, n = w.shape
+    wf, vrf, c0f = w.T.reshape(-1), vr.transpose(1, 0, 2).reshape(-1, 2), c0.transpose(1, 0, 2).reshape(-1, 2)
+    tire = np.repeat(np.arange(n), m)
+    last = tire * closure.size + np.tile(closure.offset + np.arange(sl.start, sl.stop), n)   # flat record of t_k
+    base = closure.flat[last]                                               # record of t_k
     stiffness = c0f.max(axis=1) + wf * lay.coupling_rate
     counts = substep_counts(h, stiffness)
     cap = MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / h
-    while True:
-        hs = h / counts
-        nodes = np.minimum(np.arange(2 * counts.max() + 1)[None, :], 2 * counts[:, None])
-        offsets = 0.5 * hs[:, None] * nodes
-        z, gathered = values(records, tires, last, wf, vrf, c0f, offsets, lay.ends)
-        inflow = gathered[..., 16:18].max(axis=(1, 2, 3)) * wf
-        needed = np.maximum(counts, substep_counts(h, np.maximum(stiffness, np.minimum(inflow, cap))))
-        if np.array_equal(needed, counts):
-            break
-        counts = needed
-    boundary = (lay.boundary @ z.reshape(len(wf), -1, offsets.shape[1])) * wf[:, None, None]
-    coefficients = step_coefficients(-hs[:, None] * c0f, hs * wf, lay.shift_powers.shape[1])
-    r, p0, ph, total = np.moveaxis(matrices_of(coefficients, lay.shift_powers), 1, 0)
-    source = lay.source[None, :] * vrf[:, lay.direction]
-    constant = (hs[:, None, None] / 6.0) * (total @ source[:, :, None])
-    varying = (hs[:, None, None] / 6.0) * (p0 @ boundary[:, :, 0:-1:2] + ph @ boundary[:, :, 1::2]
-                                           + boundary[:, :, 2::2]) + constant
-    # Rows by descending sub-step count: those still stepping at sub-step i are a prefix.
-    order = np.argsort(-counts, kind="stable")
-    sorted_counts, r_sorted, v_sorted = counts[order], r[order], varying[order]
-    power = np.zeros_like(coefficients[:, 0])
-    power[..., 0] = 1.0
-    gamma_sorted = np.zeros(r.shape[:2] + (1,))
-    base = coefficients[order, 0]
-    orders = base.shape[-1]
-    for i in range(int(sorted_counts[0])):
-        active = int(np.count_nonzero(sorted_counts > i))
-        gamma_sorted[:active] = r_sorted[:active] @ gamma_sorted[:active] + v_sorted[:active, :, i:i + 1]
-        product = np.zeros((active,) + power.shape[1:])
-        for j in range(orders):
-            product[..., j:] += power[:active, :, j:j + 1] * base[:active, :, :orders - j]
-        power[:active] = product
+    entered = relax(vrf[:, :, None], c0f[:, :, None],
+                    np.divide(lay.ends[None, :], wf[:, None], out=np.full((len(wf), len(lay.ends)), FOREVER),
+                              where=wf[:, None] > 0.0)[:, None, :])          # (rows, 2, E): z of fresh entries
+    pieces, starts = [], np.empty(len(wf), dtype=np.int64)
+    pending, total = np.arange(len(wf)), 0
+    while len(pending):
+        nodes = _Nodes(counts[pending], h)
+        row = pending[nodes.row]
+        s_eval = base[row, 0] + wf[row] * nodes.offsets
+        s_query = s_eval[:, None] - lay.ends[None, :]
+        bounds = np.searchsorted(row, np.arange(n + 1) * m)
+        index = closure.entries(bounds, sl, s_query, last[row])
+        inflow = np.maximum.reduceat(closure.inflow[index].max(axis=1), nodes.starts) * wf[pending]
+        needed = np.maximum(counts[pending], substep_counts(h, np.maximum(stiffness[pending], np.minimum(inflow, cap))))
+        done = needed == counts[pending]
+        kept = np.repeat(done, nodes.sizes)
+        z = _node_values(closure, row[kept], nodes.offsets[kept], s_query[kept], index[kept], wf, vrf, c0f, base,
+                         lay.ends, entered)
+        pieces.append(z)
+        starts[pending[done]] = total + (np.cumsum(nodes.sizes[done]) - nodes.sizes[done])
+        total += z.shape[-1]
+        counts[pending] = needed
+        pending = pending[~done]
+    z = np.concatenate(pieces, axis=-1)                                      # (2, E, nodes)
+    phi, gamma = _step_maps(lay, h, counts, starts, z, wf, vrf, c0f)
+    z_end = z[:, :, starts + 2 * counts]                                     # (2, E, rows)
+    return (phi.reshape(n, m, 2, -1).swapaxes(0, 1), gamma.reshape(n, m, -1).swapaxes(0, 1),
+            np.moveaxis(z_end, -1, 0).reshape(n, m, 2, -1).swapaxes(0, 1), counts.reshape(n, m).T)
+
+
+def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, base, ends, entered):
+    """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
+    characteristic entered in record `index` (N, E), or during the step (then `entered`)."""
+    c0_s = c0[row] * offsets[:, None]                                       # (N, 2)
+    lam_eval = base[row, 2:4] + c0_s
+    y_eval = np.exp(-c0_s) * base[row, 4:6] + relax(vr[row], c0[row], offsets[:, None])   # Y(t) of the step
+    reach = w[row] * offsets
+    z = np.empty((2, len(ends), len(row)))
+    for e, end in enumerate(ends):
+        rec = closure.query[index[:, e]]                                    # (N, 9)
+        decay = np.exp(rec[:, 1:3] - lam_eval)
+        before_end = np.maximum(rec[:, 0] - s_query[:, e], 0.0)[:, None]   # entry to record end, m
+        zeta = y_eval + decay * (rec[:, 5:7] - np.exp(-rec[:, 3:5] * before_end) * rec[:, 7:9])
+        fresh = reach >= end
+        if fresh.any():
+            zeta[fresh] = entered[row[fresh], :, e]
+        z[:, e] = zeta.T
+    return z
+
+
+def _step_maps(lay, h, counts, starts, z, w, vr, c0):
+    """Per row: coefficients (rows, 2, J) of Phi = R^count and gamma (rows, K), by Horner over
+    the sub-steps on the coefficients of powers of the shift (J leading in the work arrays):
+    gamma = sum_i R^(count-1-i) h/6 (P0 b_2i + Ph b_2i+1 + b_2i+2 + T source), b_q = |omega r| B z_q."""
+    J, E = lay.shift_powers.shape[1], len(lay.ends)
+    hs = h / counts
+    coefficients = step_coefficients(-hs[:, None] * c0, hs * w, J)          # (rows, 4, 2, J)
+    order = np.argsort(-counts, kind="stable")                              # active rows are a prefix
+    sorted_counts, sorted_starts = counts[order], starts[order]
+    r, p0, ph, total = np.ascontiguousarray(coefficients[order].transpose(1, 3, 2, 0))[:, :, :, None]   # (J, 2, 1, rows)
+    degree = min(J, 5)                                                      # R is of degree 4 in Z
+    work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
+    active_counts = len(counts) - np.searchsorted(sorted_counts[::-1], np.arange(int(sorted_counts[0])), side="right")
+    for i, active in enumerate(active_counts.tolist()):
+        current = work[..., :active]
+        stepped = _poly_product(r[:degree, ..., :active], current)
+        node = sorted_starts[:active] + 2 * i
+        stepped[:4, :, :E] += p0[:4, ..., :active] * z[:, :, node]
+        stepped[:3, :, :E] += ph[:3, ..., :active] * z[:, :, node + 1]
+        stepped[0, :, :E] += z[:, :, node + 2]
+        stepped[0, :, E] += 1.0
+        work[..., :active] = stepped
+    powers_sum = work[:, :, E]                                              # sum_(m < count) R^m
+    r_minus_one = r[:, :, 0].copy()
+    r_minus_one[0] -= 1.0
+    phi = _poly_product(r_minus_one[:degree], powers_sum)                   # R^count = I + (R - I) sum R^m
+    phi[0] += 1.0
+    source = _poly_product(total[:4, :, 0], powers_sum) * vr[order].T       # (J, 2, rows)
+    columns = np.concatenate([(work[:, :, :E] * w[order]).transpose(3, 1, 2, 0).reshape(len(counts), -1),
+                              source.transpose(2, 1, 0).reshape(len(counts), -1)], axis=1)
+    gamma_sorted = (hs[order] / 6.0)[:, None] * (columns @ _basis(lay))
     inverse = np.empty_like(order)
     inverse[order] = np.arange(len(order))
-    phi = matrices_of(power[inverse], lay.shift_powers)                              # R^count
-    gamma = gamma_sorted[inverse]
-    shape = (m, n)
-    return (phi.reshape(shape + phi.shape[1:]), gamma[..., 0].reshape(shape + (-1,)),
-            z[..., -1].reshape(shape + z.shape[1:3]), counts.reshape(shape))
+    return np.moveaxis(phi, (0, 1), (2, 1))[inverse], gamma_sorted[inverse]
 
 
-def values(records, tires, last, w, vr, c0, offsets, ends):
-    """z(t_k + s, xi0) of rows (tire, step) whose held inputs are (w, vr, c0): (m, 2, E, Q)."""
-    base = records[tires, last]                                             # (m, 18)
-    s = offsets[..., None]
-    s_eval = base[:, 0, None] + w[:, None] * offsets
-    c0_s = c0[:, None, :] * s
-    lam_eval = base[:, None, 2:4] + c0_s
-    y_eval = np.exp(-c0_s) * base[:, None, 4:6] + relax(vr[:, None, :], c0[:, None, :], s)
-    zeta, rec = gather(records, tires, None, last, s_eval, lam_eval, y_eval, ends)
-    fresh = (w[:, None] * offsets)[:, None, :] >= ends[None, :, None]
-    if fresh.any():
-        transit = np.divide(ends[None, :], w[:, None], out=np.full((len(w), len(ends)), FOREVER),
-                            where=w[:, None] > 0.0)
-        entered = relax(vr[:, :, None], c0[:, :, None], transit[:, None, :])
-        zeta = np.where(fresh[:, None], entered[..., None], zeta)
-    return zeta, rec
+def _basis(lay) -> np.ndarray:
+    """(2 E J + 2 J, K): rows_d(N^j) applied to boundary column (d, e), then to the source."""
+    powers = lay.shift_powers                                               # (2, J, K, K)
+    E = len(lay.ends)
+    columns = lay.boundary.reshape(-1, 2, E)                                # (K, 2, E)
+    boundary = np.einsum("djkl,lde->dejk", powers, columns)                 # (2, E, J, K)
+    source = powers @ lay.source                                            # (2, J, K)
+    return np.concatenate([boundary.reshape(-1, powers.shape[-1]), source.reshape(-1, powers.shape[-1])])
 
 
-def _resyncs(model, records, lo, offset, w, c0):
-    """(step, tire, moments) of every re-derivation the live path makes (from its counters)."""
+def _poly_product(a, b):
+    """Truncated product of polynomials in the shift, coefficients along axis 0 (len(a) <= len(b))."""
+    out = a[0] * b
+    for j in range(1, len(a)):
+        out[j:] += a[j] * b[:len(b) - j]
+    return out
+
+
+def _poly_compose(a, b):
+    """Composition of maps given as coefficients (..., 2, J): a after b."""
+    return np.moveaxis(_poly_product(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)), 0, -1)
+
+
+class _PolyApply:
+    """Maps given as coefficients (..., 2, J) in powers of the shift applied to moments (..., K)."""
+
+    def __init__(self, lay):
+        self.direction = lay.direction
+        self.subdiagonal = np.diag(lay.shift, -1)
+
+    def __call__(self, coefficients, x):
+        per_row = coefficients[..., self.direction, :]                     # (..., K, J)
+        out = per_row[..., -1] * x
+        for j in range(per_row.shape[-1] - 2, -1, -1):                      # Horner in the shift
+            shifted = np.zeros_like(out)
+            shifted[..., 1:] = out[..., :-1] * self.subdiagonal
+            out = shifted + per_row[..., j] * x
+        return out
+
+
+def _affine_scan(phi, gamma, start, compose, apply):
+    """States x_0 = start, x_(k+1) = phi_k(x_k) + gamma_k: (T + 1,) + start.shape, by blocks of
+    SCAN_BLOCK steps (compose(a, b) = a after b; apply(a, x))."""
+    T = len(gamma)
+    if T == 0:
+        return start[None].copy()
+    block = min(SCAN_BLOCK, T)
+    blocks = -(-T // block)
+    pad = blocks * block - T
+    phi = np.concatenate([phi, np.zeros((pad,) + phi.shape[1:])]).reshape((blocks, block) + phi.shape[1:])
+    gamma = np.concatenate([gamma, np.zeros((pad,) + gamma.shape[1:])]).reshape((blocks, block) + gamma.shape[1:])
+    cum_phi, cum_gamma = np.empty_like(phi), np.empty_like(gamma)       # maps from each block's start
+    cum_phi[:, 0], cum_gamma[:, 0] = phi[:, 0], gamma[:, 0]
+    for p in range(1, block):
+        cum_phi[:, p] = compose(phi[:, p], cum_phi[:, p - 1])
+        cum_gamma[:, p] = apply(phi[:, p], cum_gamma[:, p - 1]) + gamma[:, p]
+    heads = np.empty((blocks + 1,) + start.shape)
+    heads[0] = start
+    for b in range(blocks):
+        heads[b + 1] = apply(cum_phi[b, -1], heads[b]) + cum_gamma[b, -1]
+    states = apply(cum_phi, heads[:-1, None]) + cum_gamma
+    return np.concatenate([start[None], states.reshape((-1,) + start.shape)[:T]])
+
+
+def _resyncs(model, w, c0) -> list[tuple[int, int]]:
+    """(step, tire) of every re-derivation the live path makes (from its counters)."""
     length, h = model.load.patch_length, model.period
     T, n = w.shape
     speed = np.where(w > 0.0, w, 1.0)
     damping = np.where(w > 0.0, c0.min(axis=2) * length / speed, np.inf)
     interval = RESYNC_PER_TRANSIT * length / (speed * h)
+    events = []
     for i in range(n):
         since = float(model._since_resync[i])
         for k, (d, every) in enumerate(zip(damping[:, i].tolist(), interval[:, i].tolist())):
@@ -200,45 +331,63 @@ def _resyncs(model, records, lo, offset, w, c0):
             if d > RESYNC_DAMPING:
                 since = np.inf
             elif since >= every:
-                yield k, i, model.moments_from_profile(_bands(records, i, lo[k], offset + k + 1))
+                events.append((k, i))
                 since = 0
         model._since_resync[i] = since
+    return events
 
 
-def _bands(records, i, lo, last):
-    rec = records[i, lo:last + 1]
+def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
+    """(events, K) moments of the closed-form profiles of tire tires[e] at the end of record
+    last[e], from records first[e] .. last[e]: model.moments_from_profile of each event's bands
+    (graded Gauss-Legendre, distributed.integrate), for all events at once."""
+    lay, length = model.layout, model.load.patch_length
+    sizes = last - first + 1
+    event = np.repeat(np.arange(len(tires)), sizes)
+    index = np.arange(len(event)) - np.repeat(np.cumsum(sizes) - sizes, sizes) + first[event]
+    rec = records[tires[event], index]                                      # bands (B, 18)
+    now = records[tires, last]                                              # (events, 18)
     end = rec[:, 0]
-    start = np.concatenate([[-np.inf], end[:-1]])
-    a = np.exp(rec[:, 2:4] - records[i, last, 2:4])
-    b = records[i, last, 4:6] - a * rec[:, 4:6]
-    return distributed.Bands(records[i, last, 0], start, end, rec[:, 1], rec[:, 6:8], rec[:, 8:10], a, b)
-
-
-def _scan(phi, gamma, start):
-    """States x_0 = start, x_(k+1) = phi_k x_k + gamma_k: (T + 1, n, K), by blocks."""
-    T, n, K = gamma.shape
-    if T <= SCAN_BLOCK:                                                    # short runs: plainly
-        states = np.empty((T + 1, n, K))
-        states[0] = start
-        for k in range(T):
-            states[k + 1] = (phi[k] @ states[k][..., None])[..., 0] + gamma[k]
-        return states
-    blocks = -(-T // SCAN_BLOCK)
-    pad = blocks * SCAN_BLOCK - T
-    eye = np.broadcast_to(np.eye(K), (pad, n, K, K))
-    phi = np.concatenate([phi, eye]).reshape(blocks, SCAN_BLOCK, n, K, K)
-    gamma = np.concatenate([gamma, np.zeros((pad, n, K))]).reshape(blocks, SCAN_BLOCK, n, K)
-    # maps from each block's start to each position in it
-    cum_phi = np.empty_like(phi)
-    cum_gamma = np.empty_like(gamma)
-    cum_phi[:, 0], cum_gamma[:, 0] = phi[:, 0], gamma[:, 0]
-    for p in range(1, SCAN_BLOCK):
-        cum_phi[:, p] = phi[:, p] @ cum_phi[:, p - 1]
-        cum_gamma[:, p] = (phi[:, p] @ cum_gamma[:, p - 1, ..., None])[..., 0] + gamma[:, p]
-    heads = np.empty((blocks + 1, n, K))
-    heads[0] = start
-    for b in range(blocks):
-        heads[b + 1] = (cum_phi[b, -1] @ heads[b][..., None])[..., 0] + cum_gamma[b, -1]
-    states = (cum_phi @ heads[:-1, None, :, :, None])[..., 0] + cum_gamma         # (blocks, B, n, K)
-    states = np.concatenate([start[None], states.reshape(-1, n, K)[:T]])
-    return states
+    start = np.where(index == first[event], -np.inf, records[tires[event], index - 1, 0])
+    a = np.exp(rec[:, 2:4] - now[event, 2:4])
+    b = now[event, 4:6] - a * rec[:, 4:6]
+    s = now[event, 0]
+    young = np.clip(s - end, 0.0, length)
+    old = np.clip(s - start, 0.0, length)
+    w = rec[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(w > 0.0, w / np.max(rec[:, 8:10], axis=1), np.inf)
+    ratio = np.where(np.isfinite(scale) & (scale > 0.0), (old - young) / np.where(scale > 0, scale, 1.0), 1.0)
+    worst = np.maximum.reduceat(ratio, np.cumsum(sizes) - sizes)
+    panel_counts = np.minimum(MAX_PANELS, np.ceil(np.log(np.maximum(worst, 1.0)) / np.log(4.0)) + 2).astype(int)
+    totals = np.zeros((len(tires), len(lay.direction)))
+    nodes, node_weights = model._nodes, model._node_weights
+    for count in np.unique(panel_counts).tolist():
+        bands = np.nonzero(panel_counts[event] == count)[0]
+        grade = np.concatenate([[0.0], 4.0 ** np.arange(count - 1)])
+        span = (old - young)[bands]
+        with np.errstate(invalid="ignore"):
+            width = np.where(np.isfinite(scale[bands])[:, None],
+                             np.minimum(scale[bands][:, None] * grade[None, :], span[:, None]),
+                             span[:, None] * grade[None, :] / grade[-1])
+        width[:, -1] = span
+        edges = young[bands][:, None] + width
+        panel_band = np.repeat(bands, count - 1)
+        lo, hi = edges[:, :-1].ravel(), edges[:, 1:].ravel()
+        for seg_a, seg_b, weights in model._moment_weights:
+            x0, x1 = np.clip(lo, seg_a, seg_b), np.clip(hi, seg_a, seg_b)
+            used = x1 > x0
+            x0, x1, k = x0[used], x1[used], panel_band[used]
+            half = 0.5 * (x1 - x0)
+            xi = 0.5 * (x0 + x1)[:, None] + half[:, None] * nodes[None, :]          # (P, G)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                tau = (xi - (s[k] - end[k])[:, None]) / w[k][:, None]
+            tau = np.where(np.isnan(tau), np.inf, tau)
+            z = a[k][:, None] * relax(rec[k, None, 6:8], rec[k, None, 8:10], tau[..., None]) + b[k][:, None]
+            z *= (half[:, None] * node_weights[None, :])[..., None]                 # (P, G, 2)
+            basis = (xi[..., None] ** np.arange(len(weights))) @ weights            # (P, G, K)
+            panel_totals = (basis * z[..., lay.direction]).sum(axis=1)              # (P, K)
+            owner = event[k]                                                        # sorted
+            heads = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+            totals[owner[heads]] += np.add.reduceat(panel_totals, heads)
+    return totals
