@@ -22,10 +22,10 @@ from .closure import FOREVER, derive_records
 from .distributed import MAX_PANELS
 from .exact import MAX_INFLOW_SUBSTEPS, RESYNC_DAMPING, RESYNC_PER_TRANSIT, ExactLumpedModel
 from .friction import relax
-from .rk4 import STEP_RATE_LIMIT, step_coefficients, substep_counts
+from .rk4 import STEP_RATE_LIMIT, shift_polynomials, substep_counts
 
-CHUNK = 8192       # steps per block of node evaluation (bounds memory)
-SCAN_BLOCK = 128   # steps per block of the affine scans
+CHUNK = 2048       # steps per block of node evaluation (bounds memory)
+SCAN_BLOCK = 64    # steps per block of the affine scans
 # Packed record fields for the closure's query: S, Lambda (2), alpha (2), P (2), Q (2).
 QUERY_FIELDS = np.r_[0, 2:4, 10:16]
 
@@ -69,7 +69,8 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
         phi[steps, tires] = 0.0
         gamma[steps, tires] = _moments_from_records(model, records, tires, lo[steps], offset + steps + 1)
         model.resyncs += len(resyncs)
-    moments = _affine_scan(phi, gamma, moments0, _poly_compose, _PolyApply(lay))   # (T + 1, n, K)
+    polynomials = _Polynomials(lay)
+    moments = _affine_scan(np.moveaxis(phi, -1, 1), gamma, moments0, polynomials.compose, polynomials.apply)   # (T + 1, n, K)
     z_ends = np.concatenate([z0[None], z_after[:-1]])                       # (T, n, 2, E)
     out = model.forces(kin_flat, moments[:-1].reshape(T * n, -1), z_ends.reshape(T * n, 2, -1), flat)
     model.moments, model.z_ends = moments[-1], z_after[-1]
@@ -102,7 +103,7 @@ def _records(model, base, w, vr, c0) -> np.ndarray:
     records[:, R0:, 2:4] = last[:, None, 2:4] + np.cumsum(c0 * h, axis=0).transpose(1, 0, 2)
     records[:, R0:, 1] = w.T
     records[:, R0:, 6:8], records[:, R0:, 8:10] = vr.transpose(1, 0, 2), c0.transpose(1, 0, 2)
-    y = _affine_scan(np.exp(-c0 * h), relax(vr, c0, h), last[:, 4:6], np.multiply, np.multiply)
+    y = _affine_scan(np.exp(-c0 * h), relax(vr, c0, h), last[:, 4:6])
     records[:, R0:, 4:6] = y[1:].transpose(1, 0, 2)
     derive_records(records[:, R0:])
     return records
@@ -199,9 +200,14 @@ def _chunk(model, closure: _Closure, sl, w, vr, c0):
 def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, base, ends, entered):
     """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
     characteristic entered in record `index` (N, E), or during the step (then `entered`)."""
-    c0_s = c0[row] * offsets[:, None]                                       # (N, 2)
-    lam_eval = base[row, 2:4] + c0_s
-    y_eval = np.exp(-c0_s) * base[row, 4:6] + relax(vr[row], c0[row], offsets[:, None])   # Y(t) of the step
+    c0_row = c0[row]
+    exponent = c0_row * -offsets[:, None]                                  # -C0 s (N, 2)
+    lam_eval = base[row, 2:4] - exponent
+    decayed = np.expm1(exponent)
+    relaxed = 1.0 + 0.5 * exponent                                          # relax(vr, C0, s) / (vr s)
+    np.divide(decayed, exponent, out=relaxed, where=exponent < -1e-12)
+    relaxed *= vr[row] * offsets[:, None]
+    y_eval = (decayed + 1.0) * base[row, 4:6] + relaxed                     # Y(t) of the step
     reach = w[row] * offsets
     z = np.empty((2, len(ends), len(row)))
     for e, end in enumerate(ends):
@@ -222,10 +228,9 @@ def _step_maps(lay, h, counts, starts, z, w, vr, c0):
     gamma = sum_i R^(count-1-i) h/6 (P0 b_2i + Ph b_2i+1 + b_2i+2 + T source), b_q = |omega r| B z_q."""
     J, E = lay.shift_powers.shape[1], len(lay.ends)
     hs = h / counts
-    coefficients = step_coefficients(-hs[:, None] * c0, hs * w, J)          # (rows, 4, 2, J)
     order = np.argsort(-counts, kind="stable")                              # active rows are a prefix
     sorted_counts, sorted_starts = counts[order], starts[order]
-    r, p0, ph, total = np.ascontiguousarray(coefficients[order].transpose(1, 3, 2, 0))[:, :, :, None]   # (J, 2, 1, rows)
+    r, p0, ph, total = shift_polynomials(-hs[order, None] * c0[order], hs[order] * w[order], J)[:, :, :, None]
     degree = min(J, 5)                                                      # R is of degree 4 in Z
     work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
     active_counts = len(counts) - np.searchsorted(sorted_counts[::-1], np.arange(int(sorted_counts[0])), side="right")
@@ -270,50 +275,56 @@ def _poly_product(a, b):
     return out
 
 
-def _poly_compose(a, b):
-    """Composition of maps given as coefficients (..., 2, J): a after b."""
-    return np.moveaxis(_poly_product(np.moveaxis(a, -1, 0), np.moveaxis(b, -1, 0)), 0, -1)
-
-
-class _PolyApply:
-    """Maps given as coefficients (..., 2, J) in powers of the shift applied to moments (..., K)."""
+class _Polynomials:
+    """Maps given as coefficients (..., J, n, 2, B) of powers of the shift per direction (J the
+    power, B a batch of steps), acting on moments (..., n, K, B): compose(a, b) = a after b
+    (no leading axes), apply(a, x) = a(x)."""
 
     def __init__(self, lay):
         self.direction = lay.direction
-        self.subdiagonal = np.diag(lay.shift, -1)
+        self.subdiagonal = np.diag(lay.shift, -1)[:, None]                 # N: M_(r-1) -> M_r
 
-    def __call__(self, coefficients, x):
-        per_row = coefficients[..., self.direction, :]                     # (..., K, J)
-        out = per_row[..., -1] * x
-        for j in range(per_row.shape[-1] - 2, -1, -1):                      # Horner in the shift
-            shifted = np.zeros_like(out)
-            shifted[..., 1:] = out[..., :-1] * self.subdiagonal
-            out = shifted + per_row[..., j] * x
+    @staticmethod
+    def compose(a, b):
+        return _poly_product(a, b)
+
+    def apply(self, a, x):
+        J = a.shape[-4]
+        out = a[..., J - 1, :, :, :][..., self.direction, :] * x
+        for j in range(J - 2, -1, -1):                                      # Horner in the shift
+            shifted = a[..., j, :, :, :][..., self.direction, :] * x
+            shifted[..., 1:, :] += out[..., :-1, :] * self.subdiagonal
+            out = shifted
         return out
 
 
-def _affine_scan(phi, gamma, start, compose, apply):
-    """States x_0 = start, x_(k+1) = phi_k(x_k) + gamma_k: (T + 1,) + start.shape, by blocks of
-    SCAN_BLOCK steps (compose(a, b) = a after b; apply(a, x))."""
+def _affine_scan(phi, gamma, start, compose=np.multiply, apply=np.multiply):
+    """States x_0 = start, x_(k+1) = phi_k(x_k) + gamma_k: (T + 1,) + start.shape, for maps
+    phi (T, ...) of compose(a, b) = a after b and apply(a, x); by blocks of SCAN_BLOCK steps,
+    each step's arrays laid out with the blocks as their last (contiguous) axis; the blocks'
+    starts by the same scan of the blocks' maps."""
     T = len(gamma)
-    if T == 0:
-        return start[None].copy()
-    block = min(SCAN_BLOCK, T)
+    block = max(1, min(SCAN_BLOCK, T))
     blocks = -(-T // block)
-    pad = blocks * block - T
-    phi = np.concatenate([phi, np.zeros((pad,) + phi.shape[1:])]).reshape((blocks, block) + phi.shape[1:])
-    gamma = np.concatenate([gamma, np.zeros((pad,) + gamma.shape[1:])]).reshape((blocks, block) + gamma.shape[1:])
+
+    def by_position(a):                                                     # (block, ..., blocks)
+        padded = np.concatenate([a, np.zeros((blocks * block - T,) + a.shape[1:])])
+        return np.ascontiguousarray(np.moveaxis(padded.reshape((blocks, block) + a.shape[1:]), 0, -1))
+
+    phi, gamma = by_position(phi), by_position(gamma)
     cum_phi, cum_gamma = np.empty_like(phi), np.empty_like(gamma)       # maps from each block's start
-    cum_phi[:, 0], cum_gamma[:, 0] = phi[:, 0], gamma[:, 0]
+    cum_phi[0], cum_gamma[0] = phi[0], gamma[0]
     for p in range(1, block):
-        cum_phi[:, p] = compose(phi[:, p], cum_phi[:, p - 1])
-        cum_gamma[:, p] = apply(phi[:, p], cum_gamma[:, p - 1]) + gamma[:, p]
-    heads = np.empty((blocks + 1,) + start.shape)
-    heads[0] = start
-    for b in range(blocks):
-        heads[b + 1] = apply(cum_phi[b, -1], heads[b]) + cum_gamma[b, -1]
-    states = apply(cum_phi, heads[:-1, None]) + cum_gamma
-    return np.concatenate([start[None], states.reshape((-1,) + start.shape)[:T]])
+        cum_phi[p] = compose(phi[p], cum_phi[p - 1])
+        cum_gamma[p] = apply(phi[p], cum_gamma[p - 1]) + gamma[p]
+    if blocks == 1:
+        heads = start[..., None]
+    else:                                                                   # the blocks' starts: a scan of their maps
+        heads = _affine_scan(np.moveaxis(cum_phi[-1], -1, 0), np.moveaxis(cum_gamma[-1], -1, 0), start, compose, apply)
+        heads = np.moveaxis(heads[:-1], 0, -1)
+    states = apply(cum_phi, heads) + cum_gamma                              # (block, ..., blocks)
+    states = np.moveaxis(states, -1, 0).reshape((blocks * block,) + start.shape)[:T]
+    return np.concatenate([start[None], states])
 
 
 def _resyncs(model, w, c0) -> list[tuple[int, int]]:

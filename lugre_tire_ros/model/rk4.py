@@ -65,3 +65,21 @@ def affine_step_matrices(decay: np.ndarray, transport: np.ndarray, shift_powers:
     """R, P0, Ph and P0 + Ph + I (each (n, K, K)) for Z = h A (see step_coefficients)."""
     matrices = matrices_of(step_coefficients(decay, transport, shift_powers.shape[1]), shift_powers)
     return matrices[:, 0], matrices[:, 1], matrices[:, 2], matrices[:, 3]
+
+
+def shift_polynomials(decay: np.ndarray, transport: np.ndarray, orders: int) -> np.ndarray:
+    """The coefficients of step_coefficients laid out (4, orders, 2, n), polynomial and power
+    of the shift first (so that batches of steps are the contiguous last axis), in one matrix
+    product with the Taylor table: decay = -h C0 (n, 2), transport = h |omega r| (n,)."""
+    x_powers = np.empty((5,) + decay.shape)
+    x_powers[0] = 1.0
+    for i in range(1, 5):
+        np.multiply(x_powers[i - 1], decay, out=x_powers[i])
+    taylor = (_TAYLOR.reshape(20, 5) @ x_powers.reshape(5, -1)).reshape((4, 5) + decay.shape)
+    y_power = np.ones_like(transport)
+    for j in range(1, 5):
+        y_power = y_power * transport
+        taylor[:, j] *= y_power[:, None]
+    coefficients = np.zeros((4, orders, 2, len(transport)))
+    coefficients[:, :5] = taylor.transpose(0, 1, 3, 2)
+    return coefficients
