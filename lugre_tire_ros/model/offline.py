@@ -26,8 +26,9 @@ from .rk4 import STEP_RATE_LIMIT, shift_polynomials, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 SCAN_BLOCK = 64    # steps per block of the affine scans
-# Packed record fields for the closure's query: S, Lambda (2), alpha (2), P (2), Q (2).
-QUERY_FIELDS = np.r_[0, 2:4, 10:16]
+# Record fields of the offline queries: S, Lambda (2), alpha (2), P (2), Q (2), Y (2).
+TABLE_FIELDS = np.r_[0, 2:4, 10:16, 4:6]
+EXP_FLOOR = -700.0
 
 
 def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
@@ -53,16 +54,20 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     if np.any(np.arange(T) + offset + 2 - lo > history.capacity):
         return _live(model, inputs, resume)
     lay = model.layout
-    J = lay.shift_powers.shape[1]
     moments0, z0 = model.moments.copy(), model.z_ends.copy()
-    phi = np.empty((T, n, 2, J))
-    gamma = np.empty((T, n, len(lay.direction)))
-    z_after = np.empty((T, n, 2, len(lay.ends)))
     counts_all = np.empty((T, n), dtype=np.int64)
-    closure = _Closure(records, lo, offset)
+    starts = np.empty((T, n), dtype=np.int64)
+    closure, pieces, total = _Closure(records, lo, offset), [], 0
     for start in range(0, T, CHUNK):
         sl = slice(start, min(T, start + CHUNK))
-        phi[sl], gamma[sl], z_after[sl], counts_all[sl] = _chunk(model, closure, sl, w[sl], vr[sl], c0[sl])
+        counts_all[sl], starts[sl], z = _chunk(model, closure, sl, w[sl], vr[sl], c0[sl])
+        starts[sl] += total
+        pieces.append(z)
+        total += z.shape[-1]
+    z = np.concatenate(pieces, axis=-1)                                      # (2, E, nodes)
+    phi, gamma = _step_maps(lay, model.period, counts_all.reshape(-1), starts.reshape(-1), z, kin_flat)
+    phi, gamma = phi.reshape(T, n, 2, -1), gamma.reshape(T, n, -1)
+    z_after = np.moveaxis(z[:, :, starts + 2 * counts_all], (0, 1), (2, 3))  # (T, n, 2, E) at the step ends
     resyncs = _resyncs(model, w, c0)
     if resyncs:
         steps, tires = np.array(resyncs).T
@@ -120,26 +125,26 @@ def _first_records(records, length, offset) -> np.ndarray:
 
 
 class _Closure:
-    """The records packed for the queries of the offline path (flat over tires)."""
+    """The records packed for the queries of the offline path: fields first, flat over tires
+    (tire * R + record)."""
 
     def __init__(self, records, lo, offset):
         self.records, self.lo, self.offset = records, lo, offset
         self.size = records.shape[1]
-        self.flat = records.reshape(-1, records.shape[-1])
-        self.query = np.ascontiguousarray(records[:, :, QUERY_FIELDS]).reshape(-1, len(QUERY_FIELDS))
+        self.table = np.ascontiguousarray(np.moveaxis(records[:, :, TABLE_FIELDS], -1, 0)).reshape(len(TABLE_FIELDS), -1)
         self.inflow = records[:, :, 16:18].max(axis=2).reshape(-1)
 
     def entries(self, tire_bounds, steps: slice, s_query, last):
-        """Flat index (tire * R + record) of the record each characteristic entered in: nodes of
-        tire i are s_query[tire_bounds[i]:tire_bounds[i + 1]] (N, E); last (N,) bounds it."""
+        """Flat index of the record each characteristic entered in: nodes of tire i are
+        s_query[:, tire_bounds[i]:tire_bounds[i + 1]] (E, N); last (N,) bounds it."""
         first = int(self.lo[steps.start - 1]) if steps.start > 0 else 0
         stop = self.offset + steps.stop
         index = np.empty(s_query.shape, dtype=np.int64)
         for tire in range(len(tire_bounds) - 1):
             a, b = tire_bounds[tire], tire_bounds[tire + 1]
-            index[a:b] = np.searchsorted(self.records[tire, first:stop, 0], s_query[a:b], side="right")
-            index[a:b] += first + tire * self.size
-        np.minimum(index, last[:, None], out=index)
+            index[:, a:b] = np.searchsorted(self.records[tire, first:stop, 0], s_query[:, a:b], side="right")
+            index[:, a:b] += first + tire * self.size
+        np.minimum(index, last, out=index)
         return index
 
 
@@ -156,88 +161,103 @@ class _Nodes:
 
 
 def _chunk(model, closure: _Closure, sl, w, vr, c0):
-    """(Phi coefficients (m, n, 2, J), gamma (m, n, K), z at the step ends (m, n, 2, E), sub-step
-    counts (m, n)) of the steps in sl (step k starts at record offset + k); rows tire-major."""
+    """Sub-step counts (m, n) of the steps in sl (step k starts at record offset + k) and z at
+    their RK4 nodes: (2, E, nodes), the nodes of step k, tire i from starts[k, i] on."""
     lay, h = model.layout, model.period
     m, n = w.shape
-    wf, vrf, c0f = w.T.reshape(-1), vr.transpose(1, 0, 2).reshape(-1, 2), c0.transpose(1, 0, 2).reshape(-1, 2)
-    tire = np.repeat(np.arange(n), m)
-    last = tire * closure.size + np.tile(closure.offset + np.arange(sl.start, sl.stop), n)   # flat record of t_k
-    base = closure.flat[last]                                               # record of t_k
-    stiffness = c0f.max(axis=1) + wf * lay.coupling_rate
+    wf = w.T.reshape(-1)                                                    # rows tire-major
+    vrf, c0f = (np.ascontiguousarray(a.transpose(2, 1, 0)).reshape(2, -1) for a in (vr, c0))   # (2, rows)
+    last = np.repeat(np.arange(n), m) * closure.size + np.tile(closure.offset + np.arange(sl.start, sl.stop), n)
+    base = closure.table[:, last]                                           # record of t_k (fields, rows)
+    stiffness = c0f.max(axis=0) + wf * lay.coupling_rate
     counts = substep_counts(h, stiffness)
     cap = MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / h
-    entered = relax(vrf[:, :, None], c0f[:, :, None],
-                    np.divide(lay.ends[None, :], wf[:, None], out=np.full((len(wf), len(lay.ends)), FOREVER),
-                              where=wf[:, None] > 0.0)[:, None, :])          # (rows, 2, E): z of fresh entries
+    transit = np.divide(lay.ends[:, None], wf[None, :], out=np.full((len(lay.ends), len(wf)), FOREVER),
+                        where=wf[None, :] > 0.0)
+    entered = relax(vrf[:, None, :], c0f[:, None, :], transit[None])        # (2, E, rows): z of fresh entries
     pieces, starts = [], np.empty(len(wf), dtype=np.int64)
     pending, total = np.arange(len(wf)), 0
     while len(pending):
         nodes = _Nodes(counts[pending], h)
         row = pending[nodes.row]
-        s_eval = base[row, 0] + wf[row] * nodes.offsets
-        s_query = s_eval[:, None] - lay.ends[None, :]
+        s_query = (base[0, row] + wf[row] * nodes.offsets)[None, :] - lay.ends[:, None]   # (E, N)
         bounds = np.searchsorted(row, np.arange(n + 1) * m)
         index = closure.entries(bounds, sl, s_query, last[row])
-        inflow = np.maximum.reduceat(closure.inflow[index].max(axis=1), nodes.starts) * wf[pending]
+        inflow = np.maximum.reduceat(closure.inflow[index].max(axis=0), nodes.starts) * wf[pending]
         needed = np.maximum(counts[pending], substep_counts(h, np.maximum(stiffness[pending], np.minimum(inflow, cap))))
         done = needed == counts[pending]
         kept = np.repeat(done, nodes.sizes)
-        z = _node_values(closure, row[kept], nodes.offsets[kept], s_query[kept], index[kept], wf, vrf, c0f, base,
-                         lay.ends, entered)
+        if not kept.all():
+            row, s_query, index = row[kept], s_query[:, kept], index[:, kept]
+        z = _node_values(closure, row, nodes.offsets[kept], s_query, index, wf, vrf, c0f, base, lay.ends, entered)
         pieces.append(z)
         starts[pending[done]] = total + (np.cumsum(nodes.sizes[done]) - nodes.sizes[done])
         total += z.shape[-1]
         counts[pending] = needed
         pending = pending[~done]
-    z = np.concatenate(pieces, axis=-1)                                      # (2, E, nodes)
-    phi, gamma = _step_maps(lay, h, counts, starts, z, wf, vrf, c0f)
-    z_end = z[:, :, starts + 2 * counts]                                     # (2, E, rows)
-    return (phi.reshape(n, m, 2, -1).swapaxes(0, 1), gamma.reshape(n, m, -1).swapaxes(0, 1),
-            np.moveaxis(z_end, -1, 0).reshape(n, m, 2, -1).swapaxes(0, 1), counts.reshape(n, m).T)
+    return counts.reshape(n, m).T, starts.reshape(n, m).T, np.concatenate(pieces, axis=-1)
 
 
 def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, base, ends, entered):
     """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
-    characteristic entered in record `index` (N, E), or during the step (then `entered`)."""
-    c0_row = c0[row]
-    exponent = c0_row * -offsets[:, None]                                  # -C0 s (N, 2)
-    lam_eval = base[row, 2:4] - exponent
+    characteristic entered in record `index` (E, N), or during the step (then `entered`)."""
+    per_row = np.take(base, row, axis=1)                                    # (fields, N)
+    c0_row = c0[:, row]
+    exponent = c0_row * -offsets                                            # -C0 s (2, N)
+    lam_eval = per_row[1:3] - exponent
     decayed = np.expm1(exponent)
     relaxed = 1.0 + 0.5 * exponent                                          # relax(vr, C0, s) / (vr s)
     np.divide(decayed, exponent, out=relaxed, where=exponent < -1e-12)
-    relaxed *= vr[row] * offsets[:, None]
-    y_eval = (decayed + 1.0) * base[row, 4:6] + relaxed                     # Y(t) of the step
+    relaxed *= vr[:, row] * offsets
+    y_eval = (decayed + 1.0) * per_row[9:11] + relaxed                      # Y(t) of the step
     reach = w[row] * offsets
     z = np.empty((2, len(ends), len(row)))
     for e, end in enumerate(ends):
-        rec = closure.query[index[:, e]]                                    # (N, 9)
-        decay = np.exp(rec[:, 1:3] - lam_eval)
-        before_end = np.maximum(rec[:, 0] - s_query[:, e], 0.0)[:, None]   # entry to record end, m
-        zeta = y_eval + decay * (rec[:, 5:7] - np.exp(-rec[:, 3:5] * before_end) * rec[:, 7:9])
+        rec = np.take(closure.table[:9], index[e], axis=1)                  # (9, N)
+        decay = _exp(rec[1:3] - lam_eval)
+        before_end = np.maximum(rec[0] - s_query[e], 0.0)                   # entry to record end, m
+        zeta = y_eval + decay * (rec[5:7] - _exp(-rec[3:5] * before_end) * rec[7:9])
         fresh = reach >= end
         if fresh.any():
-            zeta[fresh] = entered[row[fresh], :, e]
-        z[:, e] = zeta.T
+            zeta[:, fresh] = entered[:, e, row[fresh]]
+        z[:, e] = zeta
     return z
 
 
-def _step_maps(lay, h, counts, starts, z, w, vr, c0):
-    """Per row: coefficients (rows, 2, J) of Phi = R^count and gamma (rows, K), by Horner over
-    the sub-steps on the coefficients of powers of the shift (J leading in the work arrays):
-    gamma = sum_i R^(count-1-i) h/6 (P0 b_2i + Ph b_2i+1 + b_2i+2 + T source), b_q = |omega r| B z_q."""
+def _exp(exponent):
+    """exp, with exponents below EXP_FLOOR raised to it (in place): exp(-700) ~ 1e-304 is zero
+    at the model's precision, and far-underflowing or subnormal results are ~100 times slower."""
+    return np.exp(np.maximum(exponent, EXP_FLOOR, out=exponent))
+
+
+def _step_maps(lay, h, counts, starts, z, kin: Kinematics):
+    """Per row (step and tire): coefficients (rows, 2, J) of Phi = R^count and gamma (rows, K),
+    by Horner over the sub-steps on the coefficients of powers of the shift:
+    gamma = sum_i R^(count-1-i) h/6 (P0 b_2i + Ph b_2i+1 + b_2i+2 + T source), b_q = |omega r| B z_q.
+    Rows go by descending count, in blocks, so that a block's sub-steps are few and mostly shared."""
+    J = lay.shift_powers.shape[1]
+    order = np.argsort(-counts, kind="stable")
+    phi, gamma = np.empty((len(counts), 2, J)), np.empty((len(counts), len(lay.direction)))
+    basis = _basis(lay)
+    for first in range(0, len(order), CHUNK):
+        rows = order[first:first + CHUNK]
+        phi[rows], gamma[rows] = _block_maps(lay, h, counts[rows], starts[rows], z, kin.w[rows], kin.vr[rows],
+                                             kin.c0[rows], basis)
+    return phi, gamma
+
+
+def _block_maps(lay, h, counts, starts, z, w, vr, c0, basis):
+    """_step_maps of rows by descending count (the rows still stepping at sub-step i are a prefix)."""
     J, E = lay.shift_powers.shape[1], len(lay.ends)
     hs = h / counts
-    order = np.argsort(-counts, kind="stable")                              # active rows are a prefix
-    sorted_counts, sorted_starts = counts[order], starts[order]
-    r, p0, ph, total = shift_polynomials(-hs[order, None] * c0[order], hs[order] * w[order], J)[:, :, :, None]
+    r, p0, ph, total = shift_polynomials(-hs[:, None] * c0, hs * w, J)[:, :, :, None]   # (J, 2, 1, rows)
     degree = min(J, 5)                                                      # R is of degree 4 in Z
     work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
-    active_counts = len(counts) - np.searchsorted(sorted_counts[::-1], np.arange(int(sorted_counts[0])), side="right")
+    active_counts = len(counts) - np.searchsorted(counts[::-1], np.arange(int(counts[0])), side="right")
     for i, active in enumerate(active_counts.tolist()):
         current = work[..., :active]
         stepped = _poly_product(r[:degree, ..., :active], current)
-        node = sorted_starts[:active] + 2 * i
+        node = starts[:active] + 2 * i
         stepped[:4, :, :E] += p0[:4, ..., :active] * z[:, :, node]
         stepped[:3, :, :E] += ph[:3, ..., :active] * z[:, :, node + 1]
         stepped[0, :, :E] += z[:, :, node + 2]
@@ -248,13 +268,10 @@ def _step_maps(lay, h, counts, starts, z, w, vr, c0):
     r_minus_one[0] -= 1.0
     phi = _poly_product(r_minus_one[:degree], powers_sum)                   # R^count = I + (R - I) sum R^m
     phi[0] += 1.0
-    source = _poly_product(total[:4, :, 0], powers_sum) * vr[order].T       # (J, 2, rows)
-    columns = np.concatenate([(work[:, :, :E] * w[order]).transpose(3, 1, 2, 0).reshape(len(counts), -1),
+    source = _poly_product(total[:4, :, 0], powers_sum) * vr.T              # (J, 2, rows)
+    columns = np.concatenate([(work[:, :, :E] * w).transpose(3, 1, 2, 0).reshape(len(counts), -1),
                               source.transpose(2, 1, 0).reshape(len(counts), -1)], axis=1)
-    gamma_sorted = (hs[order] / 6.0)[:, None] * (columns @ _basis(lay))
-    inverse = np.empty_like(order)
-    inverse[order] = np.arange(len(order))
-    return np.moveaxis(phi, (0, 1), (2, 1))[inverse], gamma_sorted[inverse]
+    return np.moveaxis(phi, (0, 1), (2, 1)), (hs / 6.0)[:, None] * (columns @ basis)
 
 
 def _basis(lay) -> np.ndarray:
@@ -360,7 +377,7 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
     now = records[tires, last]                                              # (events, 18)
     end = rec[:, 0]
     start = np.where(index == first[event], -np.inf, records[tires[event], index - 1, 0])
-    a = np.exp(rec[:, 2:4] - now[event, 2:4])
+    a = _exp(rec[:, 2:4] - now[event, 2:4])
     b = now[event, 4:6] - a * rec[:, 4:6]
     s = now[event, 0]
     young = np.clip(s - end, 0.0, length)
