@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import csv
-import itertools
+import io
 import math
 import os
 import tempfile
@@ -41,24 +41,19 @@ def read_inputs(path: str | Path) -> InputTable:
     if not path.is_file():
         raise UserError(f"{path}: no such file")
     with path.open(newline="") as handle:
-        rows = list(csv.reader(handle))
-    rows = [r for r in rows if any(cell.strip() for cell in r)]
-    if not rows:
-        raise UserError(f"{path}: empty file (expected a header row {','.join(REQUIRED)})")
-    header = [h.strip() for h in rows[0]]
-    four = "omega" not in header and any(h.startswith("omega_") for h in header)
-    required = ("t",) + _per_wheel(REQUIRED[1:]) if four else REQUIRED
-    optional = _per_wheel(OPTIONAL) if four else OPTIONAL
-    missing = [c for c in required if c not in header]
-    if missing:
-        raise UserError(f"{path}: missing column(s) {', '.join(missing)} (header has {', '.join(header)})")
-    if len(rows) < 2:
-        raise UserError(f"{path}: no data rows")
-    wanted = list(required) + [c for c in optional if c in header]
-    index = {name: header.index(name) for name in wanted}
-    data = _parse_regular(rows[1:], len(header), [index[name] for name in wanted])
-    if data is None:
-        data = _parse_checked(path, rows[1:], wanted, index)
+        text = handle.read()
+    parsed = _parse_plain(path, text)
+    if parsed is None:
+        rows = [r for r in csv.reader(io.StringIO(text, newline="")) if any(cell.strip() for cell in r)]
+        if not rows:
+            raise UserError(f"{path}: empty file (expected a header row {','.join(REQUIRED)})")
+        header = [h.strip() for h in rows[0]]
+        four, wanted = _columns(path, header)
+        if len(rows) < 2:
+            raise UserError(f"{path}: no data rows")
+        data = _parse_checked(path, rows[1:], wanted, {name: header.index(name) for name in wanted})
+    else:
+        four, wanted, data = parsed
     t = data[:, 0]
     bad = np.nonzero(np.diff(t) <= 0.0)[0]
     if len(bad):
@@ -73,17 +68,37 @@ def read_inputs(path: str | Path) -> InputTable:
     return InputTable(t, columns[0], columns[1], columns[2], normal)
 
 
-def _parse_regular(rows, width: int, columns: list[int]) -> np.ndarray | None:
-    """All rows as floats at once when every row is `width` finite numbers; else None."""
-    if any(len(row) != width for row in rows):
+def _columns(path, header: list[str]) -> tuple[bool, list[str]]:
+    """(four-tire table?, the columns read, in order); raises UserError naming missing ones."""
+    four = "omega" not in header and any(h.startswith("omega_") for h in header)
+    required = ("t",) + _per_wheel(REQUIRED[1:]) if four else REQUIRED
+    optional = _per_wheel(OPTIONAL) if four else OPTIONAL
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise UserError(f"{path}: missing column(s) {', '.join(missing)} (header has {', '.join(header)})")
+    return four, list(required) + [c for c in optional if c in header]
+
+
+def _parse_plain(path, text: str):
+    """(four, wanted, data) read at once when the header is the first line and every other
+    non-blank line is len(header) plain finite numbers; else None (then cell by cell, for the
+    message that names the first bad cell)."""
+    header_end = text.find("\n")
+    first_line = text[:header_end].rstrip("\r") if header_end >= 0 else text
+    if not first_line.strip() or '"' in first_line or header_end < 0:
         return None
+    header = [h.strip() for h in first_line.split(",")]
+    if not any(header):                                                     # a blank row: not the header
+        return None
+    four, wanted = _columns(path, header)
     try:
-        values = np.fromiter(map(float, itertools.chain.from_iterable(rows)), float,
-                             len(rows) * width).reshape(len(rows), width)
+        values = np.loadtxt(io.StringIO(text[header_end + 1:]), delimiter=",", comments=None, ndmin=2, dtype=float)
     except ValueError:
         return None
-    values = values[:, columns]
-    return values if np.all(np.isfinite(values)) else None
+    if not values.shape[0] or values.shape[1] != len(header):
+        return None
+    values = values[:, [header.index(name) for name in wanted]]
+    return (four, wanted, values) if np.all(np.isfinite(values)) else None
 
 
 def _parse_checked(path, rows, wanted, index) -> np.ndarray:
