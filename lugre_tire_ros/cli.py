@@ -38,11 +38,15 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="lugre-tire", description="Exact aggregate LuGre tire force estimation.")
     sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    # Only the chosen verb's arguments are set up (some import their options' choices).
+    chosen = next((a for a in argv if not a.startswith("-")), None)
     modules = {}
     for name in VERBS:
         module = importlib.import_module(f".verbs.{name}", __package__)
         modules[name] = module
-        module.add_arguments(sub.add_parser(name, help=module.HELP, description=module.HELP))
+        verb_parser = sub.add_parser(name, help=module.HELP, description=module.HELP)
+        if chosen not in VERBS or name == chosen:
+            module.add_arguments(verb_parser)
     # Everything from --ros-args on belongs to rclpy.
     ros_args: list[str] = []
     if "--ros-args" in argv:
