@@ -409,13 +409,21 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
             half = 0.5 * (x1 - x0)
             xi = 0.5 * (x0 + x1)[:, None] + half[:, None] * nodes[None, :]          # (P, G)
             with np.errstate(divide="ignore", invalid="ignore"):
-                tau = (xi - (s[k] - end[k])[:, None]) / w[k][:, None]
-            tau = np.where(np.isnan(tau), np.inf, tau)
-            z = a[k][:, None] * relax(rec[k, None, 6:8], rec[k, None, 8:10], tau[..., None]) + b[k][:, None]
-            z *= (half[:, None] * node_weights[None, :])[..., None]                 # (P, G, 2)
-            basis = (xi[..., None] ** np.arange(len(weights))) @ weights            # (P, G, K)
-            panel_totals = (basis * z[..., lay.direction]).sum(axis=1)              # (P, K)
+                tau = (xi - (s[k] - end[k])[:, None]) / w[k][:, None]               # entry to now, s
+            tau = np.minimum(np.where(np.isnan(tau), np.inf, tau), FOREVER)
+            c0_k = rec[k, 8:10].T[:, :, None]                                       # (2, P, 1)
+            exponent = c0_k * tau                                                   # (2, P, G)
+            relaxed = tau * (1.0 - 0.5 * exponent)                                  # relax(vr, C0, tau) / vr
+            np.divide(1.0 - _exp(-exponent), c0_k, out=relaxed, where=exponent > 1e-12)
+            z = a[k].T[:, :, None] * rec[k, 6:8].T[:, :, None] * relaxed + b[k].T[:, :, None]
+            z *= half[:, None] * node_weights[None, :]
+            xi_powers = np.empty((len(weights),) + xi.shape)                        # (D, P, G)
+            xi_powers[0] = 1.0
+            for power in range(1, len(weights)):
+                np.multiply(xi_powers[power - 1], xi, out=xi_powers[power])
+            panel_moments = (z[:, None] * xi_powers[None]).sum(axis=-1)             # (2, D, P): int z xi^D
             owner = event[k]                                                        # sorted
             heads = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-            totals[owner[heads]] += np.add.reduceat(panel_totals, heads)
+            moments = np.einsum("dDe,Dr->edr", np.add.reduceat(panel_moments, heads, axis=2), weights)
+            totals[owner[heads]] += moments[:, lay.direction, np.arange(len(lay.direction))]
     return totals
