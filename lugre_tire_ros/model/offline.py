@@ -25,6 +25,7 @@ from .friction import relax
 from .rk4 import STEP_RATE_LIMIT, shift_polynomials, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
+MAPS_BLOCK = 4096   # rows per block of the step maps
 SCAN_BLOCK = 64    # steps per block of the affine scans
 # Record fields of the offline queries: S, Lambda (2), alpha (2), P (2), Q (2), Y (2).
 TABLE_FIELDS = np.r_[0, 2:4, 10:16, 4:6]
@@ -239,8 +240,8 @@ def _step_maps(lay, h, counts, starts, z, kin: Kinematics):
     order = np.argsort(-counts, kind="stable")
     phi, gamma = np.empty((len(counts), 2, J)), np.empty((len(counts), len(lay.direction)))
     basis = _basis(lay)
-    for first in range(0, len(order), CHUNK):
-        rows = order[first:first + CHUNK]
+    for first in range(0, len(order), MAPS_BLOCK):
+        rows = order[first:first + MAPS_BLOCK]
         phi[rows], gamma[rows] = _block_maps(lay, h, counts[rows], starts[rows], z, kin.w[rows], kin.vr[rows],
                                              kin.c0[rows], basis)
     return phi, gamma
