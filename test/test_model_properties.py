@@ -111,3 +111,27 @@ def test_offline_resumes_from_a_live_state():
                                    for name in ("omega", "vx", "vy", "normal_force")))
             out.extend(m.run(stacked, resume=True)[0][:, 0])
     assert np.abs(np.array(out) - live).max() <= 1e-9 * np.abs(live).max()
+
+
+def test_offline_four_tire_batch_equals_stepping():
+    """Four tires with different sub-step counts and re-derivation times in one offline run."""
+    p = params.validate({})
+    excitations = [scenarios.lock_and_release(wheel_radius=0.3), scenarios.braking_ramp(4.0, 0.3, duration=1.05),
+                   scenarios.traction_spin_up(wheel_radius=0.3), scenarios.slip_angle_steps(wheel_radius=0.3)]
+    steps = min(len(e.t) for e in excitations)
+    inputs = TireInputs(*(np.stack([getattr(e, name)[:steps] for e in excitations], axis=1)
+                          for name in ("omega", "vx", "vy")), np.full((steps, 4), 4000.0))
+    batch = model.build(p, n=4)
+    offline, counts = batch.run(inputs)
+    live = model.build(p, n=4)
+    expected, live_counts = np.empty_like(offline), np.empty(steps, dtype=np.int64)
+    for k in range(steps):
+        u = TireInputs(inputs.omega[k], inputs.vx[k], inputs.vy[k], inputs.normal_force[k])
+        if k == 0:
+            live.initialize(u)
+        expected[k] = live.output(u)
+        live_counts[k] = live.step(u)
+    assert np.array_equal(counts, live_counts) and counts.max() >= 10
+    assert batch.resyncs == live.resyncs > 0
+    for i in range(4):
+        assert np.abs(offline[:, i] - expected[:, i]).max() <= 1e-9 * np.abs(expected[:, i]).max()

@@ -7,7 +7,7 @@ import pytest
 
 from lugre_tire_ros import params, scenarios
 from lugre_tire_ros.api.simulate import simulate
-from lugre_tire_ros.api.tables import InputTable
+from lugre_tire_ros.api.tables import InputTable, read_inputs
 
 
 def cli(*args):
@@ -69,3 +69,18 @@ def test_bad_parameters_exit_2(tmp_path):
                  "--output", str(tmp_path / "out.csv"))
     assert result.returncode == 2 and "sigma0" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_plain_and_irregular_csv_read_the_same(tmp_path):
+    """The one-pass reader (plain numbers) and the cell-by-cell one (quotes, extra cells, CRLF)
+    give the same table."""
+    rows = [(0.0, 30.0, 9.0, 0.0), (0.001, 30.5, 9.0, -0.25), (0.002, 31.0, 8.75, 0.5)]
+    plain, irregular = tmp_path / "plain.csv", tmp_path / "irregular.csv"
+    write_csv(plain, rows)
+    irregular.write_bytes(b"\r\n".join([b'"t",omega,vx,vy,note'] + [
+        (",".join(repr(v) for v in row) + ',"x, y"').encode() for row in rows]) + b"\r\n\r\n")
+    a, b = read_inputs(plain), read_inputs(irregular)
+    for name in ("t", "omega", "vx", "vy"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+        assert np.array_equal(getattr(a, name), np.array(rows)[:, ("t", "omega", "vx", "vy").index(name)])
+    assert a.normal_force is None and b.normal_force is None
