@@ -202,15 +202,14 @@ def _chunk(model, closure: _Closure, sl, w, vr, c0):
 def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, base, ends, entered):
     """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
     characteristic entered in record `index` (E, N), or during the step (then `entered`)."""
-    per_row = np.take(base, row, axis=1)                                    # (fields, N)
-    c0_row = c0[:, row]
-    exponent = c0_row * -offsets                                            # -C0 s (2, N)
-    lam_eval = per_row[1:3] - exponent
+    per_row = np.take(base[np.r_[1:3, 9:11]], row, axis=1)                  # Lambda, Y of t_k (4, N)
+    exponent = c0[:, row] * -offsets                                        # -C0 s (2, N)
+    lam_eval = per_row[0:2] - exponent
     decayed = np.expm1(exponent)
     relaxed = 1.0 + 0.5 * exponent                                          # relax(vr, C0, s) / (vr s)
     np.divide(decayed, exponent, out=relaxed, where=exponent < -1e-12)
     relaxed *= vr[:, row] * offsets
-    y_eval = (decayed + 1.0) * per_row[9:11] + relaxed                      # Y(t) of the step
+    y_eval = (decayed + 1.0) * per_row[2:4] + relaxed                       # Y(t) of the step
     reach = w[row] * offsets
     z = np.empty((2, len(ends), len(row)))
     for e, end in enumerate(ends):
