@@ -239,10 +239,13 @@ def _step_maps(lay, h, counts, starts, z, kin: Kinematics):
     order = np.argsort(-counts, kind="stable")
     phi, gamma = np.empty((len(counts), 2, J)), np.empty((len(counts), len(lay.direction)))
     basis = _basis(lay)
-    for first in range(0, len(order), MAPS_BLOCK):
-        rows = order[first:first + MAPS_BLOCK]
+    first = 0
+    while first < len(order):                                               # MAPS_BLOCK rows, or fewer of many nodes
+        size = max(1, min(MAPS_BLOCK, MAPS_BLOCK * 32 // (2 * int(counts[order[first]]) + 1)))
+        rows = order[first:first + size]
         phi[rows], gamma[rows] = _block_maps(lay, h, counts[rows], starts[rows], z, kin.w[rows], kin.vr[rows],
                                              kin.c0[rows], basis)
+        first += size
     return phi, gamma
 
 
@@ -253,16 +256,20 @@ def _block_maps(lay, h, counts, starts, z, w, vr, c0, basis):
     r, p0, ph, total = shift_polynomials(-hs[:, None] * c0, hs * w, J)[:, :, :, None]   # (J, 2, 1, rows)
     degree = min(J, 5)                                                      # R is of degree 4 in Z
     work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
+    nodes = np.minimum(np.arange(2 * int(counts[0]) + 1)[:, None], 2 * counts[None, :])
+    z_block = z[:, :, starts[None, :] + nodes].transpose(2, 0, 1, 3)        # (Q, 2, E, rows): node q of each row
     active_counts = len(counts) - np.searchsorted(counts[::-1], np.arange(int(counts[0])), side="right")
+    current = work
     for i, active in enumerate(active_counts.tolist()):
-        current = work[..., :active]
-        stepped = _poly_product(r[:degree, ..., :active], current)
-        node = starts[:active] + 2 * i
-        stepped[:4, :, :E] += p0[:4, ..., :active] * z[:, :, node]
-        stepped[:3, :, :E] += ph[:3, ..., :active] * z[:, :, node + 1]
-        stepped[0, :, :E] += z[:, :, node + 2]
+        if active < current.shape[-1]:                                      # rows done: keep their sums
+            work[..., active:current.shape[-1]] = current[..., active:]
+        stepped = _poly_product(r[:degree, ..., :active], current[..., :active])
+        stepped[:4, :, :E] += p0[:4, ..., :active] * z_block[2 * i, ..., :active]
+        stepped[:3, :, :E] += ph[:3, ..., :active] * z_block[2 * i + 1, ..., :active]
+        stepped[0, :, :E] += z_block[2 * i + 2, ..., :active]
         stepped[0, :, E] += 1.0
-        work[..., :active] = stepped
+        current = stepped
+    work[..., :current.shape[-1]] = current
     powers_sum = work[:, :, E]                                              # sum_(m < count) R^m
     r_minus_one = r[:, :, 0].copy()
     r_minus_one[0] -= 1.0
