@@ -157,8 +157,8 @@ class _Nodes:
         self.sizes = 2 * counts + 1
         self.starts = np.cumsum(self.sizes) - self.sizes
         self.row = np.repeat(np.arange(len(counts)), self.sizes)
-        q = np.arange(len(self.row)) - self.starts[self.row]
-        self.offsets = (0.5 * (period / counts))[self.row] * q             # as the live path: 0.5 h * q
+        q = np.arange(len(self.row)) - np.repeat(self.starts, self.sizes)
+        self.offsets = np.repeat(0.5 * (period / counts), self.sizes) * q             # as the live path: 0.5 h * q
 
 
 def _chunk(model, closure: _Closure, sl, w, vr, c0):
@@ -181,10 +181,10 @@ def _chunk(model, closure: _Closure, sl, w, vr, c0):
     while len(pending):
         nodes = _Nodes(counts[pending], h)
         row = pending[nodes.row]
-        s_query = (base[0, row] + wf[row] * nodes.offsets)[None, :] - lay.ends[:, None]   # (E, N)
+        s_query = (np.take(base[0], row) + np.take(wf, row) * nodes.offsets)[None, :] - lay.ends[:, None]   # (E, N)
         bounds = np.searchsorted(row, np.arange(n + 1) * m)
         index = closure.entries(bounds, sl, s_query, last[row])
-        inflow = np.maximum.reduceat(closure.inflow[index].max(axis=0), nodes.starts) * wf[pending]
+        inflow = np.maximum.reduceat(np.take(closure.inflow, index).max(axis=0), nodes.starts) * wf[pending]
         needed = np.maximum(counts[pending], substep_counts(h, np.maximum(stiffness[pending], np.minimum(inflow, cap))))
         done = needed == counts[pending]
         kept = np.repeat(done, nodes.sizes)
@@ -203,14 +203,14 @@ def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, bas
     """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
     characteristic entered in record `index` (E, N), or during the step (then `entered`)."""
     per_row = np.take(base[np.r_[1:3, 9:11]], row, axis=1)                  # Lambda, Y of t_k (4, N)
-    exponent = c0[:, row] * -offsets                                        # -C0 s (2, N)
+    exponent = np.take(c0, row, axis=1) * -offsets                          # -C0 s (2, N)
     lam_eval = per_row[0:2] - exponent
     decayed = np.expm1(exponent)
     relaxed = 1.0 + 0.5 * exponent                                          # relax(vr, C0, s) / (vr s)
     np.divide(decayed, exponent, out=relaxed, where=exponent < -1e-12)
-    relaxed *= vr[:, row] * offsets
+    relaxed *= np.take(vr, row, axis=1) * offsets
     y_eval = (decayed + 1.0) * per_row[2:4] + relaxed                       # Y(t) of the step
-    reach = w[row] * offsets
+    reach = np.take(w, row) * offsets
     z = np.empty((2, len(ends), len(row)))
     for e, end in enumerate(ends):
         rec = np.take(closure.table[:9], index[e], axis=1)                  # (9, N)
@@ -257,7 +257,7 @@ def _block_maps(lay, h, counts, starts, z, w, vr, c0, basis):
     degree = min(J, 5)                                                      # R is of degree 4 in Z
     work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
     nodes = np.minimum(np.arange(2 * int(counts[0]) + 1)[:, None], 2 * counts[None, :])
-    z_block = z[:, :, starts[None, :] + nodes].transpose(2, 0, 1, 3)        # (Q, 2, E, rows): node q of each row
+    z_block = np.take(z, starts[None, :] + nodes, axis=2).transpose(2, 0, 1, 3)   # (Q, 2, E, rows): node q of each row
     active_counts = len(counts) - np.searchsorted(counts[::-1], np.arange(int(counts[0])), side="right")
     current = work
     for i, active in enumerate(active_counts.tolist()):
