@@ -397,6 +397,8 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
     panel_counts = np.minimum(MAX_PANELS, np.ceil(np.log(np.maximum(worst, 1.0)) / np.log(4.0)) + 2).astype(int)
     totals = np.zeros((len(tires), len(lay.direction)))
     nodes, node_weights = model._nodes, model._node_weights
+    # per band: S now - S at its end, |omega r|, C0 (2), a vr (2), b (2)
+    band_fields = np.concatenate([(s - end)[None], w[None], rec[:, 8:10].T, (a * rec[:, 6:8]).T, b.T])
     for count in np.unique(panel_counts).tolist():
         bands = np.nonzero(panel_counts[event] == count)[0]
         grade = np.concatenate([[0.0], 4.0 ** np.arange(count - 1)])
@@ -415,14 +417,15 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
             x0, x1, k = x0[used], x1[used], panel_band[used]
             half = 0.5 * (x1 - x0)
             xi = 0.5 * (x0 + x1)[:, None] + half[:, None] * nodes[None, :]          # (P, G)
+            panel = np.take(band_fields, k, axis=1)                                 # (9, P)
             with np.errstate(divide="ignore", invalid="ignore"):
-                tau = (xi - (s[k] - end[k])[:, None]) / w[k][:, None]               # entry to now, s
+                tau = (xi - panel[0][:, None]) / panel[1][:, None]                  # entry to now, s
             tau = np.minimum(np.where(np.isnan(tau), np.inf, tau), FOREVER)
-            c0_k = rec[k, 8:10].T[:, :, None]                                       # (2, P, 1)
+            c0_k = panel[2:4, :, None]                                              # (2, P, 1)
             exponent = c0_k * tau                                                   # (2, P, G)
             relaxed = tau * (1.0 - 0.5 * exponent)                                  # relax(vr, C0, tau) / vr
             np.divide(1.0 - _exp(-exponent), c0_k, out=relaxed, where=exponent > 1e-12)
-            z = a[k].T[:, :, None] * rec[k, 6:8].T[:, :, None] * relaxed + b[k].T[:, :, None]
+            z = panel[4:6, :, None] * relaxed + panel[6:8, :, None]
             z *= half[:, None] * node_weights[None, :]
             xi_powers = np.empty((len(weights),) + xi.shape)                        # (D, P, G)
             xi_powers[0] = 1.0
