@@ -26,6 +26,8 @@ from .rk4 import STEP_RATE_LIMIT, shift_polynomials, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 MAPS_BLOCK = 4096   # rows per block of the step maps
+MAPS_SPAN = 16 * CHUNK   # steps whose RK4 nodes are held at once
+RESYNC_BATCH = 256  # re-derivations integrated together
 SCAN_BLOCK = 64    # steps per block of the affine scans
 # Record fields of the offline queries: S, Lambda (2), alpha (2), P (2), Q (2), Y (2).
 TABLE_FIELDS = np.r_[0, 2:4, 10:16, 4:6]
@@ -57,23 +59,32 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     lay = model.layout
     moments0, z0 = model.moments.copy(), model.z_ends.copy()
     counts_all = np.empty((T, n), dtype=np.int64)
-    starts = np.empty((T, n), dtype=np.int64)
-    closure, pieces, total = _Closure(records, lo, offset), [], 0
-    for start in range(0, T, CHUNK):
-        sl = slice(start, min(T, start + CHUNK))
-        counts_all[sl], starts[sl], z = _chunk(model, closure, sl, w[sl], vr[sl], c0[sl])
-        starts[sl] += total
-        pieces.append(z)
-        total += z.shape[-1]
-    z = np.concatenate(pieces, axis=-1)                                      # (2, E, nodes)
-    phi, gamma = _step_maps(lay, model.period, counts_all.reshape(-1), starts.reshape(-1), z, kin_flat)
-    phi, gamma = phi.reshape(T, n, 2, -1), gamma.reshape(T, n, -1)
-    z_after = np.moveaxis(z[:, :, starts + 2 * counts_all], (0, 1), (2, 3))  # (T, n, 2, E) at the step ends
+    phi, gamma = np.empty((T, n, 2, lay.shift_powers.shape[1])), np.empty((T, n, len(lay.direction)))
+    z_after = np.empty((T, n, 2, len(lay.ends)))                            # z at the step ends
+    closure = _Closure(records, lo, offset)
+    for first in range(0, T, MAPS_SPAN):                                    # bounds the nodes held at once
+        span = slice(first, min(T, first + MAPS_SPAN))
+        starts, pieces, total = np.empty((span.stop - first, n), dtype=np.int64), [], 0
+        for start in range(first, span.stop, CHUNK):
+            sl = slice(start, min(span.stop, start + CHUNK))
+            counts_all[sl], starts[sl.start - first:sl.stop - first], z = _chunk(model, closure, sl, w[sl], vr[sl], c0[sl])
+            starts[sl.start - first:sl.stop - first] += total
+            pieces.append(z)
+            total += z.shape[-1]
+        z = np.concatenate(pieces, axis=-1)                                  # (2, E, nodes)
+        rows = slice(first * n, span.stop * n)
+        kin = Kinematics(kin_flat.vr[rows], kin_flat.c0[rows], kin_flat.w[rows])
+        maps = _step_maps(lay, model.period, counts_all[span].reshape(-1), starts.reshape(-1), z, kin)
+        phi[span], gamma[span] = maps[0].reshape(phi[span].shape), maps[1].reshape(gamma[span].shape)
+        z_after[span] = np.moveaxis(z[:, :, starts + 2 * counts_all[span]], (0, 1), (2, 3))
     resyncs = _resyncs(model, w, c0)
     if resyncs:
         steps, tires = np.array(resyncs).T
         phi[steps, tires] = 0.0
-        gamma[steps, tires] = _moments_from_records(model, records, tires, lo[steps], offset + steps + 1)
+        for first in range(0, len(steps), RESYNC_BATCH):                    # bounds the quadrature nodes held
+            batch = slice(first, first + RESYNC_BATCH)
+            gamma[steps[batch], tires[batch]] = _moments_from_records(model, records, tires[batch], lo[steps[batch]],
+                                                                      offset + steps[batch] + 1)
         model.resyncs += len(resyncs)
     polynomials = _Polynomials(lay)
     moments = _affine_scan(np.moveaxis(phi, -1, 1), gamma, moments0, polynomials.compose, polynomials.apply)   # (T + 1, n, K)
