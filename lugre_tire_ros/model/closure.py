@@ -50,6 +50,7 @@ class CharacteristicHistory:
         self._q = self._records[..., 14:16]      # v_r / C0 (0 where v_r = 0), m
         self._inflow = self._records[..., 16:18]  # alpha, 0 where w = 0
         self._lo = self._hi = 0
+        self._rows = np.arange(n)[:, None, None]
         self._anchor: list | None = None       # per tire (positions, values) or None
         self._anchor_s = np.zeros(n)
         self._anchor_lam = np.zeros((n, 2))
@@ -74,16 +75,21 @@ class CharacteristicHistory:
         """Number of stored records, the virtual one included."""
         return self._hi - self._lo
 
-    def append(self, w, vr, c0) -> None:
-        """Record one completed step with held inputs (w, vr, c0)."""
+    def append(self, record: np.ndarray, decay: np.ndarray) -> None:
+        """Record one completed step: record = held_record(...) of its held inputs (n, 18), decay =
+        exp(-C0 period) (n, 2)."""
         if self._hi == self._s.shape[1]:
             self._compact()
-        last, new, h = self._hi - 1, self._hi, self.period
-        self._s[:, new] = self._s[:, last] + w * h
-        self._lam[:, new] = self._lam[:, last] + c0 * h
-        self._y[:, new] = np.exp(-c0 * h) * self._y[:, last] + relax(vr, c0, h)
-        self._w[:, new], self._vr[:, new], self._c0[:, new] = w, vr, c0
-        self._derive(new)
+        last, new = self._records[:, self._hi - 1], self._records[:, self._hi]
+        new[:] = record
+        new[:, 0] += last[:, 0] + record[:, 1] * self.period
+        new[:, 2:4] += last[:, 2:4] + record[:, 8:10] * self.period
+        steady = record[:, 14:16]
+        y = new[:, 4:6]
+        np.subtract(last[:, 4:6], steady, out=y)
+        y *= decay
+        y += steady
+        np.subtract(steady, y, out=new[:, 12:14])
         self._hi += 1
         self._drop_old()
 
@@ -158,29 +164,58 @@ class CharacteristicHistory:
         b = self._y[i, last] - a * self._y[i, lo:hi]
         return Bands(self._s[i, last], start, end, self._w[i, lo:hi], self._vr[i, lo:hi], self._c0[i, lo:hi], a, b)
 
-    def values_in_step(self, ends: np.ndarray, offsets: np.ndarray, w, vr, c0):
+    def values_in_step(self, ends: np.ndarray, offsets: np.ndarray, record: np.ndarray):
         """z(t_n + s, xi0) for xi0 in `ends` (E,), s in `offsets` (n, Q) within the current step,
-        whose held inputs are (w, vr, c0). Returns (z (n, 2, E, Q), inflow_rate (n,)): the
-        second is the fastest relaxation, seen in time at the ends, of the bands met,
-        max C0_k |omega r| / |omega r|_k: the time scale on which z(t, b) varies (a boundary
-        layer formed under other inputs passing b)."""
-        last = self._hi - 1
-        s = offsets[..., None]
-        s_eval = self._s[:, last, None] + w[:, None] * offsets                # (n, Q)
-        c0_s = c0[:, None, :] * s                                             # (n, Q, 2)
-        lam_eval = self._lam[:, last, None, :] + c0_s
-        y_eval = np.exp(-c0_s) * self._y[:, last, None, :] + relax(vr[:, None, :], c0[:, None, :], s)
-        zeta, gathered = self._evaluate(s_eval, lam_eval, y_eval, ends, slice(self._lo, self._hi))
-        inflow = gathered[..., 16:18].max(axis=(1, 2, 3)) * w
-        # Characteristics that entered during the current step.
-        reach = w[:, None] * offsets                                          # (n, Q)
-        fresh = reach[:, None, :] >= ends[None, :, None]                      # (n, E, Q)
-        if fresh.any():
-            transit = np.divide(ends[None, :], w[:, None], out=np.full((self.n, len(ends)), FOREVER),
-                                where=w[:, None] > 0.0)
-            entered = relax(vr[:, :, None], c0[:, :, None], transit[:, None, :])    # (n, 2, E)
-            zeta = np.where(fresh[:, None], entered[..., None], zeta)
-        return zeta, inflow
+        whose held inputs are given by its held_record (n, 18). Returns (z (n, 2, E, Q),
+        inflow_rate (n,)): the second is the fastest relaxation, seen in time at the ends, of the
+        bands met, max C0_k |omega r| / |omega r|_k: the time scale on which z(t, b) varies (a
+        boundary layer formed under other inputs passing b).
+
+        With Y(t) = q + exp(-C0 s) (Y_n - q), q = v_r / C0, the query of the module doc reads
+        zeta = q + exp(-C0 s) [(Y_n - q) + exp(Lambda_k - Lambda_n) (P_k - exp(-alpha_k d) Q_k)], d = S_k - S_query >= 0."""
+        w, c0, steady = record[:, 1], record[:, 8:10], record[:, 14:16]
+        last = self._records[:, self._hi - 1]
+        travel = w[:, None] * offsets                                             # (n, Q)
+        s_query = (last[:, 0, None] + travel)[:, :, None] - ends                  # (n, Q, E)
+        rec = self._records[self._rows, self._entry_records(s_query)]             # (n, Q, E, 18)
+        reach = np.minimum(s_query - rec[..., 0], 0.0)[..., None]               # -(entry to record end), m
+        zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)
+        np.subtract(rec[..., 12:14], zeta, out=zeta)
+        zeta *= np.exp(rec[..., 2:4] - last[:, None, None, 2:4])
+        zeta += (last[:, 4:6] - steady)[:, None, None, :]
+        zeta *= np.exp(np.multiply(c0[:, None, :], -offsets[..., None]))[:, :, None, :]
+        zeta += steady[:, None, None, :]                                          # (n, Q, E, 2)
+        inflow = rec[..., 16:18].reshape(self.n, -1).max(axis=1) * w
+        if self._anchor is not None:
+            s_eval = last[:, 0, None] + travel
+            c0_s = c0[:, None, :] * offsets[..., None]
+            y_eval = np.exp(-c0_s) * last[:, None, 4:6] + relax(record[:, None, 6:8], c0[:, None, :], offsets[..., None])
+            zeta = self._from_anchor(zeta, s_query, s_eval, last[:, None, 2:4] + c0_s, y_eval, slice(None))
+        if travel.max() >= ends[0]:
+            zeta = self._entered_in_step(zeta, ends, travel, record)
+        return zeta.transpose(0, 3, 2, 1), inflow
+
+    def _entry_records(self, s_query: np.ndarray) -> np.ndarray:
+        """Index of the record in which each characteristic entered: the first whose end is past
+        s_query (n, Q, E), at most the newest."""
+        lo, hi = self._lo, self._hi
+        index = np.empty(s_query.shape, dtype=np.int64)
+        for i in range(self.n):
+            index[i] = np.searchsorted(self._s[i, lo:hi], s_query[i], side="right")
+        index += lo
+        return np.minimum(index, hi - 1, out=index)
+
+    def _entered_in_step(self, zeta, ends, travel, record):
+        """zeta (n, Q, E, 2) with the characteristics that entered during the current step, at
+        the offsets where they reached their end, from z = 0 at entry."""
+        fresh = travel[:, :, None] >= ends                                    # (n, Q, E)
+        if not fresh.any():
+            return zeta
+        w = record[:, 1]
+        transit = np.divide(ends[None, :], w[:, None], out=np.full((self.n, len(ends)), FOREVER),
+                            where=w[:, None] > 0.0)
+        entered = relax(record[:, None, 6:8], record[:, None, 8:10], transit[..., None])   # (n, E, 2)
+        return np.where(fresh[..., None], entered[:, None], zeta)
 
     def _evaluate(self, s_eval, lam_eval, y_eval, ends, records: slice, tires=slice(None)):
         """zeta at evaluation points (S, Lambda, Y) for characteristics ending at `ends`,
@@ -208,6 +243,15 @@ class CharacteristicHistory:
             decay = np.exp(self._anchor_lam[i] - lam_eval[m, q_index])
             zeta[m][before] = y_eval[m, q_index] + decay * (start - self._anchor_y[i])
         return zeta
+
+
+def held_record(w: np.ndarray, vr: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """(n, 18) the record of a step with held inputs (w (n,), vr, c0 (n, 2)) but for its running
+    fields: S, Lambda and Y are 0 and P = q; CharacteristicHistory.append adds them."""
+    record = np.zeros((len(w), 18))
+    record[:, 1], record[:, 6:8], record[:, 8:10] = w, vr, c0
+    derive_records(record)
+    return record
 
 
 def derive_records(records: np.ndarray) -> None:

@@ -19,10 +19,10 @@ import numpy as np
 
 from .base import Kinematics, TireInputs, rolling_direction
 from . import distributed
-from .closure import CharacteristicHistory
+from .closure import CharacteristicHistory, held_record
 from .friction import FrictionLaw, relax
 from .loads import PiecewisePolynomialLoad, segment_quadrature
-from .rk4 import STEP_RATE_LIMIT, affine_step_matrices, substep_counts
+from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,31 @@ class MomentLayout:
     def viscous_weights(self) -> np.ndarray:
         """(3,): int fn, int fn, int fn (L/2 - xi) for the sigma2 terms."""
         return np.array([1.0, 1.0, self.torque_viscous])
+
+    @functools.cached_property
+    def step_constants(self) -> np.ndarray:
+        """(2 * 5, K K + K 2E + K): rows_d(N^j), rows_d(N^j) . boundary and rows_d(N^j) . source for
+        direction d and j < 5, flattened side by side: an RK4 map's matrices are the step's
+        polynomial coefficients times these (powers j >= 5 have zero coefficients)."""
+        powers = self.shift_powers[:, :5]                                        # (2, 5, K, K)
+        size = powers.shape[-1]
+        return np.concatenate([powers.reshape(10, -1), (powers @ self.boundary).reshape(10, -1),
+                               (powers @ self.source).reshape(10, size)], axis=1)
+
+    @functools.cached_property
+    def state_output_weights(self) -> np.ndarray:
+        """(K + 2E, 6): weights of the state [M, z_ends] in int z W (first three columns) and in the
+        transport part of int dz/dt W per |omega r| (the shift and the boundary inflow), for
+        W = fn, fn, fn (L/2 - xi)."""
+        ends = 2 * len(self.ends)
+        stiffness = np.vstack([self.output_weights, np.zeros((ends, 3))])
+        transport = np.vstack([self.shift.T @ self.output_weights, self.boundary.T @ self.output_weights])
+        return np.hstack([stiffness, transport])
+
+    @functools.cached_property
+    def source_output(self) -> np.ndarray:
+        """(3,): the source l/(p+1) in int dz/dt W per v_r of the column's direction, m."""
+        return self.source @ self.output_weights
 
     @property
     def size(self) -> int:
@@ -102,6 +127,24 @@ class MomentLayout:
                    shift_powers)
 
 
+@dataclass(frozen=True)
+class HeldStep:
+    """All that a step and its output need from the held inputs alone (built once per inputs)."""
+
+    inputs: TireInputs
+    law: FrictionLaw
+    wheel_radius: float
+    kin: Kinematics
+    record: np.ndarray           # (n, 18) the step's closure record but for its running fields
+    decay: np.ndarray            # (n, 2) exp(-C0 period)
+    stiffness: np.ndarray        # (n,) max C0 + |omega r| max p/l, 1/s
+    counts: np.ndarray           # (n,) RK4 sub-steps the stiffness asks for
+    output_factors: np.ndarray   # (3, n, 3): outputs = (state . W)[:3] a + (state . W)[3:] b + c, W the
+                                 # layout's state_output_weights, (a, b, c) these
+    weak: np.ndarray             # (n,) bool: moving with C0 L / |omega r| <= RESYNC_DAMPING
+    resync_interval: np.ndarray  # (n,) steps between re-derivations while weak
+
+
 #: Cap on the sub-steps asked for by a steep inflow z(t, b) alone.
 MAX_INFLOW_SUBSTEPS = 64
 #: Below this C0 L / |omega r| (errors not damped within a transit) the moments are re-derived
@@ -119,11 +162,11 @@ class ExactLumpedModel:
         self.law, self.load, self.wheel_radius, self.period, self.n = law, load, float(wheel_radius), float(period), n
         self.layout = MomentLayout.of(load)
         self.history = CharacteristicHistory(n, load.patch_length, period, int(round(history_s / period)))
-        self.moments = np.zeros((n, len(self.layout.direction)))
-        self.z_ends = np.zeros((n, 2, len(self.layout.ends)))
+        self._state = np.zeros((n, self.layout.size))       # the moments, then z_x and z_y at the segment ends
         self.last_substeps = 0
-        self._kinematics = None
-        self._matrices = None
+        self._held = None
+        self._maps = None
+        self._offsets: dict[bytes, np.ndarray] = {}
         self.resyncs = 0
         self._since_resync = np.full(n, np.inf)
         self._moment_weights = self._segment_weights()
@@ -146,16 +189,50 @@ class ExactLumpedModel:
 
     @property
     def state(self) -> np.ndarray:
-        """(n, n_states): the moments, then z_x and z_y at the segment ends."""
-        return np.concatenate([self.moments, self.z_ends.reshape(self.n, -1)], axis=1)
+        """(n, n_states): the moments, then z_x and z_y at the segment ends (a copy)."""
+        return self._state.copy()
+
+    @property
+    def moments(self) -> np.ndarray:
+        """(n, K) view of the moments."""
+        return self._state[:, :len(self.layout.direction)]
+
+    @moments.setter
+    def moments(self, value) -> None:
+        self.moments[:] = value
+
+    @property
+    def z_ends(self) -> np.ndarray:
+        """(n, 2, E) view of z_x, z_y at the segment ends, m."""
+        return self._state[:, len(self.layout.direction):].reshape(self.n, 2, -1)
+
+    @z_ends.setter
+    def z_ends(self, value) -> None:
+        self.z_ends[:] = value
 
     def kinematics(self, inputs: TireInputs) -> Kinematics:
         """Kinematics of the held inputs (kept for the output and step of the same inputs)."""
-        cached = self._kinematics
-        if cached is None or cached[0] is not inputs or cached[1] is not self.law or cached[2] != self.wheel_radius:
-            cached = self._kinematics = (inputs, self.law, self.wheel_radius,
-                                         Kinematics.of(self.law, inputs, self.wheel_radius))
-        return cached[3]
+        return self.held(inputs).kin
+
+    def held(self, inputs: TireInputs) -> HeldStep:
+        """What the step and output of these held inputs need (kept while the inputs, friction law
+        and wheel radius are the same objects)."""
+        cached = self._held
+        if (cached is not None and cached.inputs is inputs and cached.law is self.law
+                and cached.wheel_radius == self.wheel_radius):
+            return cached
+        law, lay, length = self.law, self.layout, self.load.patch_length
+        kin = Kinematics.of(law, inputs, self.wheel_radius)
+        stiffness = kin.c0.max(axis=1) + kin.w * lay.coupling_rate
+        moving = kin.w > 0.0
+        speed = np.where(moving, kin.w, 1.0)
+        weak = moving & (kin.c0.min(axis=1) * length <= RESYNC_DAMPING * speed)
+        with np.errstate(over="ignore"):                    # a creeping wheel: C0 / |omega r| -> inf
+            record = held_record(kin.w, kin.vr, kin.c0)
+            interval = RESYNC_PER_TRANSIT * length / (speed * self.period)
+        self._held = HeldStep(inputs, law, self.wheel_radius, kin, record, np.exp(-self.period * kin.c0), stiffness,
+                              substep_counts(self.period, stiffness), self._output_factors(kin, inputs), weak, interval)
+        return self._held
 
     def initialize(self, inputs: TireInputs) -> None:
         """Steady state of the held inputs (sec. 4.4, eqs. 24-28)."""
@@ -171,24 +248,41 @@ class ExactLumpedModel:
         self.history.reset(kin.w, kin.vr, kin.c0)
         self._since_resync = np.full(self.n, np.inf)
 
-    def _source(self, kin: Kinematics) -> np.ndarray:
-        return self.layout.source[None, :] * kin.vr[:, self.layout.direction]
-
     def output(self, inputs: TireInputs) -> np.ndarray:
         """(n, 3) fx, fy, mz of the road on the tire (N, N, N m), REP 103, with held inputs."""
-        return self.forces(self.kinematics(inputs), self.moments, self.z_ends, inputs)
+        return self._apply_output(self._state, self.held(inputs).output_factors)
 
     def forces(self, kin: Kinematics, moments: np.ndarray, z_ends: np.ndarray, inputs: TireInputs) -> np.ndarray:
-        """Fn (sigma0 int z W + sigma1 int dz/dt W + sigma2 v_r int W) for W = fn, fn, fn (L/2 - xi),
-        for any number of rows (tires, or tires x steps): moments (m, K), z_ends (m, 2, E)."""
+        """output() for any number of rows (tires, or tires x steps) with their own kinematics and
+        inputs: moments (m, K), z_ends (m, 2, E)."""
+        state = np.concatenate([moments, z_ends.reshape(len(moments), -1)], axis=1)
+        return self._apply_output(state, self._output_factors(kin, inputs))
+
+    def _output_factors(self, kin: Kinematics, inputs: TireInputs) -> np.ndarray:
+        """(3, m, 3) factors (a, b, c) of the outputs Fn (sigma0 int z W + sigma1 int dz/dt W + sigma2
+        v_r int W), W = fn, fn, fn (L/2 - xi), with dz/dt = v_r - C0 z - |omega r| dz/dxi (eq. 1)
+        in moments (eqs. 11-12): a weighs int z W, b the transport part per |omega r|, c is constant.
+        The columns' directions are x, y, y, so C0 and v_r enter per column."""
         lay, law = self.layout, self.law
-        forcing = self._source(kin) + kin.w[:, None] * (z_ends.reshape(len(moments), -1) @ lay.boundary.T)
-        rates = (moments @ lay.shift.T) * kin.w[:, None] - kin.c0[:, lay.direction] * moments + forcing
-        vr = kin.vr[:, (0, 1, 1)]
-        out = law.sigma0[[0, 1, 1]] * (moments @ lay.output_weights) + law.sigma1[[0, 1, 1]] * (rates @ lay.output_weights)
-        out += law.sigma2[[0, 1, 1]] * lay.viscous_weights * vr
-        out *= inputs.normal_force[:, None]
-        out[:, 2] *= rolling_direction(inputs)
+        columns = [0, 1, 1]
+        sigma1 = law.sigma1[columns]
+        scale = np.empty((len(kin.w), 3))
+        scale[:, :2] = inputs.normal_force[:, None]
+        np.multiply(inputs.normal_force, rolling_direction(inputs), out=scale[:, 2])
+        factors = np.empty((3,) + scale.shape)
+        np.multiply(kin.c0[:, columns], -sigma1, out=factors[0])
+        factors[0] += law.sigma0[columns]
+        np.multiply(kin.w[:, None], sigma1, out=factors[1])
+        np.multiply(kin.vr[:, columns], sigma1 * lay.source_output + law.sigma2[columns] * lay.viscous_weights,
+                    out=factors[2])
+        factors *= scale
+        return factors
+
+    def _apply_output(self, state: np.ndarray, factors: np.ndarray) -> np.ndarray:
+        products = state @ self.layout.state_output_weights                    # (m, 6)
+        out = products[:, :3] * factors[0]
+        out += products[:, 3:] * factors[1]
+        out += factors[2]
         return out
 
     def moments_from_profile(self, bands) -> np.ndarray:
@@ -206,55 +300,77 @@ class ExactLumpedModel:
 
         return offline.run(self, inputs, resume)
 
-    def _substeps(self, stiffness: np.ndarray, inflow: np.ndarray | None = None) -> np.ndarray:
-        """Per-tire RK4 sub-step counts for the stiffness (and inflow) rates, 1/s."""
-        if inflow is not None:
-            stiffness = np.maximum(stiffness, np.minimum(inflow, MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / self.period))
-        return substep_counts(self.period, stiffness)
+    def _step_offsets(self, counts: np.ndarray) -> np.ndarray:
+        """(n, 2 max(counts) + 1) offsets in the step of each tire's RK4 nodes, repeating its last."""
+        key = counts.tobytes()
+        offsets = self._offsets.get(key)
+        if offsets is None:
+            if len(self._offsets) > 256:
+                self._offsets.clear()
+            nodes = np.minimum(np.arange(2 * counts.max() + 1)[None, :], 2 * counts[:, None])
+            offsets = self._offsets[key] = (0.5 * self.period / counts)[:, None] * nodes
+        return offsets
+
+    def _step_maps(self, held: HeldStep, counts: np.ndarray):
+        """(R (n, K, K), F (n, K, 6E), c (n, K, 1)) of one sub-step for each tire:
+        M+ = R M + F [z(t); z(t + h/2); z(t + h)] + c, the RK4 map of the module doc with
+        g = source + |omega r| boundary . z (kept while the held inputs and counts are the same)."""
+        cached = self._maps
+        if cached is not None and cached[0] is held and np.array_equal(cached[1], counts):
+            return cached[2]
+        lay, kin = self.layout, held.kin
+        size, ends = lay.size - 2 * len(lay.ends), 2 * len(lay.ends)
+        h = self.period / counts
+        coefficients = polynomial_coefficients(-h[:, None] * kin.c0, h * kin.w)   # (n, 4, 2, 5)
+        inflow = (h / 6.0) * kin.w
+        coefficients[:, 1:3] *= inflow[:, None, None, None]
+        coefficients[:, 3] *= (h / 6.0)[:, None, None] * kin.vr[:, :, None]
+        blocks = coefficients.reshape(-1, 10) @ lay.step_constants                # (n * 4, ...)
+        blocks = blocks.reshape(self.n, 4, -1)
+        square, boundary = size * size, size * ends
+        forcing = np.concatenate([blocks[:, 1, square:square + boundary].reshape(self.n, size, ends),
+                                  blocks[:, 2, square:square + boundary].reshape(self.n, size, ends),
+                                  inflow[:, None, None] * lay.boundary], axis=2)
+        maps = (blocks[:, 0, :square].reshape(self.n, size, size), forcing,
+                blocks[:, 3, square + boundary:, None])
+        self._maps = (held, counts, maps)
+        return maps
 
     def step(self, inputs: TireInputs) -> int:
         """Advance one period with the inputs held; returns the largest number of RK4 sub-steps.
 
         Every tire takes its own sub-steps (as if stepped alone): a batch equals single runs.
         """
-        kin = self.kinematics(inputs)
+        held = self.held(inputs)
         lay = self.layout
-        stiffness = kin.c0.max(axis=1) + kin.w * lay.coupling_rate
-        counts = self._substeps(stiffness)
+        counts = held.counts
         while True:
-            h = self.period / counts                                            # (n,)
-            nodes = np.minimum(np.arange(2 * counts.max() + 1)[None, :], 2 * counts[:, None])
-            offsets = 0.5 * h[:, None] * nodes                                  # (n, Q)
-            z, inflow = self.history.values_in_step(lay.ends, offsets, kin.w, kin.vr, kin.c0)   # (n, 2, E, Q)
-            needed = np.maximum(counts, self._substeps(stiffness, inflow))
-            if np.array_equal(needed, counts):
+            offsets = self._step_offsets(counts)
+            z, inflow = self.history.values_in_step(lay.ends, offsets, held.record)   # (n, 2, E, Q)
+            inflow = np.minimum(inflow, MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / self.period)
+            if np.all(inflow * (self.period / STEP_RATE_LIMIT) <= counts):
                 break
-            counts = needed
-        boundary = lay.boundary @ z.reshape(self.n, -1, offsets.shape[1])
-        boundary *= kin.w[:, None, None]
-        cached = self._matrices
-        if cached is None or cached[0] is not kin or not np.array_equal(cached[1], counts):
-            r, p0, ph, total = affine_step_matrices(-h[:, None] * kin.c0, h * kin.w, lay.shift_powers)
-            constant = (h[:, None, None] / 6.0) * (total @ self._source(kin)[:, :, None])
-            cached = self._matrices = (kin, counts, r, p0, ph, constant)
-        _, _, r, p0, ph, constant = cached
-        varying = (h[:, None, None] / 6.0) * (p0 @ boundary[:, :, 0:-1:2] + ph @ boundary[:, :, 1::2]
-                                              + boundary[:, :, 2::2])
+            counts = np.maximum(counts, substep_counts(self.period, inflow))
+        rate, forcing, constant = self._step_maps(held, counts)
+        nodes = z.reshape(self.n, -1, offsets.shape[1])                          # (n, 2E, Q)
+        varying = forcing @ np.concatenate([nodes[:, :, 0:-1:2], nodes[:, :, 1::2], nodes[:, :, 2::2]], axis=1)
         varying += constant
         moments = self.moments[:, :, None]
-        uniform = bool(np.all(counts == counts[0]))
-        for i in range(int(counts.max())):
-            stepped = r @ moments + varying[:, :, i:i + 1]
+        top = int(counts.max())
+        uniform = top == counts.min()
+        for i in range(top):
+            stepped = rate @ moments
+            stepped += varying[:, :, i:i + 1]
             moments = stepped if uniform else np.where((i < counts)[:, None, None], stepped, moments)
         self.moments = moments[:, :, 0]
         self.z_ends = z[..., -1]
-        self.history.append(kin.w, kin.vr, kin.c0)
-        self.last_substeps = int(counts.max())
+        self.history.append(held.record, held.decay)
+        self.last_substeps = top
         self._since_resync += 1
-        self._maybe_resync(kin)
-        return self.last_substeps
+        self._maybe_resync(held)
+        return top
 
-    def _maybe_resync(self, kin: Kinematics) -> None:
+    def _maybe_resync(self, held: HeldStep) -> None:
         """Re-derive the moments from the closure's closed-form profile every half transit, per
         tire, while the patch is weakly damped.
 
@@ -264,13 +380,12 @@ class ExactLumpedModel:
         linear functionals of the profile that the closure holds exactly, so integrating it
         (Gauss-Legendre on the history's bands, converged to rounding) resets that error.
         """
-        length = self.load.patch_length
-        moving = kin.w > 0.0
-        speed = np.where(moving, kin.w, 1.0)
-        damping = np.where(moving, kin.c0.min(axis=1) * length / speed, np.inf)
-        self._since_resync[damping > RESYNC_DAMPING] = np.inf
-        due = (damping <= RESYNC_DAMPING) & (self._since_resync >= RESYNC_PER_TRANSIT * length / (speed * self.period))
-        for i in np.nonzero(due)[0]:
+        since = self._since_resync
+        if not held.weak.any():
+            since.fill(np.inf)
+            return
+        since[~held.weak] = np.inf
+        for i in np.nonzero(held.weak & (since >= held.resync_interval))[0]:
             bands = self.history.bands(i)
             if bands is None:
                 continue

@@ -28,7 +28,8 @@ def substep_count(period: float, rate: np.ndarray) -> int:
 
 def substep_counts(period: float, rate: np.ndarray) -> np.ndarray:
     """Per-entry sub-step counts so that period / count * rate <= STEP_RATE_LIMIT (1 .. MAX_SUBSTEPS)."""
-    return np.clip(np.ceil(np.asarray(rate, float) * (period / STEP_RATE_LIMIT)), 1, MAX_SUBSTEPS).astype(np.int64)
+    counts = np.ceil(np.asarray(rate, float) * (period / STEP_RATE_LIMIT))
+    return np.minimum(np.maximum(counts, 1.0), MAX_SUBSTEPS).astype(np.int64)
 
 
 # Coefficients of R, P0, Ph and P0 + Ph + I as polynomials in Z, low order first.
@@ -41,16 +42,23 @@ _TAYLOR = np.zeros((4, 5, 5))
 for _j in range(5):
     for _i in range(5 - _j):
         _TAYLOR[:, _j, _i] = _POLYNOMIALS[:, _i + _j] * math.comb(_i + _j, _j)
+_TAYLOR_BY_POWER = _TAYLOR.transpose(2, 0, 1).reshape(5, 20)                     # [i, (m, j)]
+_POWERS = np.arange(5)
+
+
+def polynomial_coefficients(decay: np.ndarray, transport: np.ndarray) -> np.ndarray:
+    """Coefficients (n, 4, 2, 5) of R, P0, Ph, P0 + Ph + I in powers N^j, j < 5, of the shift, per
+    direction, for Z = h A with A = -C0_d I + |omega r| N: decay = -h C0 (n, 2), transport =
+    h |omega r| (n,). Since I and N commute, p(Z) = sum_j p^(j)(-h C0) (h |omega r|)^j / j! N^j."""
+    by_power = (decay[..., None] ** _POWERS) @ _TAYLOR_BY_POWER                  # (n, 2, 4 * 5)
+    by_power = by_power.reshape(decay.shape + (4, 5)) * (transport[:, None, None, None] ** _POWERS)
+    return by_power.transpose(0, 2, 1, 3)
 
 
 def step_coefficients(decay: np.ndarray, transport: np.ndarray, orders: int) -> np.ndarray:
-    """Coefficients (n, 4, 2, orders) of R, P0, Ph, P0 + Ph + I in powers N^j of the shift, per
-    direction, for Z = h A with A = -C0_d I + |omega r| N: decay = -h C0 (n, 2), transport =
-    h |omega r| (n,). Since I and N commute, p(Z) = sum_j p^(j)(-h C0) (h |omega r|)^j / j! N^j."""
-    x_powers = decay[..., None] ** np.arange(5)                                  # (n, 2, 5)
+    """polynomial_coefficients padded with zeros to `orders` >= 5 powers of the shift: (n, 4, 2, orders)."""
     coefficients = np.zeros(decay.shape[:1] + (4, 2, orders))
-    coefficients[..., :5] = (x_powers[:, None, :, None, :] * _TAYLOR[None, :, None, :, :]).sum(axis=-1)
-    coefficients[..., :5] *= (transport[:, None, None, None] ** np.arange(5))
+    coefficients[..., :5] = polynomial_coefficients(decay, transport)
     return coefficients
 
 
@@ -59,9 +67,3 @@ def matrices_of(coefficients: np.ndarray, shift_powers: np.ndarray) -> np.ndarra
     flat = coefficients.reshape(-1, shift_powers.shape[0] * shift_powers.shape[1])
     size = shift_powers.shape[-1]
     return (flat @ shift_powers.reshape(-1, size * size)).reshape(coefficients.shape[:-2] + (size, size))
-
-
-def affine_step_matrices(decay: np.ndarray, transport: np.ndarray, shift_powers: np.ndarray):
-    """R, P0, Ph and P0 + Ph + I (each (n, K, K)) for Z = h A (see step_coefficients)."""
-    matrices = matrices_of(step_coefficients(decay, transport, shift_powers.shape[1]), shift_powers)
-    return matrices[:, 0], matrices[:, 1], matrices[:, 2], matrices[:, 3]
