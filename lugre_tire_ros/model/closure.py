@@ -107,7 +107,7 @@ class CharacteristicHistory:
         now = self._s[:, self._hi - 1]
         # A record (other than the newest) whose end has travelled past L for every tire
         # can never be reached again: S only grows.
-        while self._hi - self._lo > 2 and np.all(now - self._s[:, self._lo] >= self.length):
+        while self._hi - self._lo > 2 and (now - self._s[:, self._lo] >= self.length).all():
             self._lo += 1
             self._anchor = None
         while self._hi - self._lo > self.capacity:
@@ -172,7 +172,8 @@ class CharacteristicHistory:
         boundary layer formed under other inputs passing b).
 
         With Y(t) = q + exp(-C0 s) (Y_n - q), q = v_r / C0, the query of the module doc reads
-        zeta = q + exp(-C0 s) [(Y_n - q) + exp(Lambda_k - Lambda_n) (P_k - exp(-alpha_k d) Q_k)], d = S_k - S_query >= 0."""
+        zeta = q + exp(-C0 s) [(Y_n - q) + exp(Lambda_k - Lambda_n) (P_k - exp(-alpha_k d) Q_k)]
+        with d = S_k - S_query >= 0."""
         w, c0, steady = record[:, 1], record[:, 8:10], record[:, 14:16]
         last = self._records[:, self._hi - 1]
         travel = w[:, None] * offsets                                             # (n, Q)
@@ -257,14 +258,18 @@ def held_record(w: np.ndarray, vr: np.ndarray, c0: np.ndarray) -> np.ndarray:
 def derive_records(records: np.ndarray) -> None:
     """Fill the query's derived fields (columns 10-17) of records (..., 18) from their inputs
     and end values."""
-    w, vr, c0, y = records[..., 1:2], records[..., 6:8], records[..., 8:10], records[..., 4:6]
+    w, vr, c0 = records[..., 1:2], records[..., 6:8], records[..., 8:10]
     moving = w > 0.0
-    inflow = np.divide(c0, w, out=np.zeros_like(c0), where=moving)
-    records[..., 16:18] = inflow
-    records[..., 10:12] = np.where(moving, inflow, np.where(c0 > 0.0, np.inf, 0.0))
-    q = np.divide(vr, c0, out=np.zeros_like(vr), where=c0 > 0.0)
-    records[..., 14:16] = q
-    records[..., 12:14] = q - y
+    inflow, alpha, q = records[..., 16:18], records[..., 10:12], records[..., 14:16]
+    inflow.fill(0.0)
+    with np.errstate(over="ignore"):                        # a creeping wheel: C0 / |omega r| -> inf
+        np.divide(c0, w, out=inflow, where=moving)
+    np.copyto(alpha, inflow)
+    relaxing = c0 > 0.0
+    np.copyto(alpha, np.inf, where=relaxing & ~moving)
+    q.fill(0.0)
+    np.divide(vr, c0, out=q, where=relaxing)
+    np.subtract(q, records[..., 4:6], out=records[..., 12:14])
 
 
 def gather(records, tires, window, last, s_eval, lam_eval, y_eval, ends):

@@ -82,7 +82,7 @@ class MomentLayout:
     def size(self) -> int:
         return len(self.direction) + 2 * len(self.ends)
 
-    @property
+    @functools.cached_property
     def coupling_rate(self) -> float:
         """max p / l over the moments: the transport part of the stiffness, per m/s."""
         return float(np.max(np.diag(self.shift, -1), initial=0.0))
@@ -142,9 +142,10 @@ class HeldStep:
     output_factors: np.ndarray   # (3, n, 3): outputs = (state . W)[:3] a + (state . W)[3:] b + c, W the
                                  # layout's state_output_weights, (a, b, c) these
     weak: np.ndarray             # (n,) bool: moving with C0 L / |omega r| <= RESYNC_DAMPING
-    resync_interval: np.ndarray  # (n,) steps between re-derivations while weak
 
 
+#: Direction (x, y) of each output column fx, fy, mz.
+_COLUMNS = np.array([0, 1, 1])
 #: Cap on the sub-steps asked for by a steep inflow z(t, b) alone.
 MAX_INFLOW_SUBSTEPS = 64
 #: Below this C0 L / |omega r| (errors not damped within a transit) the moments are re-derived
@@ -166,6 +167,7 @@ class ExactLumpedModel:
         self.last_substeps = 0
         self._held = None
         self._maps = None
+        self._law_cache = None
         self._offsets: dict[bytes, np.ndarray] = {}
         self.resyncs = 0
         self._since_resync = np.full(n, np.inf)
@@ -223,15 +225,14 @@ class ExactLumpedModel:
             return cached
         law, lay, length = self.law, self.layout, self.load.patch_length
         kin = Kinematics.of(law, inputs, self.wheel_radius)
-        stiffness = kin.c0.max(axis=1) + kin.w * lay.coupling_rate
-        moving = kin.w > 0.0
-        speed = np.where(moving, kin.w, 1.0)
-        weak = moving & (kin.c0.min(axis=1) * length <= RESYNC_DAMPING * speed)
-        with np.errstate(over="ignore"):                    # a creeping wheel: C0 / |omega r| -> inf
-            record = held_record(kin.w, kin.vr, kin.c0)
-            interval = RESYNC_PER_TRANSIT * length / (speed * self.period)
-        self._held = HeldStep(inputs, law, self.wheel_radius, kin, record, np.exp(-self.period * kin.c0), stiffness,
-                              substep_counts(self.period, stiffness), self._output_factors(kin, inputs), weak, interval)
+        c0x, c0y = kin.c0[:, 0], kin.c0[:, 1]
+        stiffness = np.maximum(c0x, c0y)
+        stiffness += kin.w * lay.coupling_rate
+        weak = np.minimum(c0x, c0y) * length <= RESYNC_DAMPING * kin.w
+        weak &= kin.w > 0.0
+        self._held = HeldStep(inputs, law, self.wheel_radius, kin, held_record(kin.w, kin.vr, kin.c0),
+                              np.exp(-self.period * kin.c0), stiffness, substep_counts(self.period, stiffness),
+                              self._output_factors(kin, inputs), weak)
         return self._held
 
     def initialize(self, inputs: TireInputs) -> None:
@@ -263,20 +264,26 @@ class ExactLumpedModel:
         v_r int W), W = fn, fn, fn (L/2 - xi), with dz/dt = v_r - C0 z - |omega r| dz/dxi (eq. 1)
         in moments (eqs. 11-12): a weighs int z W, b the transport part per |omega r|, c is constant.
         The columns' directions are x, y, y, so C0 and v_r enter per column."""
-        lay, law = self.layout, self.law
-        columns = [0, 1, 1]
-        sigma1 = law.sigma1[columns]
-        scale = np.empty((len(kin.w), 3))
-        scale[:, :2] = inputs.normal_force[:, None]
-        np.multiply(inputs.normal_force, rolling_direction(inputs), out=scale[:, 2])
-        factors = np.empty((3,) + scale.shape)
-        np.multiply(kin.c0[:, columns], -sigma1, out=factors[0])
-        factors[0] += law.sigma0[columns]
+        sigma0, sigma1, negative_sigma1, source = self._law_columns()
+        factors = np.empty((3, len(kin.w), 3))
+        np.multiply(kin.c0[:, _COLUMNS], negative_sigma1, out=factors[0])
+        factors[0] += sigma0
         np.multiply(kin.w[:, None], sigma1, out=factors[1])
-        np.multiply(kin.vr[:, columns], sigma1 * lay.source_output + law.sigma2[columns] * lay.viscous_weights,
-                    out=factors[2])
-        factors *= scale
+        np.multiply(kin.vr[:, _COLUMNS], source, out=factors[2])
+        factors *= inputs.normal_force[:, None]
+        factors[:, :, 2] *= rolling_direction(inputs)
         return factors
+
+    def _law_columns(self):
+        """sigma0, sigma1, -sigma1 and sigma1 int source W + sigma2 int W per output column (3,)
+        each, for the current friction law."""
+        cached = self._law_cache
+        if cached is None or cached[0] is not self.law:
+            law, lay = self.law, self.layout
+            sigma1 = law.sigma1[_COLUMNS]
+            cached = self._law_cache = (law, (law.sigma0[_COLUMNS], sigma1, -sigma1, sigma1 * lay.source_output
+                                              + law.sigma2[_COLUMNS] * lay.viscous_weights))
+        return cached[1]
 
     def _apply_output(self, state: np.ndarray, factors: np.ndarray) -> np.ndarray:
         products = state @ self.layout.state_output_weights                    # (m, 6)
@@ -385,7 +392,9 @@ class ExactLumpedModel:
             since.fill(np.inf)
             return
         since[~held.weak] = np.inf
-        for i in np.nonzero(held.weak & (since >= held.resync_interval))[0]:
+        for i in np.nonzero(held.weak)[0]:
+            if since[i] < RESYNC_PER_TRANSIT * self.load.patch_length / (held.kin.w[i] * self.period):
+                continue
             bands = self.history.bands(i)
             if bands is None:
                 continue
