@@ -50,7 +50,7 @@ class CharacteristicHistory:
         self._q = self._records[..., 14:16]      # v_r / C0 (0 where v_r = 0), m
         self._inflow = self._records[..., 16:18]  # alpha, 0 where w = 0
         self._lo = self._hi = 0
-        self._rows = np.arange(n)[:, None, None]
+        self._slot_base = (size * np.arange(n))[:, None, None]   # flat index of each tire's first record
         self._anchor: list | None = None       # per tire (positions, values) or None
         self._anchor_s = np.zeros(n)
         self._anchor_lam = np.zeros((n, 2))
@@ -178,7 +178,7 @@ class CharacteristicHistory:
         last = self._records[:, self._hi - 1]
         travel = w[:, None] * offsets                                             # (n, Q)
         s_query = (last[:, 0, None] + travel)[:, :, None] - ends                  # (n, Q, E)
-        rec = self._records[self._rows, self._entry_records(s_query)]             # (n, Q, E, 18)
+        rec = self._records.reshape(-1, 18).take(self._entry_records(s_query), axis=0)   # (n, Q, E, 18)
         reach = np.minimum(s_query - rec[..., 0], 0.0)[..., None]               # -(entry to record end), m
         zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)
         np.subtract(rec[..., 12:14], zeta, out=zeta)
@@ -197,14 +197,16 @@ class CharacteristicHistory:
         return zeta.transpose(0, 3, 2, 1), inflow
 
     def _entry_records(self, s_query: np.ndarray) -> np.ndarray:
-        """Index of the record in which each characteristic entered: the first whose end is past
-        s_query (n, Q, E), at most the newest."""
+        """Flat index (tire * slots + slot) of the record in which each characteristic entered: the
+        first whose end is past s_query (n, Q, E), at most the newest."""
         lo, hi = self._lo, self._hi
         index = np.empty(s_query.shape, dtype=np.int64)
         for i in range(self.n):
             index[i] = np.searchsorted(self._s[i, lo:hi], s_query[i], side="right")
         index += lo
-        return np.minimum(index, hi - 1, out=index)
+        np.minimum(index, hi - 1, out=index)
+        index += self._slot_base
+        return index
 
     def _entered_in_step(self, zeta, ends, travel, record):
         """zeta (n, Q, E, 2) with the characteristics that entered during the current step, at

@@ -266,10 +266,10 @@ class ExactLumpedModel:
         The columns' directions are x, y, y, so C0 and v_r enter per column."""
         sigma0, sigma1, negative_sigma1, source = self._law_columns()
         factors = np.empty((3, len(kin.w), 3))
-        np.multiply(kin.c0[:, _COLUMNS], negative_sigma1, out=factors[0])
+        np.multiply(kin.c0.take(_COLUMNS, axis=1), negative_sigma1, out=factors[0])
         factors[0] += sigma0
         np.multiply(kin.w[:, None], sigma1, out=factors[1])
-        np.multiply(kin.vr[:, _COLUMNS], source, out=factors[2])
+        np.multiply(kin.vr.take(_COLUMNS, axis=1), source, out=factors[2])
         factors *= inputs.normal_force[:, None]
         factors[:, :, 2] *= rolling_direction(inputs)
         return factors
@@ -280,9 +280,9 @@ class ExactLumpedModel:
         cached = self._law_cache
         if cached is None or cached[0] is not self.law:
             law, lay = self.law, self.layout
-            sigma1 = law.sigma1[_COLUMNS]
-            cached = self._law_cache = (law, (law.sigma0[_COLUMNS], sigma1, -sigma1, sigma1 * lay.source_output
-                                              + law.sigma2[_COLUMNS] * lay.viscous_weights))
+            sigma0, sigma1, sigma2 = (law.sigma0[_COLUMNS], law.sigma1[_COLUMNS], law.sigma2[_COLUMNS])
+            cached = self._law_cache = (law, (sigma0, sigma1, -sigma1,
+                                              sigma1 * lay.source_output + sigma2 * lay.viscous_weights))
         return cached[1]
 
     def _apply_output(self, state: np.ndarray, factors: np.ndarray) -> np.ndarray:
@@ -355,7 +355,7 @@ class ExactLumpedModel:
             offsets = self._step_offsets(counts)
             z, inflow = self.history.values_in_step(lay.ends, offsets, held.record)   # (n, 2, E, Q)
             inflow = np.minimum(inflow, MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / self.period)
-            if np.all(inflow * (self.period / STEP_RATE_LIMIT) <= counts):
+            if (inflow * (self.period / STEP_RATE_LIMIT) <= counts).all():
                 break
             counts = np.maximum(counts, substep_counts(self.period, inflow))
         rate, forcing, constant = self._step_maps(held, counts)

@@ -43,7 +43,7 @@ for _j in range(5):
     for _i in range(5 - _j):
         _TAYLOR[:, _j, _i] = _POLYNOMIALS[:, _i + _j] * math.comb(_i + _j, _j)
 _TAYLOR_BY_POWER = _TAYLOR.transpose(2, 0, 1).reshape(5, 20)                     # [i, (m, j)]
-_POWERS = np.arange(5)
+_POWERS = np.arange(5.0)
 
 
 def polynomial_coefficients(decay: np.ndarray, transport: np.ndarray) -> np.ndarray:
