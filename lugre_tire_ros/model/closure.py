@@ -82,8 +82,8 @@ class CharacteristicHistory:
             self._compact()
         last, new = self._records[:, self._hi - 1], self._records[:, self._hi]
         new[:] = record
-        new[:, 0] += last[:, 0] + record[:, 1] * self.period
-        new[:, 2:4] += last[:, 2:4] + record[:, 8:10] * self.period
+        new[:, 0] += last[:, 0]
+        new[:, 2:4] += last[:, 2:4]
         steady = record[:, 14:16]
         y = new[:, 4:6]
         np.subtract(last[:, 4:6], steady, out=y)
@@ -248,12 +248,15 @@ class CharacteristicHistory:
         return zeta
 
 
-def held_record(w: np.ndarray, vr: np.ndarray, c0: np.ndarray) -> np.ndarray:
-    """(n, 18) the record of a step with held inputs (w (n,), vr, c0 (n, 2)) but for its running
-    fields: S, Lambda and Y are 0 and P = q; CharacteristicHistory.append adds them."""
+def held_record(w: np.ndarray, vr: np.ndarray, c0: np.ndarray, period: float) -> np.ndarray:
+    """(n, 18) the record of a step of `period` s with held inputs (w (n,), vr, c0 (n, 2)) as
+    increments: S = w period, Lambda = C0 period, Y = 0 and P = q; CharacteristicHistory.append
+    adds the running values."""
     record = np.zeros((len(w), 18))
     record[:, 1], record[:, 6:8], record[:, 8:10] = w, vr, c0
     derive_records(record)
+    np.multiply(w, period, out=record[:, 0])
+    np.multiply(c0, period, out=record[:, 2:4])
     return record
 
 

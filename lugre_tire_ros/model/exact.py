@@ -230,7 +230,7 @@ class ExactLumpedModel:
         stiffness += kin.w * lay.coupling_rate
         weak = np.minimum(c0x, c0y) * length <= RESYNC_DAMPING * kin.w
         weak &= kin.w > 0.0
-        self._held = HeldStep(inputs, law, self.wheel_radius, kin, held_record(kin.w, kin.vr, kin.c0),
+        self._held = HeldStep(inputs, law, self.wheel_radius, kin, held_record(kin.w, kin.vr, kin.c0, self.period),
                               np.exp(-self.period * kin.c0), stiffness, substep_counts(self.period, stiffness),
                               self._output_factors(kin, inputs), weak)
         return self._held
