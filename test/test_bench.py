@@ -19,6 +19,7 @@ def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
     keys = {(r["model"], r["path"], int(r["n"])) for r in rows}
     expected = {(m, path, n) for m in MODELS for n in (1, 4)
                 for path in (("live",) if m.startswith("grid") else ("live", "offline"))}
+    expected |= {("exact", "live_250hz", n) for n in (1, 4)}
     assert keys == expected and len(rows) == len(expected)
     for row in rows:
         assert row["load"] == "quartic" and row["scenario"] == "braking_ramp_4deg" and row["steps"] == "30"

@@ -30,6 +30,8 @@ SCENARIOS: dict[str, Callable[[float], Excitation]] = {
 }
 GRID_RESOLUTIONS = (125, 250, 500, 1000, 2000, 4000, 8000)
 TARGET_ERROR = 1e-3
+#: Steps each TireInputs is held for, per live path.
+HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
 
 
@@ -47,11 +49,15 @@ def make_model(name: str, load: str, n: int = 1):
                             1.0 / p["rate_hz"], n, resolution=int(name.split("_")[1]))
 
 
-def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None):
-    """The live path: a new TireInputs, model.output and model.step at each of `steps` samples
-    (m already initialised at sample 0); forces of tire 0 into out (steps, 3) if given."""
+def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None,
+             hold: int = 1):
+    """The live path: model.output and model.step at each of `steps` samples (m already
+    initialised at sample 0), with a new TireInputs every `hold` steps (1: every step; 4: inputs
+    at 250 Hz for a 1 kHz model, as the node holds them between samples); forces of tire 0 into
+    out (steps, 3) if given."""
     for k in range(steps):
-        u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
+        if k % hold == 0:
+            u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
         forces = m.output(u)
         m.step(u)
         if out is not None:
@@ -80,8 +86,10 @@ def median_times(prepare: Callable[[], Callable[[], None]], repeats: int) -> tup
 def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
     """(model, load, scenario, path, n, steps or None for the whole scenario) to measure.
 
-    Full: every model x load x scenario for one wheel; batches of 4 quartic only; a batch of 64 only quartic on the braking ramp, no grid; 300
-    steps (100 for the distributed model at 64) except the fast models at n <= 4 (whole run).
+    Full: every model x load x scenario for one wheel; batches of 4 quartic only; a batch of 64
+    only quartic on the braking ramp, no grid; 300 steps (100 for the distributed model at 64)
+    except the fast models at n <= 4 (whole run). Path live_250hz (exact, quartic, n = 1 and 4):
+    the live path with inputs held over 4 steps, as the node runs at 1 kHz on 250 Hz sensors.
     Quick: quartic, braking ramp, n = 1 and 4, 30 steps.
     """
     plan = []
@@ -94,6 +102,8 @@ def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
                 for scenario in ("braking_ramp_4deg",) if quick or n == 64 else tuple(SCENARIOS):
                     steps = 30 if quick else None if name in FAST and n <= 4 else 100 if n == 64 and name not in FAST else 300
                     plan += [(name, load, scenario, path, n, steps) for path in paths]
+                    if name == "exact" and load == "quartic" and n <= 4:
+                        plan.append((name, load, scenario, "live_250hz", n, steps))
     return plan
 
 
@@ -111,11 +121,11 @@ def step_table(quick: bool = False) -> Table:
     for name, load, scenario, path, n, steps in step_plan(quick):
         excitation = excitations[scenario]
         steps = steps or len(excitation.t)
-        if path == "live":
-            def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps):
+        if path.startswith("live"):
+            def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps, hold=HOLDS[path]):
                 m = initialised(name, load, n, excitation)
                 force = model_params(name, load)["normal_force"]
-                return lambda: run_live(m, excitation, steps, n, force)
+                return lambda: run_live(m, excitation, steps, n, force, hold=hold)
         else:
             def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps):
                 columns = [excitation.omega[:steps], excitation.vx[:steps], excitation.vy[:steps]]
@@ -128,7 +138,7 @@ def step_table(quick: bool = False) -> Table:
         table.rows.append([name, load, scenario, path, n, steps, 1e6 * cpu / steps, 1e6 * wall / steps,
                            1e6 * cpu / steps / n])
     table.notes += [
-        "live: TireInputs.of + model.output + model.step per step; offline: api.simulate.simulate on an "
+        "live: TireInputs.of + model.output + model.step per step (live_250hz: new inputs every 4th step); offline: api.simulate.simulate on an "
         "InputTable (estimator included), per output sample. grid_R: GridModel at R points per patch length "
         "(no offline path: not a `model` parameter).",
         step_plan.__doc__.split("\n\n")[1].strip().replace("\n    ", " "),
