@@ -9,11 +9,12 @@ from . import loads
 from .approximate import ApproximateLumpedModel
 from .base import Kinematics, TireInputs
 from .distributed import DistributedModel
+from .eulerian import EulerianModel
 from .exact import ExactLumpedModel
 from .friction import FrictionLaw
 from .grid import GridModel
 
-__all__ = ["ApproximateLumpedModel", "DistributedModel", "ExactLumpedModel", "FrictionLaw", "GridModel",
+__all__ = ["ApproximateLumpedModel", "DistributedModel", "EulerianModel", "ExactLumpedModel", "FrictionLaw", "GridModel",
            "Kinematics", "TireInputs", "build", "loads"]
 
 
