@@ -1,19 +1,23 @@
 """Distributed (PDE) LuGre tire model, eqs. 1-4, by the method of lines on a fixed grid in xi.
 
 The conventional way to solve the PDE, for comparing cost and accuracy with the exact
-lumped model: z(t, xi_j) at the nodes xi_j = j L / N (z_0 = 0, the boundary condition) obey
+lumped model: z_j(t) = z(t, xi_j) at the nodes xi_j = j dxi, dxi = L / N (z_0 = 0, the
+boundary condition), obey eq. 1 with an upwind difference for dz/dxi,
 
-    dz_j/dt = v_r - C0 z_j - (|omega r| / dxi) sum_k e_k (z_{j-k} - z_{j-k-1}),
+    dz_j/dt = v_r - C0 z_j - (|omega r| / dxi) sum_k s_k z_{j-k},
 
-an upwind difference: first order (e = [1]) or the second-order upwind, limiter-free
-e = [3/2, -1/2], which falls back to first order at xi_1. Time: classical RK4 with the
-inputs held over the model period, in equal sub-steps dt with dt (C0 + rho |omega r| / dxi)
-<= STABLE_RATE, rho = max |symbol| of the difference (2 or 4): the spectrum of the
-semi-discrete operator then lies in a half-disc inside RK4's stability region (whose
-boundary comes no closer than 2.61 to 0 in the left half-plane), so both the CFL limit
-(|omega r| dt / dxi) and the stiffness limit (C0 dt) are honoured at once. Forces: the
-trapezoidal rule over the nodes against fn and fn (L/2 - xi), with dz/dt at the nodes from
-the semi-discrete right-hand side; the sigma2 terms use the load's exact integrals.
+first order (s = [1, -1]) or the second-order upwind, limiter-free s = [3/2, -2, 1/2],
+which falls back to first order at xi_1. With the inputs held over the model period this
+is dz/dt = A z + b with A, b constant, stepped by classical RK4 in m equal sub-steps dt,
+written for the linear system as z+ = z + dt (I + dt A/2 + dt^2 A^2/6 + dt^3 A^3/24)(A z + b)
+(the same polynomial as the four stages). Sub-steps: dt (C0 + rho |omega r| / dxi) <=
+STABLE_RATE, rho = max |symbol| of the difference (2 or 4), puts the spectrum in a
+half-disc inside RK4's stability region (its boundary is no closer than 2.61 to 0 in the
+left half-plane): the CFL limit |omega r| dt / dxi and the stiffness limit C0 dt at once;
+and C0 dt <= RELAXATION_LIMIT for accuracy while the wheel is near lock (stable but
+larger C0 dt leaves RK4's relaxation visibly slow there). Forces: the trapezoidal rule over
+the nodes against fn and fn (L/2 - xi) (eqs. 3-4), with dz/dt at the nodes from the
+semi-discrete right-hand side; the sigma2 terms use the load's exact integrals.
 """
 from __future__ import annotations
 
@@ -23,23 +27,19 @@ from .base import Kinematics, TireInputs, road_on_tire, rolling_direction
 from .friction import FrictionLaw
 from .loads import PiecewisePolynomialLoad
 
-#: Difference weights e_k on the backward differences z_{j-k} - z_{j-k-1}, per scheme.
-SCHEMES = {"upwind1": (1.0,), "upwind2": (1.5, -0.5)}
-#: Largest dt (C0 + rho |omega r| / dxi) per RK4 sub-step (a radius inside RK4's region).
+#: Weights s_k on z_{j-k} of dxi dz/dxi at xi_j, per scheme.
+SCHEMES = {"upwind1": (1.0, -1.0), "upwind2": (1.5, -2.0, 0.5)}
+FIRST_ORDER = SCHEMES["upwind1"]
+#: Largest dt (C0 + rho |omega r| / dxi) per RK4 sub-step: stability (see module doc).
 STABLE_RATE = 2.5
+#: Largest C0 dt per RK4 sub-step: accuracy of the relaxation near lock.
 RELAXATION_LIMIT = 1.0
 MAX_SUBSTEPS = 100_000
 
 
-def stencil(differences) -> np.ndarray:
-    """Weights s_k on z_{j-k} (k = 0 .. K) of sum_k e_k (z_{j-k} - z_{j-k-1})."""
-    e = np.concatenate([differences, [0.0]])
-    return e - np.concatenate([[0.0], e[:-1]])
-
-
 class EulerianModel:
     """Method-of-lines (upwind finite differences + RK4) solution of the distributed model
-    for n tires at a fixed period, `resolution` grid intervals per patch length."""
+    for n tires at a fixed period, on `resolution` grid intervals over the patch."""
 
     def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
                  period: float, n: int = 1, resolution: int = 500, scheme: str = "upwind2"):
@@ -47,9 +47,9 @@ class EulerianModel:
             raise ValueError(f"unknown scheme {scheme!r} (one of {', '.join(SCHEMES)})")
         self.law, self.load, self.wheel_radius, self.period, self.n = law, load, float(wheel_radius), float(period), n
         self.resolution, self.scheme = int(resolution), scheme
-        self.differences = np.asarray(SCHEMES[scheme], float)
-        self.spacing = load.patch_length / self.resolution                      # dxi, m
-        self.symbol_radius = float(np.sum(np.abs(stencil(self.differences))))  # max |symbol|: 2 or 4
+        self.weights = np.asarray(SCHEMES[scheme], float)
+        self.spacing = load.patch_length / self.resolution                  # dxi, m
+        self.symbol_radius = float(np.sum(np.abs(self.weights)))            # max |symbol|: 2 or 4
         self.xi = np.linspace(0.0, load.patch_length, self.resolution + 1)
         trapezoid = np.full(self.resolution + 1, self.spacing)
         trapezoid[[0, -1]] *= 0.5
@@ -57,8 +57,9 @@ class EulerianModel:
         # (N + 1, 2): int z fn and int z fn (L/2 - xi) as weights of the nodes.
         self.output_weights = np.column_stack([fn, fn * (0.5 * load.patch_length - self.xi)])
         self.torque_viscous = 0.5 * load.patch_length - load.integral_of_power(1)
-        self.z = np.zeros((n, 2, self.resolution + 1))
-        self._difference = np.empty((n, 2, self.resolution))
+        self.z = np.zeros((n, 2, self.resolution + 1))                    # z_0 = 0 stays
+        shape = (n, 2, self.resolution)
+        self._rate, self._stage, self._next, self._product = (np.empty(shape) for _ in range(4))
 
     @property
     def n_states(self) -> int:
@@ -68,37 +69,44 @@ class EulerianModel:
         return Kinematics.of(self.law, inputs, self.wheel_radius)
 
     def initialize(self, inputs: TireInputs) -> None:
-        """Steady state of the held inputs for this discretisation (its right-hand side is 0
-        at every node), solved node by node from xi = 0; RK4 then holds it exactly."""
+        """Steady state of the held inputs for this discretisation (A z + b = 0 at every
+        node, solved node by node from xi = 0): RK4 then holds it to rounding."""
         kin = self.kinematics(inputs)
         vr, c0, transport = kin.vr, kin.c0, (kin.w / self.spacing)[:, None]
         self.z[...] = 0.0
-        first_order, full = stencil([1.0]), stencil(self.differences)
         for j in range(1, self.resolution + 1):
-            weights = full if j >= len(self.differences) else first_order
-            upstream = sum(weights[k] * self.z[..., j - k] for k in range(1, len(weights)))
-            np.divide(vr - transport * upstream, c0 + transport * weights[0], out=self.z[..., j],
-                      where=(c0 + transport * weights[0]) > 0.0)
+            s = self.weights if j >= len(self.weights) - 1 else FIRST_ORDER
+            upstream = sum(s[k] * self.z[..., j - k] for k in range(1, len(s)))
+            denominator = c0 + transport * s[0]
+            np.divide(vr - transport * upstream, denominator, out=self.z[..., j], where=denominator > 0.0)
 
-    def rate(self, z: np.ndarray, vr: np.ndarray, c0: np.ndarray, transport: np.ndarray) -> np.ndarray:
-        """dz/dt at the nodes (n, 2, N + 1) of the semi-discrete eq. 1 (0 at xi = 0);
-        vr, c0 (n, 2, 1), transport = |omega r| / dxi (n, 1, 1), 1/s."""
-        difference = np.subtract(z[..., 1:], z[..., :-1], out=self._difference)
-        first = len(self.differences) - 1              # nodes xi_1 .. xi_first: first order
-        upwind = np.empty_like(difference)
-        upwind[..., :first] = difference[..., :first]
-        np.multiply(difference[..., first:], self.differences[0], out=upwind[..., first:])
-        for k, weight in enumerate(self.differences[1:], start=1):
-            upwind[..., first:] += weight * difference[..., first - k:self.resolution - k]
-        out = np.empty_like(z)
-        out[..., 0] = 0.0
-        np.multiply(upwind, transport, out=out[..., 1:])
-        out[..., 1:] += c0 * z[..., 1:]
-        np.subtract(vr, out[..., 1:], out=out[..., 1:])
+    def operator(self, kin: Kinematics):
+        """A of the interior nodes xi_1..xi_N: its diagonal (n, 2, N) and the coefficients
+        (n, 1, 1) of z_{j-k}, k >= 1 (uniform: the first-order node xi_1 has no z_{1-k} inside), 1/s."""
+        transport = (kin.w / self.spacing)[:, None, None]
+        c0 = kin.c0[..., None]
+        diagonal = np.broadcast_to(-(c0 + transport * self.weights[0]), (self.n, 2, self.resolution)).copy()
+        first = len(self.weights) - 2                          # nodes xi_1 .. xi_first: first order
+        diagonal[..., :first] = -(c0 + transport * FIRST_ORDER[0])
+        return diagonal, [-transport * s for s in self.weights[1:]]
+
+    def _apply(self, diagonal, lower, g, out):
+        """out = A g on the interior nodes, with (diagonal, lower) from operator()."""
+        np.multiply(diagonal, g, out=out)
+        for k, coefficient in enumerate(lower, start=1):
+            product = np.multiply(coefficient, g[..., :-k], out=self._product[..., k:])
+            out[..., k:] += product
+        return out
+
+    def rate(self, kin: Kinematics, operator=None) -> np.ndarray:
+        """dz/dt = A z + b at the interior nodes (n, 2, N), 1/s (in a buffer of the model)."""
+        diagonal, lower = self.operator(kin) if operator is None else operator
+        out = self._apply(diagonal, lower, self.z[..., 1:], self._rate)
+        out += kin.vr[..., None]
         return out
 
     def substeps(self, kin: Kinematics) -> np.ndarray:
-        """RK4 sub-steps per tire (n,) from the stiffness and CFL limits (see module doc)."""
+        """RK4 sub-steps per tire (n,) from the stability and relaxation limits (module doc)."""
         relaxation = np.max(kin.c0, axis=1)
         rate = np.maximum((relaxation + self.symbol_radius * kin.w / self.spacing) / STABLE_RATE,
                           relaxation / RELAXATION_LIMIT)
@@ -106,24 +114,25 @@ class EulerianModel:
 
     def step(self, inputs: TireInputs) -> int:
         """Advance one period with held inputs; returns the largest sub-step count. Tires
-        needing fewer sub-steps take dt = 0 for the rest (z + 0 k = z exactly)."""
+        needing fewer sub-steps take dt = 0 for the rest (z + 0 g = z exactly)."""
         kin = self.kinematics(inputs)
-        vr, c0, transport = kin.vr[..., None], kin.c0[..., None], (kin.w / self.spacing)[:, None, None]
+        diagonal, lower = operator = self.operator(kin)
         counts = self.substeps(kin)
-        dt_each = (self.period / counts)[:, None, None]
-        z = self.z
-        for k in range(int(counts.max())):
-            dt = np.where(counts[:, None, None] > k, dt_each, 0.0)
-            k1 = self.rate(z, vr, c0, transport)
-            k2 = self.rate(z + 0.5 * dt * k1, vr, c0, transport)
-            k3 = self.rate(z + 0.5 * dt * k2, vr, c0, transport)
-            k4 = self.rate(z + dt * k3, vr, c0, transport)
-            k2 += k3
-            k2 *= 2.0
-            k2 += k1
-            k2 += k4
-            k2 *= dt / 6.0
-            z += k2
+        interior = self.z[..., 1:]
+        done = 0
+        for count in np.unique(counts):
+            dt = np.where(counts >= count, self.period / counts, 0.0)[:, None, None]
+            horner = [(diagonal * (dt / k), [c * (dt / k) for c in lower]) for k in (4.0, 3.0, 2.0)]
+            for _ in range(count - done):
+                rate = self.rate(kin, operator)
+                stage = rate
+                for scaled_diagonal, scaled_lower in horner:
+                    stage = self._apply(scaled_diagonal, scaled_lower, stage,
+                                        self._next if stage is not self._next else self._stage)
+                    stage += rate
+                stage *= dt
+                interior += stage
+            done = count
         return int(counts.max())
 
     def profile(self, i: int, xi) -> np.ndarray:
@@ -133,8 +142,9 @@ class EulerianModel:
 
     def output(self, inputs: TireInputs) -> np.ndarray:
         kin = self.kinematics(inputs)
-        zdot = self.rate(self.z, kin.vr[..., None], kin.c0[..., None], (kin.w / self.spacing)[:, None, None])
-        z_integrals, zdot_integrals = self.z @ self.output_weights, zdot @ self.output_weights   # (n, 2, 2)
+        weights = self.output_weights
+        z_integrals = self.z @ weights                                      # (n, 2, 2)
+        zdot_integrals = self.rate(kin) @ weights[1:]                       # dz_0/dt = 0
         law, out = self.law, np.empty((self.n, 3))
         out[:, :2] = road_on_tire(law.sigma0, law.sigma1, law.sigma2, z_integrals[..., 0], zdot_integrals[..., 0],
                                   kin.vr)
