@@ -29,39 +29,58 @@ SCENARIOS: dict[str, Callable[[float], Excitation]] = {
     "lock_and_release": lambda r: scenarios.lock_and_release(wheel_radius=r),
 }
 GRID_RESOLUTIONS = (125, 250, 500, 1000, 2000, 4000, 8000)
+#: Finite-resolution solvers of the distributed model in the accuracy table: resolutions
+#: (grid intervals or points per patch length) bracketing TARGET_ERROR, and what each is.
+SERIES = {
+    "grid": (GRID_RESOLUTIONS, "Lagrangian grid, exact along characteristics"),
+    "upwind1": ((500, 1000, 2000, 4000, 8000), "Eulerian, 1st-order upwind + RK4"),
+    "upwind2": ((25, 50, 100, 200, 400, 800, 1600), "Eulerian, 2nd-order upwind + RK4"),
+}
+#: Repeat a timed accuracy run (median of 3) when one run takes less CPU than this, s.
+REPEAT_BELOW_S = 3.0
 TARGET_ERROR = 1e-3
 #: Steps each TireInputs is held for, per live path.
 HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
 
 
+def series_of(name: str) -> str | None:
+    """The SERIES key of a name S_R (S at resolution R), else None."""
+    series = name.rsplit("_", 1)[0]
+    return series if "_" in name and series in SERIES else None
+
+
 def model_params(name: str, load: str) -> dict:
-    """Validated parameters of a model name (grid_R: the distributed model's parameters)."""
-    return schema.validate({"model": "distributed" if name.startswith("grid") else name, "distribution": load})
+    """Validated parameters of a model name (S_R of SERIES: the distributed model's parameters)."""
+    return schema.validate({"model": "distributed" if series_of(name) else name, "distribution": load})
 
 
 def make_model(name: str, load: str, n: int = 1):
-    """A model of MODELS (or grid_R for any resolution R) for n tires, not initialised."""
+    """A model of MODELS (or S_R for a SERIES S at any resolution R) for n tires, not initialised."""
     p = model_params(name, load)
-    if not name.startswith("grid"):
+    series = series_of(name)
+    if series is None:
         return models.build(p, n)
-    return models.GridModel(models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"],
-                            1.0 / p["rate_hz"], n, resolution=int(name.split("_")[1]))
+    common = (models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"], 1.0 / p["rate_hz"],
+              n, int(name.rsplit("_", 1)[1]))
+    return models.GridModel(*common) if series == "grid" else models.EulerianModel(*common, scheme=series)
 
 
 def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None,
-             hold: int = 1):
+             hold: int = 1) -> int:
     """The live path: model.output and model.step at each of `steps` samples (m already
     initialised at sample 0), with a new TireInputs every `hold` steps (1: every step; 4: inputs
     at 250 Hz for a 1 kHz model, as the node holds them between samples); forces of tire 0 into
-    out (steps, 3) if given."""
+    out (steps, 3) if given. Returns the sub-steps taken (the sum of model.step's counts)."""
+    substeps = 0
     for k in range(steps):
         if k % hold == 0:
             u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
         forces = m.output(u)
-        m.step(u)
+        substeps += m.step(u)
         if out is not None:
             out[k] = forces[0]
+    return substeps
 
 
 def initialised(name: str, load: str, n: int, excitation: Excitation):
@@ -147,38 +166,73 @@ def step_table(quick: bool = False) -> Table:
     return table
 
 
-def accuracy_table(quick: bool = False) -> tuple[Table, float]:
-    """Error against the distributed reference versus µs per step on the 4 deg braking ramp;
-    returns the table and the cost ratio grid / exact at TARGET_ERROR."""
+def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]]]:
+    """Error against the distributed reference versus µs per step on the 4 deg braking ramp,
+    for the exact model and each SERIES at increasing resolution; returns the table and, per
+    series, (cost ratio series / exact, series µs/step, 'interpolated' or 'extrapolated') at
+    TARGET_ERROR."""
     load = "quartic"
     excitation = SCENARIOS["braking_ramp_4deg"](schema.defaults()["wheel_radius"])
     steps, force = len(excitation.t), model_params("exact", load)["normal_force"]
 
-    def run(name: str):
+    def timed(name: str, out: np.ndarray | None = None):
+        """(CPU s, sub-steps, model) of one live run from an initialised model."""
         m = initialised(name, load, 1, excitation)
-        out = np.empty((steps, 3))
         c0 = time.process_time()
-        run_live(m, excitation, steps, 1, force, out)
-        return out, 1e6 * (time.process_time() - c0) / steps
+        substeps = run_live(m, excitation, steps, 1, force, out)
+        return time.process_time() - c0, substeps, m
 
-    reference, reference_cost = run("distributed")
+    def run(name: str):
+        """Forces (steps, 3), µs per step (median of 3 if cheap), mean sub-steps and states."""
+        out = np.empty((steps, 3))
+        cpu, substeps, m = timed(name, out)
+        if cpu < REPEAT_BELOW_S and not quick:
+            cpu = float(np.median([cpu] + [timed(name)[0] for _ in range(2)]))
+        return out, 1e6 * cpu / steps, substeps / steps, m.n_states
+
+    reference, reference_cost, _, _ = run("distributed")
     peak = np.abs(reference).max(axis=0)
     table = Table("accuracy", "Accuracy per cost, braking ramp 4 deg, quartic load (%d steps)" % steps,
-                  ["model", "resolution", "error", "cpu_us_per_step"])
-    for name in ["exact"] + [f"grid_{r}" for r in (GRID_RESOLUTIONS[:4] if quick else GRID_RESOLUTIONS)]:
-        out, cost = run(name)
-        error = float(np.max(np.abs(out - reference).max(axis=0) / np.where(peak > 0.0, peak, 1.0)))
-        table.rows.append([name.split("_")[0], int(name.split("_")[1]) if "_" in name else "-", error, cost])
-    grid = [(row[2], row[3]) for row in table.rows if row[0] == "grid"]
-    grid_cost, how = loglog_at(grid, TARGET_ERROR)
-    ratio = grid_cost / table.rows[0][3]
+                  ["model", "resolution", "error", "worst_at", "cpu_us_per_step", "substeps_per_step", "states"])
+    names = ["exact"] + [f"{series}_{r}" for series, (resolutions, _) in SERIES.items()
+                         for r in (resolutions[:3] if quick else resolutions)]
+    for name in names:
+        out, cost, substeps, states = run(name)
+        relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)             # (steps, 3)
+        step, component = np.unravel_index(np.argmax(relative), relative.shape)
+        series = series_of(name)
+        table.rows.append([series or name, int(name.rsplit("_", 1)[1]) if series else "-", float(relative.max()),
+                           f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s", cost, substeps, states])
+    exact_error, exact_cost = table.rows[0][2], table.rows[0][4]
+
+    def ratios_at(error: float) -> dict[str, tuple[float, float, str]]:
+        ratios = {}
+        for series in SERIES:
+            cost, how = loglog_at([(row[2], row[4]) for row in table.rows if row[0] == series], error)
+            ratios[series] = (cost / exact_cost, cost, how)
+        return ratios
+
+    def summary(ratios) -> str:
+        return "; ".join(f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})" for series, (ratio, cost, how) in ratios.items())
+
+    ratios = ratios_at(TARGET_ERROR)
     table.notes += [
         "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: distributed model "
-        f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step). One timed run each.",
-        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}: grid / exact = {ratio:.3g}** "
-        f"(grid {grid_cost:.4g} µs/step at error {TARGET_ERROR:g}, {how} in log-log).",
+        f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step); worst_at: where it is. "
+        "Cost: CPU time of the live path (run_live: TireInputs.of + output + step per sample), median of 3 runs "
+        f"when one takes under {REPEAT_BELOW_S:g} s{' (quick: one run)' if quick else ''}.",
+        "exact: moments + closure (ExactLumpedModel). grid: GridModel, particles carried exactly along "
+        "characteristics, trapezoidal forces (resolution: points per patch length). upwind1 / upwind2: "
+        "EulerianModel, method of lines on a fixed grid (resolution: intervals per patch length), first-order / "
+        "second-order (no limiter) upwind dz/dxi, RK4 with held inputs in sub-steps from the CFL + stiffness "
+        "stability bound and C0 dt <= 1, trapezoidal forces with dz/dt from the right-hand side, steady start "
+        "of the discretisation. substeps_per_step: mean of model.step's count; states: model.n_states at the end.",
+        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}, series / exact ({exact_cost:.4g} µs/step): "
+        + summary(ratios) + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
+        "where marked).",
+        f"at the exact model's own error ({exact_error:.2g}): " + summary(ratios_at(exact_error)) + ".",
     ]
-    return table, ratio
+    return table, ratios
 
 
 def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
@@ -340,9 +394,11 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             if section == "step":
                 emit(step_table(quick))
             elif section == "accuracy":
-                table, ratio = accuracy_table(quick)
+                table, ratios = accuracy_table(quick)
                 emit(table)
-                print(f"HEADLINE: grid / exact cost at equal accuracy {TARGET_ERROR:.1%}: {ratio:.3g}x\n")
+                print(f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
+                      + "; ".join(f"{series} ({SERIES[series][1]}) {ratio:.3g}x" for series, (ratio, _, _) in ratios.items())
+                      + "\n")
             elif section == "replay":
                 emit(replay_table(bag, Path(tmp)))
             elif section == "node":

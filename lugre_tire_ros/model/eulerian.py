@@ -135,12 +135,8 @@ class EulerianModel:
             done = count
         return int(counts.max())
 
-    def profile(self, i: int, xi) -> np.ndarray:
-        """z(t, xi) of tire i, linear between nodes, shape (len(xi), 2)."""
-        xi = np.atleast_1d(np.asarray(xi, float))
-        return np.stack([np.interp(xi, self.xi, self.z[i, d]) for d in range(2)], axis=-1)
-
     def output(self, inputs: TireInputs) -> np.ndarray:
+        """[fx, fy, mz] (n, 3), N and N m, of the current profile under the inputs (eqs. 2-4)."""
         kin = self.kinematics(inputs)
         weights = self.output_weights
         z_integrals = self.z @ weights                                      # (n, 2, 2)
