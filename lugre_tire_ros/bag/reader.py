@@ -2,34 +2,51 @@
 from __future__ import annotations
 
 import contextlib
-import heapq
+import functools
 import os
 import re
 import struct
 import zlib
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from operator import attrgetter
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from rclpy.serialization import deserialize_message
 
+from .block import CHANNEL_AT, HEAD_SIZE, LOG_TIME_AT, MESSAGE_OPCODE, BagMessage, MessageBlock, concatenate, field
+from .block import pack_messages
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
+
+try:
+    import zstandard
+except ImportError:  # mcap then reports zstd chunks as unsupported
+    zstandard = None
+try:
+    import lz4.frame as lz4_frame
+except ImportError:
+    lz4_frame = None
 
 MAGIC = b"\x89MCAP0\r\n"
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, CRC
+#: Chunk record head: opcode, length, message start and end time, uncompressed size and CRC, compression length.
+_CHUNK_HEAD = struct.Struct("<BQQQQII")
+_MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, entries length
+_CHANNEL_IDS = 1 << 16
 _LOOKALIKES = {
     b"version https://git-lfs": "a Git LFS pointer; fetch the file with `git lfs pull`",
     b"SQLite format 3\0": "a SQLite rosbag2 file; convert it with `ros2 bag convert`",
@@ -49,18 +66,6 @@ class TopicInfo:
     offered_qos_profiles: str
 
 
-@dataclass(frozen=True)
-class BagMessage:
-    """One serialized message of a bag."""
-
-    topic: str
-    type_name: str
-    log_time_ns: int
-    publish_time_ns: int
-    data: bytes
-    sequence: int
-
-
 def open_bag(path: str | os.PathLike) -> BagReader:
     """Open a .mcap file, a rosbag2 bag directory or a directory of .mcap files."""
     return BagReader(path)
@@ -78,6 +83,13 @@ class BagReader:
         self.warnings: list[str] = []
         self.files = _bag_files(self.path)
         self._files = [_McapFile(file, self.warnings) for file in self.files]
+        streams: dict[tuple[str, str], int] = {}  # (topic, type name) -> index of the blocks' topics
+        for file in self._files:
+            for channel_id, channel in file.channels.items():
+                key = (channel.topic, file.type_names[channel_id])
+                file.topic_of[channel_id] = streams.setdefault(key, len(streams))
+        self._topic_names = tuple(topic for topic, _ in streams)
+        self._type_names = tuple(type_name for _, type_name in streams)
 
     def topics(self) -> list[TopicInfo]:
         """Every topic of the bag, with or without messages, in order of first appearance."""
@@ -112,12 +124,33 @@ class BagReader:
         Topics are checked at once: an unknown topic, or one not in CDR with a ROS 2 schema,
         raises BagError before anything is read.
         """
+        blocks = self.blocks(topics, start_ns, end_ns)
+        return (message for block in blocks for message in block.messages())
+
+    def blocks(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+    ) -> Iterator[MessageBlock]:
+        """The messages of messages(), in blocks (about one chunk each), checked the same way."""
         if isinstance(topics, str):
             topics = [topics]
         wanted = None if topics is None else set(topics)
         self._check(wanted)
-        per_file = [file.messages(wanted, start_ns, end_ns) for file in self._files]
-        return heapq.merge(*per_file, key=attrgetter("log_time_ns"))
+        keep = None if wanted is None else np.array([name in wanted for name in self._topic_names], dtype=bool)
+
+        def selected(block: MessageBlock) -> np.ndarray:
+            mask = np.ones(len(block), dtype=bool) if keep is None else keep[block.topic]
+            if start_ns is not None:
+                mask &= block.log_time_ns >= start_ns
+            if end_ns is not None:
+                mask &= block.log_time_ns < end_ns
+            return mask
+
+        segments = [segment for rank, file in enumerate(self._files)
+                    for segment in file.segments(rank, self._topic_names, self._type_names, wanted, start_ns, end_ns)]
+        return _merged(segments, selected)
 
     def deserialize(self, message: BagMessage) -> Any:
         """The ROS 2 message object of a BagMessage."""
@@ -143,12 +176,71 @@ class BagReader:
                     file.check_channel(channel)
 
 
+@dataclass(frozen=True)
+class _Segment:
+    """Messages of a bag read together: a chunk, or all the messages of a file without chunk indexes.
+
+    start: log time (ns) no message of it is before; rank: (file number, byte offset), which
+    orders messages of equal log time (as mcap's reader and a merge of the files do);
+    load() -> the block of its messages in record order, each within [start, end]."""
+
+    path: Path
+    start: int
+    end: int
+    rank: tuple[int, int]
+    load: Callable[[], MessageBlock]
+
+
+def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndarray]) -> Iterator[MessageBlock]:
+    """The selected messages of the segments in log-time order, ties in (rank, record) order.
+
+    Segments are loaded in start order; messages before the next segment's start are final."""
+    ranks = {segment.rank: number for number, segment in enumerate(sorted(segments, key=attrgetter("rank")))}
+    segments = sorted(segments, key=lambda segment: (segment.start, segment.rank))
+    pending = None  # (block, rank, record number), in order
+    for i, segment in enumerate(segments):
+        block = segment.load()
+        if len(block) and (int(block.log_time_ns.min()) < segment.start or int(block.log_time_ns.max()) > segment.end):
+            raise BagError(segment.path, f"the messages of the chunk at byte {segment.rank[1]} are outside "
+                                         f"the log-time range of its chunk index")
+        mask = selected(block)
+        rows = np.flatnonzero(mask)
+        block = block if len(rows) == len(block) else block.take(rows)
+        block, rank, record = _in_order(pending, (block, np.full(len(block), ranks[segment.rank]), rows))
+        if i + 1 < len(segments):
+            cut = int(np.searchsorted(block.log_time_ns, segments[i + 1].start, side="left"))
+        else:
+            cut = len(block)
+        if cut:
+            yield block.rows(0, cut)
+        pending = (block.rows(cut, len(block)), rank[cut:], record[cut:])
+
+
+def _in_order(pending, loaded):
+    """The (block, rank, record number) of pending (or None) and loaded as one, ordered by
+    (log time, rank, record number)."""
+    if pending is not None and len(pending[0]):
+        block = concatenate([pending[0], loaded[0]])
+        rank, record = np.concatenate([pending[1], loaded[1]]), np.concatenate([pending[2], loaded[2]])
+    else:
+        block, rank, record = loaded
+    log_ns = block.log_time_ns
+    later, tied = log_ns[1:] > log_ns[:-1], log_ns[1:] == log_ns[:-1]
+    after = (rank[1:] > rank[:-1]) | ((rank[1:] == rank[:-1]) & (record[1:] > record[:-1]))
+    if np.all(later | (tied & after)):
+        return block, rank, record
+    order = np.lexsort((record, rank, log_ns))
+    return block.take(order), rank[order], record[order]
+
+
 class _McapFile:
     """One MCAP file of a bag: its schemas, channels and message counts."""
 
     def __init__(self, path: Path, warnings: list[str]):
         self.path = path
         self._recovered: list[Message] | None = None  # the messages, if read by a linear scan
+        self._chunk_indexes: list[ChunkIndex] = []
+        self.topic_of = np.full(_CHANNEL_IDS, -1, dtype=np.int64)  # channel id -> blocks' topic index (BagReader)
         size, damaged = _sniff(path)
         summary = None
         if not damaged:
@@ -159,6 +251,7 @@ class _McapFile:
         if summary is not None and summary.statistics is not None:
             self.schemas, self.channels = summary.schemas, summary.channels
             self.counts = dict(summary.statistics.channel_message_counts)
+            self._chunk_indexes = summary.chunk_indexes
         else:
             self.schemas, self.channels, self._recovered, complete = _scan(path, size)
             self.counts = dict(Counter(message.channel_id for message in self._recovered))
@@ -194,33 +287,66 @@ class _McapFile:
                 f"expected one of {', '.join(SCHEMA_ENCODINGS)}",
             )
 
-    def messages(
-        self, topics: set[str] | None, start_ns: int | None, end_ns: int | None
-    ) -> Iterator[BagMessage]:
-        for message in self._raw_messages(topics):
-            if (start_ns is None or message.log_time >= start_ns) and (
-                end_ns is None or message.log_time < end_ns
-            ):
-                channel = self.channels[message.channel_id]
-                yield BagMessage(
-                    topic=channel.topic,
-                    type_name=self.type_names[message.channel_id],
-                    log_time_ns=message.log_time,
-                    publish_time_ns=message.publish_time,
-                    data=bytes(message.data),
-                    sequence=message.sequence,
-                )
+    def segments(self, rank: int, topics: Sequence[str], type_names: Sequence[str], wanted: set[str] | None,
+                 start_ns: int | None, end_ns: int | None) -> list[_Segment]:
+        """The file's chunks that may hold wanted messages in [start_ns, end_ns), or all its
+        messages as one segment if it has no chunk indexes (read through mcap, or recovered)."""
+        if self._chunk_indexes:
+            return [_Segment(self.path, index.message_start_time, index.message_end_time,
+                             (rank, index.chunk_start_offset),
+                             functools.partial(self._chunk_block, index, topics, type_names))
+                    for index in self._chunk_indexes if self._may_hold(index, wanted, start_ns, end_ns)]
+        if self._recovered is None:
+            with self.path.open("rb") as stream, _corruption_as_bag_error(self.path):
+                reader = SeekingReader(stream, validate_crcs=True)
+                messages = [message for _, _, message in reader.iter_messages(log_time_order=True)]
+        else:
+            messages = self._recovered
+        if not messages:
+            return []
+        block = self._pack(messages, topics, type_names)
+        log_ns = block.log_time_ns
+        return [_Segment(self.path, int(log_ns.min()), int(log_ns.max()), (rank, 0), lambda: block)]
 
-    def _raw_messages(self, topics: set[str] | None) -> Iterator[Message]:
-        if self._recovered is not None:
-            for message in self._recovered:
-                if topics is None or self.channels[message.channel_id].topic in topics:
-                    yield message
-            return
-        with self.path.open("rb") as stream, _corruption_as_bag_error(self.path):
-            reader = SeekingReader(stream, validate_crcs=True)
-            for _, _, message in reader.iter_messages(topics=topics, log_time_order=True):
-                yield message
+    def _may_hold(self, index: ChunkIndex, wanted: set[str] | None, start_ns: int | None, end_ns: int | None) -> bool:
+        if (start_ns is not None and index.message_end_time < start_ns) or (
+                end_ns is not None and index.message_start_time >= end_ns):
+            return False
+        return wanted is None or not index.message_index_offsets or any(
+            self.channels[channel_id].topic in wanted
+            for channel_id in index.message_index_offsets if channel_id in self.channels)
+
+    def _chunk_block(self, index: ChunkIndex, topics: Sequence[str], type_names: Sequence[str]) -> MessageBlock:
+        """The messages of a chunk in record order: parsed here from its records, located by the
+        message indexes where they agree with the records; read by mcap if anything is off (which
+        then reports the damage, or reads what it accepts)."""
+        with self.path.open("rb") as stream:
+            stream.seek(index.chunk_start_offset)
+            raw = stream.read(index.chunk_length + index.message_index_length)
+            records = _chunk_records(raw, index.chunk_length)
+            found = None if records is None else _message_records(records, _index_hints(raw, index))
+            if found is None:
+                with _corruption_as_bag_error(self.path):
+                    stream.seek(index.chunk_start_offset + 9)
+                    chunk = Chunk.read(ReadDataStream(stream))
+                    messages = [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
+                return self._pack(messages, topics, type_names)
+        offsets, sizes = found
+        topic = self._topics_of(field(records, offsets + CHANNEL_AT, "<u2"))
+        return MessageBlock(topics, type_names, topic, field(records, offsets + LOG_TIME_AT, "<u8"),
+                            offsets, sizes, records)
+
+    def _pack(self, messages: list[Message], topics: Sequence[str], type_names: Sequence[str]) -> MessageBlock:
+        block = pack_messages(messages, topics, type_names, lambda channel_id: -1)
+        channels = np.array([message.channel_id for message in messages], dtype=np.int64)
+        return replace(block, topic=self._topics_of(channels))
+
+    def _topics_of(self, channel_ids: np.ndarray) -> np.ndarray:
+        """The blocks' topic index of each channel id; BagError for an undeclared channel."""
+        topic = self.topic_of[channel_ids]
+        if len(topic) and topic.min() < 0:
+            raise BagError(self.path, f"message on undeclared channel {int(channel_ids[topic < 0][0])}")
+        return topic
 
 
 class _Prefix:
@@ -246,6 +372,111 @@ def _corruption_as_bag_error(path: Path) -> Iterator[None]:
     except Exception as exc:  # mcap, zstandard and lz4 raise many unrelated types
         detail = ": ".join(filter(None, (type(exc).__name__, str(exc))))
         raise BagError(path, f"corrupt MCAP data ({detail})") from None
+
+
+def _chunk_records(raw: bytes, chunk_length: int) -> np.ndarray | None:
+    """The records of the chunk record at the start of raw, decompressed and CRC-checked, or None
+    if anything is off (mcap then reads the chunk, to report the damage its way)."""
+    if len(raw) < _CHUNK_HEAD.size:
+        return None
+    opcode, length, _, _, size, crc, name_length = _CHUNK_HEAD.unpack_from(raw)
+    name_end = _CHUNK_HEAD.size + name_length
+    if opcode != Opcode.CHUNK or _RECORD_HEAD.size + length != chunk_length or name_end + 8 > chunk_length:
+        return None
+    compression = raw[_CHUNK_HEAD.size:name_end]
+    (data_length,) = struct.unpack_from("<Q", raw, name_end)
+    if name_end + 8 + data_length != chunk_length or len(raw) < chunk_length:
+        return None
+    data = memoryview(raw)[name_end + 8:chunk_length]
+    try:
+        if compression == b"zstd" and zstandard is not None:
+            records = zstandard.decompress(data, size)
+        elif compression == b"lz4" and lz4_frame is not None:
+            records = lz4_frame.decompress(data)
+        elif compression == b"":
+            records = bytes(data)
+        else:
+            return None
+    except Exception:  # noqa: BLE001 - corrupt data: mcap reports it
+        return None
+    if len(records) != size or (crc and zlib.crc32(records) != crc):
+        return None
+    return np.frombuffer(records, dtype=np.uint8)
+
+
+def _index_hints(raw: bytes, index: ChunkIndex) -> np.ndarray | None:
+    """The record offsets the chunk's message index records give (sorted), None without them or
+    if they are malformed. raw: the chunk record then its message indexes."""
+    found = []
+    for position in index.message_index_offsets.values():
+        at = position - index.chunk_start_offset
+        if at < index.chunk_length or at + _MESSAGE_INDEX_HEAD.size > len(raw):
+            return None
+        opcode, length, _, entries = _MESSAGE_INDEX_HEAD.unpack_from(raw, at)
+        start = at + _MESSAGE_INDEX_HEAD.size
+        if opcode != Opcode.MESSAGE_INDEX or entries % 16 or length != 6 + entries or start + entries > len(raw):
+            return None
+        found.append(np.frombuffer(raw, dtype="<u8", count=entries // 8, offset=start)[1::2])
+    if not found:
+        return None
+    hints = np.unique(np.concatenate(found))
+    return None if len(hints) and hints[-1] >= 2**62 else hints.astype(np.int64)
+
+
+def _message_records(records: np.ndarray, hints: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """(offsets, sizes) of the message records of a chunk's records, or None if they do not parse.
+
+    The hints (message index offsets) are used if they account for every message: each is a
+    message record and the bytes between them hold only other records; else a linear walk."""
+    if hints is not None:
+        found = _checked_hints(records, hints)
+        if found is not None:
+            return found
+    walked = _walk(records, 0, len(records))
+    if walked is None:
+        return None
+    offsets, sizes = (np.array(values, dtype=np.int64) for values in walked)
+    return offsets, sizes
+
+
+def _checked_hints(records: np.ndarray, hints: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    size = len(records)
+    if len(hints) and hints[-1] + HEAD_SIZE > size:
+        return None
+    if not np.all(records[hints] == MESSAGE_OPCODE):
+        return None
+    lengths = field(records, hints + 1, "<u8")
+    if np.any((lengths < HEAD_SIZE - _RECORD_HEAD.size) | (lengths > size)):
+        return None
+    sizes = lengths + _RECORD_HEAD.size
+    before, after = np.concatenate(([0], hints + sizes)), np.concatenate((hints, [size]))
+    if np.any(before > after):
+        return None
+    for gap in np.flatnonzero(before < after):
+        walked = _walk(records, int(before[gap]), int(after[gap]))
+        if walked is None or walked[0]:  # unparseable, or a message the index misses
+            return None
+    return hints, sizes
+
+
+def _walk(records: np.ndarray, position: int, end: int) -> tuple[list[int], list[int]] | None:
+    """(offsets, sizes) of the message records from position to end, or None if a record does
+    not end by end."""
+    offsets, sizes = [], []
+    while position < end:
+        if position + _RECORD_HEAD.size > end:
+            return None
+        opcode, length = _RECORD_HEAD.unpack_from(records, position)
+        size = _RECORD_HEAD.size + length
+        if position + size > end:
+            return None
+        if opcode == MESSAGE_OPCODE:
+            if size < HEAD_SIZE:
+                return None
+            offsets.append(position)
+            sizes.append(size)
+        position += size
+    return offsets, sizes
 
 
 def _read_summary(path: Path, size: int) -> Any:

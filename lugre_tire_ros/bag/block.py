@@ -1,0 +1,127 @@
+"""Messages in columns: MCAP Message records in one byte buffer, with their topics and log times.
+
+The reader yields a bag's messages as blocks and the writer takes them, so a replay handles
+messages in NumPy operations per block instead of Python objects per message.
+"""
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Message record head: opcode, record length, channel id, sequence, log time, publish time.
+MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+HEAD_SIZE = MESSAGE_HEAD.size                     # 31 bytes, then the message data
+MESSAGE_OPCODE = 0x05
+CHANNEL_AT, SEQUENCE_AT, LOG_TIME_AT, PUBLISH_TIME_AT = 9, 11, 15, 23   # field offsets in a record
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One serialized message of a bag."""
+
+    topic: str
+    type_name: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: bytes
+    sequence: int
+
+
+def gather(records: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
+    """(N, width) bytes of records at offsets."""
+    return records[offsets[:, None] + np.arange(width)]
+
+
+def field(records: np.ndarray, offsets: np.ndarray, dtype: str) -> np.ndarray:
+    """The little-endian values of dtype ('<u8', '<u2', ...) at offsets, as int64."""
+    width = np.dtype(dtype).itemsize
+    return gather(records, offsets, width).view(dtype)[:, 0].astype(np.int64)
+
+
+def ranges(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """The indices of the byte ranges [starts[i], starts[i] + sizes[i]), one after the other."""
+    before = np.cumsum(sizes) - sizes
+    return np.repeat(starts - before, sizes) + np.arange(int(sizes.sum()))
+
+
+@dataclass(frozen=True)
+class MessageBlock:
+    """Messages in order: record i is records[offsets[i]:offsets[i] + sizes[i]], on topics[topic[i]]."""
+
+    topics: Sequence[str]        # topic names of the bag, which topic indexes
+    type_names: Sequence[str]    # their message types
+    topic: np.ndarray            # (N,) int64
+    log_time_ns: np.ndarray      # (N,) int64
+    offsets: np.ndarray          # (N,) int64
+    sizes: np.ndarray            # (N,) int64: record size, head included
+    records: np.ndarray          # uint8 buffer holding the records (and maybe other bytes between them)
+
+    def __len__(self) -> int:
+        return len(self.topic)
+
+    @property
+    def data_offsets(self) -> np.ndarray:
+        return self.offsets + HEAD_SIZE
+
+    @property
+    def data_sizes(self) -> np.ndarray:
+        return self.sizes - HEAD_SIZE
+
+    @property
+    def packed(self) -> bool:
+        """The records fill the buffer, back to back, in order (nothing to compact)."""
+        if not len(self):
+            return len(self.records) == 0
+        return (self.offsets[0] == 0 and int(self.offsets[-1] + self.sizes[-1]) == len(self.records)
+                and np.array_equal(self.offsets[1:], self.offsets[:-1] + self.sizes[:-1]))
+
+    def take(self, rows) -> MessageBlock:
+        """The messages at rows (indices or a mask), with their records copied back to back."""
+        offsets, sizes = self.offsets[rows], self.sizes[rows]
+        return MessageBlock(self.topics, self.type_names, self.topic[rows], self.log_time_ns[rows],
+                            np.cumsum(sizes) - sizes, sizes, self.records[ranges(offsets, sizes)])
+
+    def rows(self, start: int, stop: int) -> MessageBlock:
+        """Messages start..stop-1, sharing the buffer."""
+        part = slice(start, stop)
+        return MessageBlock(self.topics, self.type_names, self.topic[part], self.log_time_ns[part],
+                            self.offsets[part], self.sizes[part], self.records)
+
+    def messages(self) -> Iterator[BagMessage]:
+        buffer = self.records.tobytes()
+        publish = field(self.records, self.offsets + PUBLISH_TIME_AT, "<u8").tolist()
+        sequence = field(self.records, self.offsets + SEQUENCE_AT, "<u4").tolist()
+        for topic, log_ns, publish_ns, seq, start, end in zip(
+                self.topic.tolist(), self.log_time_ns.tolist(), publish, sequence,
+                self.data_offsets.tolist(), (self.offsets + self.sizes).tolist()):
+            yield BagMessage(self.topics[topic], self.type_names[topic], log_ns, publish_ns, buffer[start:end], seq)
+
+
+def concatenate(blocks: Sequence[MessageBlock]) -> MessageBlock:
+    """The messages of blocks one after the other (their records compacted into one buffer)."""
+    blocks = [block if block.packed else block.take(np.arange(len(block))) for block in blocks]
+    bases = np.cumsum([0] + [len(block.records) for block in blocks])
+    first = blocks[0]
+    return MessageBlock(first.topics, first.type_names, np.concatenate([b.topic for b in blocks]),
+                        np.concatenate([b.log_time_ns for b in blocks]),
+                        np.concatenate([b.offsets + base for b, base in zip(blocks, bases)]),
+                        np.concatenate([b.sizes for b in blocks]), np.concatenate([b.records for b in blocks]))
+
+
+def pack_messages(messages, topics: Sequence[str], type_names: Sequence[str], topic_of) -> MessageBlock:
+    """A block of mcap Message records (objects with channel_id, sequence, log_time, publish_time,
+    data); topic_of(channel_id) is the topic index."""
+    parts, topic, log_times, sizes = [], [], [], []
+    for message in messages:
+        data = bytes(message.data)
+        parts.append(MESSAGE_HEAD.pack(MESSAGE_OPCODE, HEAD_SIZE - 9 + len(data), message.channel_id,
+                                       message.sequence, message.log_time, message.publish_time) + data)
+        topic.append(topic_of(message.channel_id))
+        log_times.append(message.log_time)
+        sizes.append(HEAD_SIZE + len(data))
+    sizes = np.array(sizes, dtype=np.int64)
+    return MessageBlock(topics, type_names, np.array(topic, dtype=np.int64), np.array(log_times, dtype=np.int64),
+                        np.cumsum(sizes) - sizes, sizes, np.frombuffer(b"".join(parts), dtype=np.uint8))
