@@ -1,30 +1,41 @@
-"""Write rosbag2-compatible MCAP files, the way rosbag2 (Jazzy) records them."""
+"""Write rosbag2-compatible MCAP files, the way rosbag2 (Jazzy) records them.
+
+The MCAP records are written here (chunks built with NumPy from blocks of message records,
+the small records by mcap's record classes), so that a block of messages costs NumPy
+operations, not Python objects per message.
+"""
 from __future__ import annotations
 
 import importlib.util
 import os
+import struct
 import uuid
-from dataclasses import dataclass
+import zlib
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
+import numpy as np
 import yaml
+from mcap.data_stream import RecordBuilder
 from mcap.exceptions import UnsupportedCompressionError
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
+from mcap.opcode import Opcode
+from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Metadata, MetadataIndex, Schema,
+                          Statistics, SummaryOffset)
 from rclpy.serialization import serialize_message
 
+from .block import CHANNEL_AT, HEAD_SIZE, MESSAGE_HEAD, MESSAGE_OPCODE, PUBLISH_TIME_AT, SEQUENCE_AT, MessageBlock
+from .block import field as record_field
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_name_of
 
+MAGIC = b"\x89MCAP0\r\n"
 DEFAULT_COMPRESSION = "zstd" if importlib.util.find_spec("zstandard") else "none"
-LIBRARY = f"lugre_tire_ros; {LIBRARY_IDENTIFIER}"
+LIBRARY = "lugre_tire_ros"
 METADATA_VERSION = 9  # rosbag2 Jazzy
-_COMPRESSIONS = {
-    "zstd": CompressionType.ZSTD,
-    "lz4": CompressionType.LZ4,
-    "none": CompressionType.NONE,
-}
+_COMPRESSIONS = {"zstd": "zstandard", "lz4": "lz4", "none": None}  # name -> module it needs
+_MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, entries length
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}  # RMW_DURATION_INFINITE
 OFFERED_QOS = {  # what an rclcpp/rclpy publisher with QoS depth 10 offers
     "history": "keep_last",
@@ -75,6 +86,25 @@ class _Topic:
     message_count: int = 0
 
 
+@dataclass
+class _OpenChunk:
+    """The message records of the chunk being filled: back-to-back record buffers (parts) and,
+    per message, its log time, channel id and record size."""
+
+    parts: list = field(default_factory=list)
+    log_times: list = field(default_factory=list)
+    channels: list = field(default_factory=list)
+    sizes: list = field(default_factory=list)
+    size: int = 0
+
+    def add(self, records, log_times, channels, sizes) -> None:
+        self.parts.append(records)
+        self.log_times.append(log_times)
+        self.channels.append(channels)
+        self.sizes.append(sizes)
+        self.size += len(records)
+
+
 class BagWriter:
     """A rosbag2-compatible MCAP file, which appears at ``path`` only once closed successfully.
 
@@ -91,6 +121,9 @@ class BagWriter:
         self.path = Path(path)
         if compression not in _COMPRESSIONS:
             raise BagError(self.path, f"unknown compression {compression!r} (zstd, lz4 or none)")
+        module = _COMPRESSIONS[compression]
+        if module is not None and importlib.util.find_spec(module) is None:
+            raise BagError(self.path, str(UnsupportedCompressionError(module)))
         if self.path.is_dir():
             raise BagError(self.path, "is a directory; give the .mcap file to write")
         self._temporary = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex[:8]}.part")
@@ -98,18 +131,19 @@ class BagWriter:
             self._stream = self._temporary.open("xb")
         except OSError as exc:
             raise BagError(self.path, f"cannot create ({exc.strerror})") from None
-        try:
-            self._writer = Writer(
-                self._stream, chunk_size=chunk_size, compression=_COMPRESSIONS[compression]
-            )
-        except UnsupportedCompressionError as exc:
-            self._discard()
-            raise BagError(self.path, str(exc)) from None
-        self._writer.start(profile="ros2", library=LIBRARY)
-        self._schemas: dict[str, int] = {}
+        self._compression = compression
+        self._chunk_size = chunk_size
+        self._schemas: dict[str, Schema] = {}
+        self._channels: list[Channel] = []
         self._topics: dict[str, _Topic] = {}
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._channel_counts: dict[int, int] = {}
+        self._open = _OpenChunk()
+        self._loose = _OpenChunk()  # single messages of write(), joined into one part when needed
         self._first_ns = _TIME_LIMIT - 1  # what rosbag2 writes as the start of an empty bag
         self._last_ns = 0
+        self._stream.write(MAGIC)
+        self._put(Header(profile="ros2", library=LIBRARY))
 
     def __enter__(self) -> BagWriter:
         return self
@@ -134,23 +168,20 @@ class BagWriter:
         publish_time_ns: int | None = None,
     ) -> None:
         """Add one CDR-serialized message; publish time defaults to the log time."""
-        if self._stream.closed:
-            raise BagError(self.path, "the writer is already closed")
+        self._check_open()
         publish_time_ns = log_time_ns if publish_time_ns is None else publish_time_ns
         for stamp in (log_time_ns, publish_time_ns):
             if not isinstance(stamp, int) or not 0 <= stamp < _TIME_LIMIT:
                 raise BagError(self.path, f"{topic}: invalid timestamp {stamp!r} (need int ns)")
         entry = self._topic(topic, type_name)
-        self._writer.add_message(
-            entry.channel_id,
-            log_time=log_time_ns,
-            data=bytes(data),
-            publish_time=publish_time_ns,
-            sequence=entry.message_count,
-        )
+        record = MESSAGE_HEAD.pack(MESSAGE_OPCODE, HEAD_SIZE - 9 + len(data), entry.channel_id, entry.message_count,
+                                   log_time_ns, publish_time_ns) + bytes(data)
+        self._loose.add(record, log_time_ns, entry.channel_id, len(record))
         entry.message_count += 1
         self._first_ns = min(self._first_ns, log_time_ns)
         self._last_ns = max(self._last_ns, log_time_ns)
+        if self._open.size + self._loose.size > self._chunk_size:
+            self._finish_chunk()
 
     def write_message(
         self, topic: str, message: Any, log_time_ns: int, publish_time_ns: int | None = None
@@ -162,22 +193,167 @@ class BagWriter:
             raise BagError(self.path, f"{topic}: {exc}") from None
         self.write(topic, type_name, serialize_message(message), log_time_ns, publish_time_ns)
 
+    def write_block(self, block: MessageBlock) -> None:
+        """Add the messages of a block, in its order, as write() would one by one (their data and
+        publish times unchanged, channels and sequence numbers this file's)."""
+        self._check_open()
+        if not len(block):
+            return
+        publish_ns = record_field(block.records, block.offsets + PUBLISH_TIME_AT, "<u8")
+        for stamps in (block.log_time_ns, publish_ns):  # int64 views: negative is 2**63 or later
+            bad = np.flatnonzero(stamps < 0)
+            if len(bad):
+                raise BagError(self.path, f"{block.topics[block.topic[bad[0]]]}: invalid timestamp "
+                                          f"{int(stamps[bad[0]]) + 2**64} (need int ns)")
+        present, first = np.unique(block.topic, return_index=True)
+        channel_of = np.zeros(len(block.topics), dtype=np.int64)
+        sequence = np.empty(len(block), dtype=np.int64)
+        for topic in present[np.argsort(first)]:
+            entry = self._topic(block.topics[topic], block.type_names[topic])
+            rows = np.flatnonzero(block.topic == topic)
+            channel_of[topic] = entry.channel_id
+            sequence[rows] = entry.message_count + np.arange(len(rows))
+            entry.message_count += len(rows)
+        self._join_loose()
+        packed = block if block.packed else block.take(np.arange(len(block)))
+        records, offsets, channels = packed.records.copy(), packed.offsets, channel_of[packed.topic]
+        records[offsets[:, None] + np.arange(CHANNEL_AT, CHANNEL_AT + 2)] = channels.astype("<u2").view(np.uint8).reshape(-1, 2)
+        records[offsets[:, None] + np.arange(SEQUENCE_AT, SEQUENCE_AT + 4)] = (
+            sequence.astype("<u4").view(np.uint8).reshape(-1, 4))
+        self._first_ns = min(self._first_ns, int(packed.log_time_ns.min()))
+        self._last_ns = max(self._last_ns, int(packed.log_time_ns.max()))
+        ends = np.cumsum(packed.sizes)
+        done = 0  # messages of the block in chunks
+        while done < len(packed):
+            # a chunk closes after the message that takes it past chunk_size, as mcap's writer does
+            base = int(ends[done - 1]) if done else 0
+            over = int(np.searchsorted(ends, base + self._chunk_size - self._open.size, side="right"))
+            stop = min(over + 1, len(packed))
+            self._open.add(records[base:int(ends[stop - 1])], packed.log_time_ns[done:stop], channels[done:stop],
+                           packed.sizes[done:stop])
+            done = stop
+            if self._open.size > self._chunk_size:
+                self._finish_chunk()
+
     def close(self) -> None:
         """Write the summary and the rosbag2 metadata record, then move the file into place."""
         if self._stream.closed:
             return
         try:
-            self._writer.add_metadata("rosbag2", {"serialized_metadata": self._rosbag2_metadata()})
-            self._writer.finish()
+            self._finish_chunk()
+            self._finish()
             self._stream.close()
             os.replace(self._temporary, self.path)
         except BaseException:
             self._discard()
             raise
 
+    def _check_open(self) -> None:
+        if self._stream.closed:
+            raise BagError(self.path, "the writer is already closed")
+
     def _discard(self) -> None:
         self._stream.close()
         self._temporary.unlink(missing_ok=True)
+
+    def _put(self, *records) -> int:
+        """Write records (mcap record objects or bytes); returns the offset of the first."""
+        offset = self._stream.tell()
+        builder = RecordBuilder()
+        for record in records:
+            if isinstance(record, bytes):
+                builder.write(record)
+            else:
+                record.write(builder)
+        self._stream.write(builder.end())
+        return offset
+
+    def _join_loose(self) -> None:
+        """The single messages written so far as one part of the open chunk."""
+        loose = self._loose
+        if loose.parts:
+            self._open.add(np.frombuffer(b"".join(loose.parts), dtype=np.uint8), np.array(loose.log_times),
+                           np.array(loose.channels), np.array(loose.sizes))
+            self._loose = _OpenChunk()
+
+    def _finish_chunk(self) -> None:
+        """Write the open chunk (if it has messages), its message indexes and its chunk index."""
+        self._join_loose()
+        chunk, self._open = self._open, _OpenChunk()
+        if not chunk.parts:
+            return
+        records = b"".join(part.data if isinstance(part, np.ndarray) else part for part in chunk.parts)
+        log_times, channels, sizes = (np.concatenate(values).astype(np.int64)
+                                      for values in (chunk.log_times, chunk.channels, chunk.sizes))
+        offsets = np.cumsum(sizes) - sizes
+        compression = "" if self._compression == "none" else self._compression
+        if compression == "zstd":
+            import zstandard
+
+            data = zstandard.compress(records)
+        elif compression == "lz4":
+            import lz4.frame
+
+            data = lz4.frame.compress(records)
+        else:
+            data = records
+        start_ns, end_ns = int(log_times.min()), int(log_times.max())
+        start = self._put(Chunk(compression=compression, data=data, message_start_time=start_ns,
+                                message_end_time=end_ns, uncompressed_crc=zlib.crc32(records),
+                                uncompressed_size=len(records)))
+        indexes_start = self._stream.tell()
+        present, first = np.unique(channels, return_index=True)
+        index_offsets, indexes = {}, []
+        for channel in present[np.argsort(first)].tolist():
+            rows = channels == channel
+            entries = np.column_stack((log_times[rows], offsets[rows])).astype("<u8").tobytes()
+            index_offsets[channel] = indexes_start + sum(map(len, indexes))
+            indexes.append(_MESSAGE_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 6 + len(entries), channel, len(entries))
+                           + entries)
+            self._channel_counts[channel] = self._channel_counts.get(channel, 0) + int(rows.sum())
+        self._stream.write(b"".join(indexes))
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=start_ns, message_end_time=end_ns, chunk_start_offset=start,
+            chunk_length=indexes_start - start, message_index_offsets=index_offsets,
+            message_index_length=self._stream.tell() - indexes_start, compression=compression,
+            compressed_size=len(data), uncompressed_size=len(records)))
+
+    def _finish(self) -> None:
+        """The rosbag2 metadata record, then the summary section and footer (as mcap's writer lays
+        them out: schemas, channels, statistics, chunk indexes, attachment and metadata indexes,
+        summary offsets)."""
+        metadata = Metadata(name="rosbag2", metadata={"serialized_metadata": self._rosbag2_metadata()})
+        metadata_start = self._put(metadata)
+        metadata_index = MetadataIndex(offset=metadata_start, length=self._stream.tell() - metadata_start,
+                                       name="rosbag2")
+        self._put(DataEnd(0))
+        counts = self._channel_counts
+        statistics = Statistics(
+            message_count=sum(counts.values()), schema_count=len(self._schemas), channel_count=len(self._channels),
+            attachment_count=0, metadata_count=1, chunk_count=len(self._chunk_indexes),
+            message_start_time=min((i.message_start_time for i in self._chunk_indexes), default=0),
+            message_end_time=max((i.message_end_time for i in self._chunk_indexes), default=0),
+            channel_message_counts=counts)
+        groups = [(Opcode.SCHEMA, list(self._schemas.values())), (Opcode.CHANNEL, self._channels),
+                  (Opcode.STATISTICS, [statistics]), (Opcode.CHUNK_INDEX, self._chunk_indexes),
+                  (Opcode.ATTACHMENT_INDEX, []), (Opcode.METADATA_INDEX, [metadata_index])]
+        summary_start = self._stream.tell()
+        builder, offsets = RecordBuilder(), []
+        for opcode, records in groups:
+            group_start = builder.count
+            for record in records:
+                record.write(builder)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + group_start,
+                                         group_length=builder.count - group_start))
+        offsets_start = summary_start + builder.count
+        for offset in offsets:
+            offset.write(builder)
+        summary = builder.end()
+        footer_head = struct.pack("<BQQQ", Opcode.FOOTER, 8 + 8 + 4, summary_start, offsets_start)
+        self._stream.write(summary)
+        self._put(Footer(summary_start=summary_start, summary_offset_start=offsets_start,
+                         summary_crc=zlib.crc32(footer_head, zlib.crc32(summary))))
+        self._stream.write(MAGIC)
 
     def _topic(self, topic: str, type_name: str) -> _Topic:
         """The channel of a topic, registering it and its schema on first use."""
@@ -192,21 +368,20 @@ class BagWriter:
             return entry
         if not topic:
             raise BagError(self.path, "empty topic name")
-        if type_name not in self._schemas:
+        schema = self._schemas.get(type_name)
+        if schema is None:
             try:
                 definition = message_definition(type_name)
             except LookupError as exc:
                 raise BagError(self.path, f"{topic}: {exc}") from None
-            self._schemas[type_name] = self._writer.register_schema(
-                type_name, "ros2msg", definition.encode()
-            )
-        channel_id = self._writer.register_channel(
-            topic,
-            "cdr",
-            self._schemas[type_name],
-            {"offered_qos_profiles": OFFERED_QOS_PROFILES, "topic_type_hash": ""},
-        )
-        entry = self._topics[topic] = _Topic(channel_id, type_name)
+            schema = self._schemas[type_name] = Schema(id=len(self._schemas) + 1, name=type_name,
+                                                       encoding="ros2msg", data=definition.encode())
+            self._put(schema)
+        channel = Channel(id=len(self._channels) + 1, topic=topic, message_encoding="cdr", schema_id=schema.id,
+                          metadata={"offered_qos_profiles": OFFERED_QOS_PROFILES, "topic_type_hash": ""})
+        self._channels.append(channel)
+        self._put(channel)
+        entry = self._topics[topic] = _Topic(channel.id, type_name)
         return entry
 
     def _rosbag2_metadata(self) -> str:
