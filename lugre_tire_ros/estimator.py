@@ -149,6 +149,14 @@ class TireForceEstimator:
         stamps_ns[-1]; step k holds the latest sample at or before t_k. Returns (stamps_ns of
         the steps (T,), forces (T, n, 3), sub-step counts (T,)).
         """
+        steps, _, series = self.held_series(stamps_ns, omega, vx, vy, normal_force)
+        forces, counts = self.run_held(series)
+        return steps, forces, counts
+
+    def held_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None):
+        """The sample-and-hold part of run_series: starts at stamps_ns[0] (steady state of the
+        first sample) and returns (stamps_ns of the steps (T,), the sample held at each step
+        (T,), the held inputs (T, n)) for run_held()."""
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         self.hold_spin(np.asarray(omega)[0])
         self.hold_velocity(np.asarray(vx)[0], np.asarray(vy)[0])
@@ -168,8 +176,12 @@ class TireForceEstimator:
 
         series = models.TireInputs(held(omega), held(vx), held(vy), held(normal_force, self._normal_force))
         self._k = len(steps)
-        forces, counts = _run_steps(self.model, series, resume=True)     # start() initialised it
-        return steps, forces, counts
+        return steps, rows, series
+
+    def run_held(self, series: models.TireInputs) -> tuple[np.ndarray, np.ndarray]:
+        """Forces (T, n, 3) and sub-step counts (T,) of held_series()'s inputs, by the model
+        (from the state start() initialised)."""
+        return _run_steps(self.model, series, resume=True)
 
     # --- offline: the same steps, computed at the end over the whole history
     def defer(self) -> None:

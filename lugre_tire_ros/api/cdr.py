@@ -8,6 +8,8 @@ from __future__ import annotations
 import functools
 import struct
 
+import numpy as np
+
 from ..estimator import NS
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little endian, no options
@@ -73,17 +75,23 @@ def joint_state(stamp_ns: int, names, position=(), velocity=(), effort=(), frame
 
 
 class _Cursor:
-    """Reads a little-endian CDR body; raises ValueError on anything malformed."""
+    """Reads a little-endian CDR body; raises ValueError on anything malformed.
+
+    values: the byte ranges (in data, encapsulation included) read as stamps or float64 arrays,
+    which can differ between messages of one layout."""
 
     def __init__(self, data: bytes):
         if data[:2] != b"\x00\x01":
             raise ValueError("not little-endian plain CDR")
         self.data, self.position = memoryview(data)[4:], 0
+        self.values: list[tuple[int, int]] = []
 
-    def unpack(self, fmt: str, alignment: int = 4):
+    def unpack(self, fmt: str, alignment: int = 4, value: bool = False):
         self.position += -self.position % alignment
         values = struct.unpack_from("<" + fmt, self.data, self.position)
-        self.position += struct.calcsize("<" + fmt)
+        start, self.position = self.position, self.position + struct.calcsize("<" + fmt)
+        if value:
+            self.values.append((4 + start, 4 + self.position))
         return values
 
     def string(self) -> str:
@@ -96,15 +104,15 @@ class _Cursor:
 
     def doubles(self) -> tuple[float, ...]:
         (count,) = self.unpack("I")
-        return self.unpack(f"{count}d", alignment=8) if count else ()
+        return self.unpack(f"{count}d", alignment=8, value=True) if count else ()
 
     def skip_header(self) -> None:
-        self.unpack("iI")
+        self.unpack("iI", value=True)
         self.string()
 
 
-def read_joint_state(data: bytes) -> tuple[list[str], tuple[float, ...]]:
-    """(name, velocity) of sensor_msgs/msg/JointState CDR bytes; ValueError if malformed."""
+def _joint_state(data: bytes) -> tuple[list[str], tuple[float, ...], int, _Cursor]:
+    """(name, velocity, offset of velocity in data, the cursor that read them)."""
     try:
         cursor = _Cursor(data)
         cursor.skip_header()
@@ -113,16 +121,89 @@ def read_joint_state(data: bytes) -> tuple[list[str], tuple[float, ...]]:
             raise ValueError("bad name count")
         names = [cursor.string() for _ in range(count)]
         cursor.doubles()  # position
-        return names, cursor.doubles()
+        velocity = cursor.doubles()
+        velocity_at = cursor.values[-1][0] if velocity else 0
+        cursor.doubles()  # effort
+        return names, velocity, velocity_at, cursor
     except (struct.error, UnicodeDecodeError) as exc:
         raise ValueError(str(exc)) from None
+
+
+def _stamped_six(data: bytes) -> tuple[tuple[float, ...], _Cursor]:
+    try:
+        cursor = _Cursor(data)
+        cursor.skip_header()
+        return cursor.unpack("6d", alignment=8, value=True), cursor
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise ValueError(str(exc)) from None
+
+
+def read_joint_state(data: bytes) -> tuple[list[str], tuple[float, ...]]:
+    """(name, velocity) of sensor_msgs/msg/JointState CDR bytes; ValueError if malformed."""
+    names, velocity, _, _ = _joint_state(data)
+    return names, velocity
 
 
 def read_stamped_six(data: bytes) -> tuple[float, ...]:
     """The six float64 after the header of TwistStamped / WrenchStamped CDR bytes."""
-    try:
-        cursor = _Cursor(data)
-        cursor.skip_header()
-        return cursor.unpack("6d", alignment=8)
-    except (struct.error, UnicodeDecodeError) as exc:
-        raise ValueError(str(exc)) from None
+    return _stamped_six(data)[0]
+
+
+def _alike(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray, read):
+    """Messages (bytes records[offsets[i]:offsets[i] + sizes[i]]) laid out like the first message
+    of their size: (their rows, their bytes (R, size), what read(bytes of the first) returns),
+    per size. read returns a tuple ending with its cursor; laid out alike: equal bytes but in the
+    cursor's value ranges (stamps, float64 arrays), so read() would walk them the same way. A
+    first message read() rejects (ValueError) leaves its size out."""
+    for size in np.unique(sizes).tolist():
+        rows = np.flatnonzero(sizes == size)
+        matrix = records[offsets[rows][:, None] + np.arange(size)]
+        try:
+            result = read(matrix[0].tobytes())
+        except ValueError:
+            continue
+        fixed = np.ones(size, dtype=bool)
+        for start, stop in result[-1].values:
+            fixed[start:stop] = False
+        alike = np.all(matrix[:, fixed] == matrix[0, fixed], axis=1)
+        yield rows[alike], matrix[alike], result
+
+
+def _float64s(matrix: np.ndarray, start: int, count: int) -> np.ndarray:
+    """(R, count) float64 at byte start of each row of matrix."""
+    return np.ascontiguousarray(matrix[:, start:start + 8 * count]).view("<f8")
+
+
+def joint_velocities(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray, joint: str):
+    """(velocity (N,), read (N,) bool) of JointState messages: velocity[name.index(joint)], as
+    read_joint_state gives it, where read; messages of another layout, or whose name lacks the
+    joint or whose velocity is too short, are left unread (read False) to be decoded singly."""
+    velocity, read = np.full(len(offsets), np.nan), np.zeros(len(offsets), dtype=bool)
+    for rows, matrix, (names, values, velocity_at, _) in _alike(records, offsets, sizes, _joint_state):
+        if joint in names and names.index(joint) < len(values):
+            velocity[rows] = _float64s(matrix, velocity_at + 8 * names.index(joint), 1)[:, 0]
+            read[rows] = True
+    return velocity, read
+
+
+def stamped_six_values(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray):
+    """(values (N, 6), read (N,) bool): the six float64 of TwistStamped / WrenchStamped messages
+    as read_stamped_six gives them, where read (others: another layout, decode them singly)."""
+    values, read = np.full((len(offsets), 6), np.nan), np.zeros(len(offsets), dtype=bool)
+    for rows, matrix, (_, cursor) in _alike(records, offsets, sizes, _stamped_six):
+        values[rows] = _float64s(matrix, cursor.values[-1][0], 6)
+        read[rows] = True
+    return values, read
+
+
+def stamped_six_rows(stamps_ns: np.ndarray, frame_id: str, values: np.ndarray) -> np.ndarray:
+    """stamped_six() of each stamp (T,) and values row (T, 6), as the rows of a (T, size) uint8 array."""
+    layout, raw = _stamped_six_layout(frame_id)
+    sec, nanosec = np.divmod(np.asarray(stamps_ns, dtype=np.int64), NS)
+    rows = np.zeros((len(sec), layout.size), dtype=np.uint8)
+    head = np.frombuffer(layout.pack(_ENCAPSULATION, 0, 0, len(raw), raw, *[0.0] * 6), dtype=np.uint8)
+    rows[:] = head
+    rows[:, 4:8] = sec.astype("<i4").view(np.uint8).reshape(-1, 4)
+    rows[:, 8:12] = nanosec.astype("<u4").view(np.uint8).reshape(-1, 4)
+    rows[:, layout.size - 48:] = np.ascontiguousarray(values, dtype="<f8").view(np.uint8).reshape(-1, 48)
+    return rows

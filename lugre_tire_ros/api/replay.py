@@ -19,11 +19,13 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..bag import BagError, BagReader, BagWriter
+from ..bag.block import BagMessage, MessageBlock, stacked_block
 from ..errors import UserError
 from ..estimator import NS
 from ..inputs import JOINT_STATE, TWIST, WRENCH as WRENCH_TYPE, Route, make_estimator, output_topics, output_values
 from ..inputs import required_topics
-from .cdr import read_joint_state, read_stamped_six, stamped_six
+from ..ros.messages import MAX_SPEED, MAX_SPIN
+from .cdr import joint_velocities, read_joint_state, read_stamped_six, stamped_six_rows, stamped_six_values
 
 JOINT_STATES = "/joint_states"
 WHEEL_VELOCITY = "/wheel_velocity"
@@ -49,7 +51,8 @@ class PhaseTimes:
 
     read: float = 0.0         # reading and decompressing the input bag
     deserialize: float = 0.0  # CDR -> message objects, input checks
-    step: float = 0.0         # the estimator
+    step: float = 0.0         # the estimator: sample-and-hold and the model
+    model: float = 0.0        # of step: the model's own run over the held inputs
     serialize: float = 0.0    # forces -> WrenchStamped CDR
     write: float = 0.0        # the output bag (incl. compression and closing)
 
@@ -145,113 +148,211 @@ def replay(
     only messages within it are read and copied. progress(done, total) is called about every
     1 % of the bag's messages (at most every 1000) and once at the end.
     """
-    began = time.perf_counter()
-    messages_in_order = reader.messages()  # checks every topic's encoding first
+    clock = time.perf_counter
+    began = clock()
+    blocks = reader.blocks()  # checks every topic's encoding first
     estimator, routes, vehicle = make_estimator(params)
-    estimator.defer()                        # the steps are computed at the end, in one pass
     roles = input_topics(reader, remaps or {}, routes)
     total = sum(info.message_count for info in reader.topics())
     every = max(1, min(1000, total // 100))  # progress calls: about every 1 %
-    outputs = output_topics(estimator.params)
     phases = PhaseTimes()
-    dropped = dict.fromkeys(roles, 0)
-    stamps: list[int] = []
-    steering: list[np.ndarray] = []          # vehicle mode: road-wheel angles held at each step
-    first_ns = last_ns = last_input_ns = None
-    clock = time.perf_counter
-
-    def record(samples) -> None:
-        for sample in samples:
-            stamps.append(sample.stamp_ns)
-            if vehicle is not None:
-                steering.append(vehicle.steer.copy())
-
-    messages = inputs = 0
+    held = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
+    messages = 0
+    first_ns = last_ns = window = None
     with BagWriter(output) if output is not None else contextlib.nullcontext() as writer:
-        iterator = iter(messages_in_order)
-        window_start = window_end = None
+        iterator = iter(blocks)
         while True:
             tick = clock()
-            message = next(iterator, None)
+            block = next(iterator, None)
+            if block is not None:
+                block, beyond, window = _in_window(block, window, start_offset, duration)
             phases.read += clock() - tick
-            if message is None:
+            if block is None:
                 break
-            log_ns = message.log_time_ns
-            if window_start is None:
-                window_start = log_ns + round(start_offset * NS)
-                window_end = None if duration is None else window_start + round(duration * NS)
-            if log_ns < window_start:
-                continue
-            if window_end is not None and log_ns >= window_end:
-                break
-            messages += 1
-            if progress is not None and messages % every == 0:
-                progress(messages, total)
-            first_ns = log_ns if first_ns is None else first_ns
-            last_ns = log_ns
-            route = roles.get(message.topic)
-            if route is not None:
+            if len(block):
+                if progress is not None:
+                    for done in range((messages // every + 1) * every, messages + len(block) + 1, every):
+                        progress(done, total)
+                messages += len(block)
+                first_ns = int(block.log_time_ns[0]) if first_ns is None else first_ns
+                last_ns = int(block.log_time_ns[-1])
                 tick = clock()
-                value, problem = _decode(reader, message, route)
+                held.add(block)
                 phases.deserialize += clock() - tick
-                if problem:
-                    dropped[message.topic] += 1
-                else:
+                if writer is not None:
                     tick = clock()
-                    samples = estimator.advance_to(log_ns)
-                    phases.step += clock() - tick
-                    record(samples)          # with the inputs held before this message
-                    tick = clock()
-                    route.hold(value)
-                    if not estimator.running and estimator.ready:
-                        estimator.start(log_ns)
-                    phases.step += clock() - tick
-                    inputs += 1
-                    last_input_ns = log_ns
-            tick = clock()
-            if writer is not None:
-                writer.write(message.topic, message.type_name, message.data, log_ns, message.publish_time_ns)
-            phases.write += clock() - tick
-        if last_input_ns is not None:
-            tick = clock()
-            samples = estimator.advance_to(last_input_ns, inclusive=True)
-            phases.step += clock() - tick
-            record(samples)
+                    writer.write_block(block)
+                    phases.write += clock() - tick
+            if beyond:
+                break
         tick = clock()
-        forces, _ = estimator.finish()
+        stamps, forces, steering = held.run(phases)
         phases.step += clock() - tick
         tick = clock()
         values = _output_values(forces, steering, vehicle)                   # (T, topics, 3)
-        messages_out = [("/" + topic, stamp_ns, stamped_six(stamp_ns, frame_id, (fx, fy, 0.0, 0.0, 0.0, mz)))
-                        for stamp_ns, row in zip(stamps, values.tolist())
-                        for (topic, frame_id), (fx, fy, mz) in zip(outputs, row)]
+        outputs = output_topics(estimator.params)
+        wrenches = np.zeros(values.shape[:2] + (6,))                           # force x, y, z, torque x, y, z
+        wrenches[..., [0, 1, 5]] = values
+        force_block = stacked_block(["/" + topic for topic, _ in outputs], [WRENCH_TYPE] * len(outputs), stamps,
+                                    [stamped_six_rows(stamps, frame_id, wrenches[:, j])
+                                     for j, (_, frame_id) in enumerate(outputs)])
         phases.serialize += clock() - tick
         if writer is not None:
             tick = clock()
-            for topic, stamp_ns, data in messages_out:
-                writer.write(topic, WRENCH_TYPE, data, stamp_ns)
-            phases.write += clock() - tick
-        if writer is not None:
-            tick = clock()
+            writer.write_block(force_block)
             writer.close()
             phases.write += clock() - tick
     if progress is not None:
         progress(total, total)
     return ReplayResult(
-        messages=messages, inputs=inputs, dropped=dropped, first_ns=first_ns, last_ns=last_ns,
-        stamps_ns=np.array(stamps, dtype=np.int64),
-        forces=values if vehicle is not None else values.reshape(-1, 3),
+        messages=messages, inputs=held.count, dropped=held.dropped, first_ns=first_ns, last_ns=last_ns,
+        stamps_ns=stamps, forces=values if vehicle is not None else values.reshape(-1, 3),
         wall=clock() - began, phases=phases, warnings=list(reader.warnings),
     )
 
 
-def _output_values(forces: np.ndarray, steering: list[np.ndarray], vehicle) -> np.ndarray:
+def _in_window(block: MessageBlock, window, start_offset: float, duration: float | None):
+    """(the block's messages in the window, whether the window ends in it, the window (start, end
+    or None) ns, set from the first message)."""
+    log_ns = block.log_time_ns
+    if window is None:
+        if not len(block):
+            return block, False, None
+        start = int(log_ns[0]) + round(start_offset * NS)
+        window = (start, None if duration is None else start + round(duration * NS))
+    inside = log_ns >= window[0]
+    beyond = window[1] is not None and len(block) > 0 and int(log_ns[-1]) >= window[1]
+    if beyond:
+        inside &= log_ns < window[1]
+    return (block if inside.all() else block.take(np.flatnonzero(inside))), beyond, window
+
+
+def _output_values(forces: np.ndarray, steering: np.ndarray | None, vehicle) -> np.ndarray:
     """(T, topics, 3) values of the output topics from the tires' forces (T, n, 3)."""
     if len(forces) == 0:
         return np.zeros((0, 5 if vehicle is not None else 1, 3))
     if vehicle is None:
         return forces
     return np.array([output_values(tire_forces, vehicle, steer) for tire_forces, steer in zip(forces, steering)])
+
+
+class _Samples:
+    """The good input messages of a replay as a time-ordered series of held inputs, from the
+    message that completes the inputs on; run() steps the estimator over it."""
+
+    def __init__(self, reader: BagReader, roles: dict[str, Route], estimator):
+        self.reader, self.roles, self.estimator = reader, roles, estimator
+        self.dropped = dict.fromkeys(roles, 0)
+        self.count = 0  # input messages held
+
+    def rows(self, block: MessageBlock, topic: str) -> np.ndarray:
+        """The block's messages on a bag topic."""
+        return np.flatnonzero(np.array([name == topic for name in block.topics])[block.topic])
+
+    def decoded(self, block: MessageBlock, rows: np.ndarray, routes: list[Route]):
+        """(row, route, value) of the good messages at rows (on routes), decoded singly as the node
+        does; counts the others as dropped."""
+        for row, route, message in zip(rows.tolist(), routes, block.take(rows).messages()):
+            value, problem = _decode(self.reader, message, route)
+            if problem:
+                self.dropped[message.topic] += 1
+            else:
+                yield row, route, value
+
+    def steps(self, phases: PhaseTimes, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None):
+        """(step stamps (T,), forces (T, n, 3), held sample of each step (T,)) of the series."""
+        if not len(stamps_ns):
+            return np.zeros(0, dtype=np.int64), np.zeros((0, self.estimator.n, 3)), np.zeros(0, dtype=np.int64)
+        steps, rows, series = self.estimator.held_series(stamps_ns, omega, vx, vy, normal_force)
+        tick = time.perf_counter()
+        forces, _ = self.estimator.run_held(series)
+        phases.model += time.perf_counter() - tick
+        return steps, forces, rows
+
+
+class _WheelSamples(_Samples):
+    """Wheel mode: spin and velocity messages decoded in bulk (those of a common layout whose
+    values pass the node's checks), the rest singly; held by forward filling."""
+
+    def __init__(self, reader: BagReader, roles: dict[str, Route], estimator):
+        super().__init__(reader, roles, estimator)
+        self._seen = 0                                  # messages before the current block
+        self._events = {route.type_name: [] for route in roles.values()}   # [(position, log ns, values)]
+
+    def add(self, block: MessageBlock) -> None:
+        for topic, route in self.roles.items():
+            rows = self.rows(block, topic)
+            if not len(rows):
+                continue
+            offsets, sizes = block.data_offsets[rows], block.data_sizes[rows]
+            if route.type_name == JOINT_STATE:
+                values, read = joint_velocities(block.records, offsets, sizes, self.estimator.params["wheel_joint"])
+                good = read & (np.abs(values) <= MAX_SPIN)    # = wheel_spin's checks (NaN fails)
+            else:
+                values, read = stamped_six_values(block.records, offsets, sizes)
+                values = values[:, :2]
+                good = read & np.all(np.abs(values) <= MAX_SPEED, axis=1)   # = wheel_velocity's checks
+            single = list(self.decoded(block, rows[~good], [route] * int((~good).sum())))
+            events = self._events[route.type_name]
+            events.append((self._seen + rows[good], block.log_time_ns[rows[good]], values[good]))
+            if single:
+                found, _, found_values = zip(*single)
+                found = np.array(found)
+                events.append((self._seen + found, block.log_time_ns[found], np.array(found_values, float)))
+            self.count += int(good.sum()) + len(single)
+        self._seen += len(block)
+
+    def run(self, phases: PhaseTimes):
+        spin, velocity = (self._series(self._events.get(type_name, [])) for type_name in (JOINT_STATE, TWIST))
+        position = np.concatenate([spin[0], velocity[0]])
+        is_spin = np.concatenate([np.ones(len(spin[0]), bool), np.zeros(len(velocity[0]), bool)])
+        order = np.argsort(position, kind="stable")
+        is_spin, log_ns = is_spin[order], np.concatenate([spin[1], velocity[1]])[order]
+        latest_spin = np.maximum.accumulate(np.where(is_spin, np.cumsum(is_spin) - 1, -1)) if len(order) else order
+        latest_velocity = np.maximum.accumulate(np.where(~is_spin, np.cumsum(~is_spin) - 1, -1)) if len(order) else order
+        ready = np.flatnonzero((latest_spin >= 0) & (latest_velocity >= 0))
+        first = ready[0] if len(ready) else len(order)
+        omega, vx_vy = spin[2][latest_spin[first:]], velocity[2][latest_velocity[first:]]
+        steps, forces, _ = self.steps(phases, log_ns[first:], omega, vx_vy[:, 0], vx_vy[:, 1])
+        return steps, forces, None
+
+    @staticmethod
+    def _series(events):
+        """(positions, log ns, values) of one input's events, in message order."""
+        if not events:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 2))
+        position, log_ns, values = (np.concatenate(parts) for parts in zip(*events))
+        order = np.argsort(position, kind="stable")
+        return position[order], log_ns[order], values[order]
+
+
+class _VehicleSamples(_Samples):
+    """Vehicle mode: each good message held through its route (the vehicle adapter), one by one;
+    the estimator's inputs and the road-wheel angles recorded after each."""
+
+    def __init__(self, reader: BagReader, roles: dict[str, Route], vehicle):
+        super().__init__(reader, roles, vehicle.estimator)
+        self.vehicle = vehicle
+        self._held: list[tuple] = []   # (log ns, omega, vx, vy, normal force, steer)
+
+    def add(self, block: MessageBlock) -> None:
+        routes = [self.roles.get(name) for name in block.topics]
+        rows = np.flatnonzero(np.array([route is not None for route in routes])[block.topic])
+        for row, route, value in self.decoded(block, rows, [routes[topic] for topic in block.topic[rows].tolist()]):
+            route.hold(value)
+            self.count += 1
+            if self.estimator.ready:
+                inputs = self.estimator.inputs()
+                self._held.append((int(block.log_time_ns[row]), inputs.omega, inputs.vx, inputs.vy, inputs.normal_force,
+                                   self.vehicle.steer.copy()))
+
+    def run(self, phases: PhaseTimes):
+        if not self._held:
+            steps, forces, _ = self.steps(phases, np.zeros(0, np.int64), None, None, None)
+            return steps, forces, np.zeros((0, 4))
+        log_ns, omega, vx, vy, normal_force, steer = (np.array(column) for column in zip(*self._held))
+        steps, forces, rows = self.steps(phases, log_ns, omega, vx, vy, normal_force)
+        return steps, forces, steer[rows]
 
 
 def _decode(reader: BagReader, message, route: Route):

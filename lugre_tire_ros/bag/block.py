@@ -125,3 +125,24 @@ def pack_messages(messages, topics: Sequence[str], type_names: Sequence[str], to
     sizes = np.array(sizes, dtype=np.int64)
     return MessageBlock(topics, type_names, np.array(topic, dtype=np.int64), np.array(log_times, dtype=np.int64),
                         np.cumsum(sizes) - sizes, sizes, np.frombuffer(b"".join(parts), dtype=np.uint8))
+
+
+_HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                  ("log_time", "<u8"), ("publish_time", "<u8")])  # MESSAGE_HEAD as a packed dtype
+
+
+def stacked_block(topics: Sequence[str], type_names: Sequence[str], log_time_ns: np.ndarray,
+                  data: Sequence[np.ndarray]) -> MessageBlock:
+    """One message on each of topics at each log time (T,), time after time and, at one time, in
+    topic order; data[j] (T, size_j) uint8: the messages of topics[j]. Publish time = log time;
+    channel ids and sequence numbers are left 0 (the writer sets them)."""
+    count = len(log_time_ns)
+    parts = []
+    for matrix in data:
+        head = np.zeros(count, dtype=_HEAD)
+        head["opcode"], head["length"] = MESSAGE_OPCODE, HEAD_SIZE - 9 + matrix.shape[1]
+        head["log_time"] = head["publish_time"] = log_time_ns
+        parts += [head.view(np.uint8).reshape(count, HEAD_SIZE), matrix]
+    sizes = np.tile([HEAD_SIZE + matrix.shape[1] for matrix in data], count).astype(np.int64)
+    return MessageBlock(topics, type_names, np.tile(np.arange(len(data)), count), np.repeat(log_time_ns, len(data)),
+                        np.cumsum(sizes) - sizes, sizes, np.hstack(parts).reshape(-1))
