@@ -10,6 +10,7 @@ import struct
 
 import numpy as np
 
+from ..bag.block import distinct
 from ..estimator import NS
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR little endian, no options
@@ -151,22 +152,34 @@ def read_stamped_six(data: bytes) -> tuple[float, ...]:
 
 def _alike(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray, read):
     """Messages (bytes records[offsets[i]:offsets[i] + sizes[i]]) laid out like the first message
-    of their size: (their rows, their bytes (R, size), what read(bytes of the first) returns),
-    per size. read returns a tuple ending with its cursor; laid out alike: equal bytes but in the
-    cursor's value ranges (stamps, float64 arrays), so read() would walk them the same way. A
-    first message read() rejects (ValueError) leaves its size out."""
-    for size in np.unique(sizes).tolist():
+    of their size, per size: (rows of that size, their bytes (R, size), which are alike (R,),
+    what read(bytes of the first) returns). read returns a tuple ending with its cursor; alike:
+    equal bytes but in the cursor's value ranges (stamps, float64 arrays), so read() would walk
+    them the same way. A first message read() rejects (ValueError) leaves its size out."""
+    for size in distinct(sizes):
         rows = np.flatnonzero(sizes == size)
-        matrix = records[offsets[rows][:, None] + np.arange(size)]
+        matrix = _rows_of(records, offsets[rows], size)
         try:
             result = read(matrix[0].tobytes())
         except ValueError:
             continue
-        fixed = np.ones(size, dtype=bool)
-        for start, stop in result[-1].values:
-            fixed[start:stop] = False
-        alike = np.all(matrix[:, fixed] == matrix[0, fixed], axis=1)
-        yield rows[alike], matrix[alike], result
+        alike = np.ones(len(rows), dtype=bool)
+        start = 0
+        for stop, after in [*result[-1].values, (size, size)]:
+            if stop > start:
+                alike &= np.all(matrix[:, start:stop] == matrix[0, start:stop], axis=1)
+            start = after
+        yield rows, matrix, alike, result
+
+
+def _rows_of(records: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
+    """(R, size) bytes at offsets: a strided view if the offsets are evenly spaced, else a copy."""
+    if len(offsets) > 1:
+        step = int(offsets[1] - offsets[0])
+        if step > 0 and np.all(np.diff(offsets) == step):
+            return np.lib.stride_tricks.as_strided(records[int(offsets[0]):], shape=(len(offsets), size),
+                                                   strides=(step, 1), writeable=False)
+    return np.lib.stride_tricks.sliding_window_view(records, size)[offsets]
 
 
 def _float64s(matrix: np.ndarray, start: int, count: int) -> np.ndarray:
@@ -179,10 +192,10 @@ def joint_velocities(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray
     read_joint_state gives it, where read; messages of another layout, or whose name lacks the
     joint or whose velocity is too short, are left unread (read False) to be decoded singly."""
     velocity, read = np.full(len(offsets), np.nan), np.zeros(len(offsets), dtype=bool)
-    for rows, matrix, (names, values, velocity_at, _) in _alike(records, offsets, sizes, _joint_state):
+    for rows, matrix, alike, (names, values, velocity_at, _) in _alike(records, offsets, sizes, _joint_state):
         if joint in names and names.index(joint) < len(values):
-            velocity[rows] = _float64s(matrix, velocity_at + 8 * names.index(joint), 1)[:, 0]
-            read[rows] = True
+            velocity[rows[alike]] = _float64s(matrix, velocity_at + 8 * names.index(joint), 1)[alike, 0]
+            read[rows[alike]] = True
     return velocity, read
 
 
@@ -190,9 +203,9 @@ def stamped_six_values(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarr
     """(values (N, 6), read (N,) bool): the six float64 of TwistStamped / WrenchStamped messages
     as read_stamped_six gives them, where read (others: another layout, decode them singly)."""
     values, read = np.full((len(offsets), 6), np.nan), np.zeros(len(offsets), dtype=bool)
-    for rows, matrix, (_, cursor) in _alike(records, offsets, sizes, _stamped_six):
-        values[rows] = _float64s(matrix, cursor.values[-1][0], 6)
-        read[rows] = True
+    for rows, matrix, alike, (_, cursor) in _alike(records, offsets, sizes, _stamped_six):
+        values[rows[alike]] = _float64s(matrix, cursor.values[-1][0], 6)[alike]
+        read[rows[alike]] = True
     return values, read
 
 

@@ -15,7 +15,9 @@ import numpy as np
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 HEAD_SIZE = MESSAGE_HEAD.size                     # 31 bytes, then the message data
 MESSAGE_OPCODE = 0x05
-CHANNEL_AT, SEQUENCE_AT, LOG_TIME_AT, PUBLISH_TIME_AT = 9, 11, 15, 23   # field offsets in a record
+CHANNEL_AT, SEQUENCE_AT, PUBLISH_TIME_AT = 9, 11, 23   # field offsets in a record
+HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                 ("log_time", "<u8"), ("publish_time", "<u8")])  # MESSAGE_HEAD as a packed dtype
 
 
 @dataclass(frozen=True)
@@ -30,15 +32,19 @@ class BagMessage:
     sequence: int
 
 
-def gather(records: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
-    """(N, width) bytes of records at offsets."""
-    return records[offsets[:, None] + np.arange(width)]
+def heads(records: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """The message record heads at offsets (each within records), as a structured array (N,) of
+    fields opcode, length, channel, sequence, log_time, publish_time."""
+    return np.lib.stride_tricks.sliding_window_view(records, HEAD_SIZE)[offsets].view(HEAD)[:, 0]
 
 
-def field(records: np.ndarray, offsets: np.ndarray, dtype: str) -> np.ndarray:
-    """The little-endian values of dtype ('<u8', '<u2', ...) at offsets, as int64."""
-    width = np.dtype(dtype).itemsize
-    return gather(records, offsets, width).view(dtype)[:, 0].astype(np.int64)
+def distinct(values: np.ndarray) -> list[int]:
+    """The distinct values, in order of first appearance (few expected)."""
+    found = []
+    while len(values):
+        found.append(int(values[0]))
+        values = values[values != values[0]]
+    return found
 
 
 def ranges(starts: np.ndarray, sizes: np.ndarray) -> np.ndarray:
@@ -70,13 +76,18 @@ class MessageBlock:
     def data_sizes(self) -> np.ndarray:
         return self.sizes - HEAD_SIZE
 
-    @property
-    def packed(self) -> bool:
-        """The records fill the buffer, back to back, in order (nothing to compact)."""
+    def packed(self) -> MessageBlock:
+        """The same messages with their records back to back from the start of the buffer: this
+        block or one with a buffer slice, if they already lie back to back, else a copy."""
         if not len(self):
-            return len(self.records) == 0
-        return (self.offsets[0] == 0 and int(self.offsets[-1] + self.sizes[-1]) == len(self.records)
-                and np.array_equal(self.offsets[1:], self.offsets[:-1] + self.sizes[:-1]))
+            return self
+        start, end = int(self.offsets[0]), int(self.offsets[-1] + self.sizes[-1])
+        if not np.array_equal(self.offsets[1:], self.offsets[:-1] + self.sizes[:-1]):
+            return self.take(np.arange(len(self)))
+        if start == 0 and end == len(self.records):
+            return self
+        return MessageBlock(self.topics, self.type_names, self.topic, self.log_time_ns, self.offsets - start,
+                            self.sizes, self.records[start:end])
 
     def take(self, rows) -> MessageBlock:
         """The messages at rows (indices or a mask), with their records copied back to back."""
@@ -92,8 +103,8 @@ class MessageBlock:
 
     def messages(self) -> Iterator[BagMessage]:
         buffer = self.records.tobytes()
-        publish = field(self.records, self.offsets + PUBLISH_TIME_AT, "<u8").tolist()
-        sequence = field(self.records, self.offsets + SEQUENCE_AT, "<u4").tolist()
+        head = heads(self.records, self.offsets)
+        publish, sequence = head["publish_time"].tolist(), head["sequence"].tolist()
         for topic, log_ns, publish_ns, seq, start, end in zip(
                 self.topic.tolist(), self.log_time_ns.tolist(), publish, sequence,
                 self.data_offsets.tolist(), (self.offsets + self.sizes).tolist()):
@@ -102,7 +113,7 @@ class MessageBlock:
 
 def concatenate(blocks: Sequence[MessageBlock]) -> MessageBlock:
     """The messages of blocks one after the other (their records compacted into one buffer)."""
-    blocks = [block if block.packed else block.take(np.arange(len(block))) for block in blocks]
+    blocks = [block.packed() for block in blocks]
     bases = np.cumsum([0] + [len(block.records) for block in blocks])
     first = blocks[0]
     return MessageBlock(first.topics, first.type_names, np.concatenate([b.topic for b in blocks]),
@@ -127,10 +138,6 @@ def pack_messages(messages, topics: Sequence[str], type_names: Sequence[str], to
                         np.cumsum(sizes) - sizes, sizes, np.frombuffer(b"".join(parts), dtype=np.uint8))
 
 
-_HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
-                  ("log_time", "<u8"), ("publish_time", "<u8")])  # MESSAGE_HEAD as a packed dtype
-
-
 def stacked_block(topics: Sequence[str], type_names: Sequence[str], log_time_ns: np.ndarray,
                   data: Sequence[np.ndarray]) -> MessageBlock:
     """One message on each of topics at each log time (T,), time after time and, at one time, in
@@ -139,7 +146,7 @@ def stacked_block(topics: Sequence[str], type_names: Sequence[str], log_time_ns:
     count = len(log_time_ns)
     parts = []
     for matrix in data:
-        head = np.zeros(count, dtype=_HEAD)
+        head = np.zeros(count, dtype=HEAD)
         head["opcode"], head["length"] = MESSAGE_OPCODE, HEAD_SIZE - 9 + matrix.shape[1]
         head["log_time"] = head["publish_time"] = log_time_ns
         parts += [head.view(np.uint8).reshape(count, HEAD_SIZE), matrix]

@@ -24,7 +24,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rclpy.serialization import deserialize_message
 
-from .block import CHANNEL_AT, HEAD_SIZE, LOG_TIME_AT, MESSAGE_OPCODE, BagMessage, MessageBlock, concatenate, field
+from .block import HEAD_SIZE, MESSAGE_OPCODE, BagMessage, MessageBlock, concatenate, heads
 from .block import pack_messages
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
@@ -194,41 +194,52 @@ class _Segment:
 def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndarray]) -> Iterator[MessageBlock]:
     """The selected messages of the segments in log-time order, ties in (rank, record) order.
 
-    Segments are loaded in start order; messages before the next segment's start are final."""
+    Segments are loaded in start order; messages before the next segment's start are final.
+    Pending messages are kept as runs, each ordered and before the next; a loaded segment that
+    does not come after them all is merged with them (copying their records)."""
     ranks = {segment.rank: number for number, segment in enumerate(sorted(segments, key=attrgetter("rank")))}
     segments = sorted(segments, key=lambda segment: (segment.start, segment.rank))
-    pending = None  # (block, rank, record number), in order
+    runs: list[tuple[MessageBlock, np.ndarray, np.ndarray]] = []   # (block, rank, record number)
     for i, segment in enumerate(segments):
         block = segment.load()
         if len(block) and (int(block.log_time_ns.min()) < segment.start or int(block.log_time_ns.max()) > segment.end):
             raise BagError(segment.path, f"the messages of the chunk at byte {segment.rank[1]} are outside "
                                          f"the log-time range of its chunk index")
-        mask = selected(block)
-        rows = np.flatnonzero(mask)
+        rows = np.flatnonzero(selected(block))
         block = block if len(rows) == len(block) else block.take(rows)
-        block, rank, record = _in_order(pending, (block, np.full(len(block), ranks[segment.rank]), rows))
-        if i + 1 < len(segments):
-            cut = int(np.searchsorted(block.log_time_ns, segments[i + 1].start, side="left"))
-        else:
-            cut = len(block)
-        if cut:
-            yield block.rows(0, cut)
-        pending = (block.rows(cut, len(block)), rank[cut:], record[cut:])
+        if len(block):
+            loaded = _ordered((block, np.full(len(block), ranks[segment.rank]), rows))
+            if runs and _key(runs[-1], -1) >= _key(loaded, 0):
+                loaded, runs = _ordered(tuple(map(_joined, zip(*runs, loaded)))), []
+            runs.append(loaded)
+        limit = segments[i + 1].start if i + 1 < len(segments) else None
+        kept = []
+        for block, rank, record in runs:
+            cut = len(block) if limit is None else int(np.searchsorted(block.log_time_ns, limit, side="left"))
+            if cut:
+                yield block.rows(0, cut)
+            if cut < len(block):
+                kept.append((block.rows(cut, len(block)), rank[cut:], record[cut:]))
+        runs = kept
 
 
-def _in_order(pending, loaded):
-    """The (block, rank, record number) of pending (or None) and loaded as one, ordered by
-    (log time, rank, record number)."""
-    if pending is not None and len(pending[0]):
-        block = concatenate([pending[0], loaded[0]])
-        rank, record = np.concatenate([pending[1], loaded[1]]), np.concatenate([pending[2], loaded[2]])
-    else:
-        block, rank, record = loaded
+def _key(run, row: int) -> tuple[int, int, int]:
+    return int(run[0].log_time_ns[row]), int(run[1][row]), int(run[2][row])
+
+
+def _joined(parts):
+    """Blocks concatenated, or arrays."""
+    return concatenate(parts) if isinstance(parts[0], MessageBlock) else np.concatenate(parts)
+
+
+def _ordered(run):
+    """A (block, rank, record number) run ordered by (log time, rank, record number)."""
+    block, rank, record = run
     log_ns = block.log_time_ns
     later, tied = log_ns[1:] > log_ns[:-1], log_ns[1:] == log_ns[:-1]
     after = (rank[1:] > rank[:-1]) | ((rank[1:] == rank[:-1]) & (record[1:] > record[:-1]))
     if np.all(later | (tied & after)):
-        return block, rank, record
+        return run
     order = np.lexsort((record, rank, log_ns))
     return block.take(order), rank[order], record[order]
 
@@ -331,10 +342,10 @@ class _McapFile:
                     chunk = Chunk.read(ReadDataStream(stream))
                     messages = [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
                 return self._pack(messages, topics, type_names)
-        offsets, sizes = found
-        topic = self._topics_of(field(records, offsets + CHANNEL_AT, "<u2"))
-        return MessageBlock(topics, type_names, topic, field(records, offsets + LOG_TIME_AT, "<u8"),
-                            offsets, sizes, records)
+        offsets, head = found
+        topic = self._topics_of(head["channel"].astype(np.int64))
+        return MessageBlock(topics, type_names, topic, head["log_time"].astype(np.int64), offsets,
+                            head["length"].astype(np.int64) + _RECORD_HEAD.size, records)
 
     def _pack(self, messages: list[Message], topics: Sequence[str], type_names: Sequence[str]) -> MessageBlock:
         block = pack_messages(messages, topics, type_names, lambda channel_id: -1)
@@ -419,12 +430,14 @@ def _index_hints(raw: bytes, index: ChunkIndex) -> np.ndarray | None:
         found.append(np.frombuffer(raw, dtype="<u8", count=entries // 8, offset=start)[1::2])
     if not found:
         return None
-    hints = np.unique(np.concatenate(found))
-    return None if len(hints) and hints[-1] >= 2**62 else hints.astype(np.int64)
+    hints = np.sort(np.concatenate(found))
+    if len(hints) and (hints[-1] >= 2**62 or np.any(hints[1:] == hints[:-1])):
+        return None
+    return hints.astype(np.int64)
 
 
 def _message_records(records: np.ndarray, hints: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
-    """(offsets, sizes) of the message records of a chunk's records, or None if they do not parse.
+    """(offsets, heads) of the message records of a chunk's records, or None if they do not parse.
 
     The hints (message index offsets) are used if they account for every message: each is a
     message record and the bytes between them hold only other records; else a linear walk."""
@@ -435,48 +448,43 @@ def _message_records(records: np.ndarray, hints: np.ndarray | None) -> tuple[np.
     walked = _walk(records, 0, len(records))
     if walked is None:
         return None
-    offsets, sizes = (np.array(values, dtype=np.int64) for values in walked)
-    return offsets, sizes
+    offsets = np.array(walked, dtype=np.int64)
+    return offsets, heads(records, offsets)
 
 
 def _checked_hints(records: np.ndarray, hints: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
     size = len(records)
     if len(hints) and hints[-1] + HEAD_SIZE > size:
         return None
-    if not np.all(records[hints] == MESSAGE_OPCODE):
+    head = heads(records, hints)
+    lengths = head["length"].astype(np.int64)
+    if np.any(head["opcode"] != MESSAGE_OPCODE) or np.any((lengths < HEAD_SIZE - _RECORD_HEAD.size) | (lengths > size)):
         return None
-    lengths = field(records, hints + 1, "<u8")
-    if np.any((lengths < HEAD_SIZE - _RECORD_HEAD.size) | (lengths > size)):
-        return None
-    sizes = lengths + _RECORD_HEAD.size
-    before, after = np.concatenate(([0], hints + sizes)), np.concatenate((hints, [size]))
+    before, after = np.concatenate(([0], hints + lengths + _RECORD_HEAD.size)), np.concatenate((hints, [size]))
     if np.any(before > after):
         return None
     for gap in np.flatnonzero(before < after):
         walked = _walk(records, int(before[gap]), int(after[gap]))
-        if walked is None or walked[0]:  # unparseable, or a message the index misses
+        if walked is None or walked:  # unparseable, or a message the index misses
             return None
-    return hints, sizes
+    return hints, head
 
 
-def _walk(records: np.ndarray, position: int, end: int) -> tuple[list[int], list[int]] | None:
-    """(offsets, sizes) of the message records from position to end, or None if a record does
-    not end by end."""
-    offsets, sizes = [], []
+def _walk(records: np.ndarray, position: int, end: int) -> list[int] | None:
+    """The offsets of the message records from position to end, or None if a record does not
+    end by end."""
+    offsets = []
     while position < end:
         if position + _RECORD_HEAD.size > end:
             return None
         opcode, length = _RECORD_HEAD.unpack_from(records, position)
         size = _RECORD_HEAD.size + length
-        if position + size > end:
+        if position + size > end or (opcode == MESSAGE_OPCODE and size < HEAD_SIZE):
             return None
         if opcode == MESSAGE_OPCODE:
-            if size < HEAD_SIZE:
-                return None
             offsets.append(position)
-            sizes.append(size)
         position += size
-    return offsets, sizes
+    return offsets
 
 
 def _read_summary(path: Path, size: int) -> Any:

@@ -26,7 +26,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, M
 from rclpy.serialization import serialize_message
 
 from .block import CHANNEL_AT, HEAD_SIZE, MESSAGE_HEAD, MESSAGE_OPCODE, PUBLISH_TIME_AT, SEQUENCE_AT, MessageBlock
-from .block import field as record_field
+from .block import distinct, heads
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_name_of
 
@@ -199,23 +199,21 @@ class BagWriter:
         self._check_open()
         if not len(block):
             return
-        publish_ns = record_field(block.records, block.offsets + PUBLISH_TIME_AT, "<u8")
-        for stamps in (block.log_time_ns, publish_ns):  # int64 views: negative is 2**63 or later
-            bad = np.flatnonzero(stamps < 0)
-            if len(bad):
-                raise BagError(self.path, f"{block.topics[block.topic[bad[0]]]}: invalid timestamp "
-                                          f"{int(stamps[bad[0]]) + 2**64} (need int ns)")
-        present, first = np.unique(block.topic, return_index=True)
+        late = np.flatnonzero((block.log_time_ns < 0) | (block.records[block.offsets + PUBLISH_TIME_AT + 7] >= 0x80))
+        if len(late):  # a time of 2**63 ns or later (the int64 log times are negative then)
+            head = heads(block.records, block.offsets[late[:1]])
+            stamp = next(int(t) for t in (head["log_time"][0], head["publish_time"][0]) if t >= _TIME_LIMIT)
+            raise BagError(self.path, f"{block.topics[block.topic[late[0]]]}: invalid timestamp {stamp} (need int ns)")
         channel_of = np.zeros(len(block.topics), dtype=np.int64)
         sequence = np.empty(len(block), dtype=np.int64)
-        for topic in present[np.argsort(first)]:
+        for topic in distinct(block.topic):
             entry = self._topic(block.topics[topic], block.type_names[topic])
             rows = np.flatnonzero(block.topic == topic)
             channel_of[topic] = entry.channel_id
             sequence[rows] = entry.message_count + np.arange(len(rows))
             entry.message_count += len(rows)
         self._join_loose()
-        packed = block if block.packed else block.take(np.arange(len(block)))
+        packed = block.packed()
         records, offsets, channels = packed.records.copy(), packed.offsets, channel_of[packed.topic]
         records[offsets[:, None] + np.arange(CHANNEL_AT, CHANNEL_AT + 2)] = channels.astype("<u2").view(np.uint8).reshape(-1, 2)
         records[offsets[:, None] + np.arange(SEQUENCE_AT, SEQUENCE_AT + 4)] = (
@@ -290,7 +288,7 @@ class BagWriter:
         if compression == "zstd":
             import zstandard
 
-            data = zstandard.compress(records)
+            data = zstandard.ZstdCompressor(level=3).compress(records)
         elif compression == "lz4":
             import lz4.frame
 
@@ -302,9 +300,8 @@ class BagWriter:
                                 message_end_time=end_ns, uncompressed_crc=zlib.crc32(records),
                                 uncompressed_size=len(records)))
         indexes_start = self._stream.tell()
-        present, first = np.unique(channels, return_index=True)
         index_offsets, indexes = {}, []
-        for channel in present[np.argsort(first)].tolist():
+        for channel in distinct(channels):
             rows = channels == channel
             entries = np.column_stack((log_times[rows], offsets[rows])).astype("<u8").tobytes()
             index_offsets[channel] = indexes_start + sum(map(len, indexes))
