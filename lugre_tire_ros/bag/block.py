@@ -14,8 +14,10 @@ import numpy as np
 #: Message record head: opcode, record length, channel id, sequence, log time, publish time.
 MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 HEAD_SIZE = MESSAGE_HEAD.size                     # 31 bytes, then the message data
-MESSAGE_OPCODE = 0x05
+MESSAGE_OPCODE, CHUNK_OPCODE = 0x05, 0x06
 CHANNEL_AT, SEQUENCE_AT, PUBLISH_TIME_AT = 9, 11, 23   # field offsets in a record
+#: Chunk record head: opcode, length, message start and end time, uncompressed size and CRC, compression length.
+CHUNK_HEAD = struct.Struct("<BQQQQII")
 HEAD = np.dtype([("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
                  ("log_time", "<u8"), ("publish_time", "<u8")])  # MESSAGE_HEAD as a packed dtype
 
@@ -36,6 +38,34 @@ def heads(records: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """The message record heads at offsets (each within records), as a structured array (N,) of
     fields opcode, length, channel, sequence, log_time, publish_time."""
     return np.lib.stride_tricks.sliding_window_view(records, HEAD_SIZE)[offsets].view(HEAD)[:, 0]
+
+
+@dataclass(frozen=True)
+class ChunkHead:
+    """The fields of a chunk record before its data; data_at: offset of the compressed records."""
+
+    message_start_time: int
+    message_end_time: int
+    uncompressed_size: int
+    uncompressed_crc: int
+    compression: bytes
+    data_at: int
+    data_size: int
+
+
+def chunk_head(raw: bytes) -> ChunkHead | None:
+    """The head of the chunk record at the start of raw (opcode and all), None unless it is one
+    whose length fields agree with each other and with len(raw)."""
+    if len(raw) < CHUNK_HEAD.size + 8:
+        return None
+    opcode, length, start, end, size, crc, name_length = CHUNK_HEAD.unpack_from(raw)
+    name_end = CHUNK_HEAD.size + name_length
+    if opcode != CHUNK_OPCODE or 9 + length != len(raw) or name_end + 8 > len(raw):
+        return None
+    (data_size,) = struct.unpack_from("<Q", raw, name_end)
+    if name_end + 8 + data_size != len(raw):
+        return None
+    return ChunkHead(start, end, size, crc, bytes(raw[CHUNK_HEAD.size:name_end]), name_end + 8, data_size)
 
 
 def distinct(values: np.ndarray) -> list[int]:
@@ -64,6 +94,7 @@ class MessageBlock:
     offsets: np.ndarray          # (N,) int64
     sizes: np.ndarray            # (N,) int64: record size, head included
     records: np.ndarray          # uint8 buffer holding the records (and maybe other bytes between them)
+    chunk: bytes | None = None   # the MCAP chunk record whose records are exactly these, back to back
 
     def __len__(self) -> int:
         return len(self.topic)
@@ -97,6 +128,8 @@ class MessageBlock:
 
     def rows(self, start: int, stop: int) -> MessageBlock:
         """Messages start..stop-1, sharing the buffer."""
+        if (start, stop) == (0, len(self)):
+            return self
         part = slice(start, stop)
         return MessageBlock(self.topics, self.type_names, self.topic[part], self.log_time_ns[part],
                             self.offsets[part], self.sizes[part], self.records)

@@ -24,7 +24,7 @@ from mcap.records import Channel, Chunk, ChunkIndex, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rclpy.serialization import deserialize_message
 
-from .block import HEAD_SIZE, MESSAGE_OPCODE, BagMessage, MessageBlock, concatenate, heads
+from .block import HEAD_SIZE, MESSAGE_OPCODE, BagMessage, MessageBlock, chunk_head, concatenate, heads
 from .block import pack_messages
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
@@ -43,8 +43,6 @@ MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, CRC
-#: Chunk record head: opcode, length, message start and end time, uncompressed size and CRC, compression length.
-_CHUNK_HEAD = struct.Struct("<BQQQQII")
 _MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, entries length
 _CHANNEL_IDS = 1 << 16
 _LOOKALIKES = {
@@ -194,7 +192,8 @@ class _Segment:
 def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndarray]) -> Iterator[MessageBlock]:
     """The selected messages of the segments in log-time order, ties in (rank, record) order.
 
-    Segments are loaded in start order; messages before the next segment's start are final.
+    Segments are loaded in (start, rank) order; messages before the next segment's start, or
+    at it but of a lower rank, are final.
     Pending messages are kept as runs, each ordered and before the next; a loaded segment that
     does not come after them all is merged with them (copying their records)."""
     ranks = {segment.rank: number for number, segment in enumerate(sorted(segments, key=attrgetter("rank")))}
@@ -212,15 +211,21 @@ def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndar
             if runs and _key(runs[-1], -1) >= _key(loaded, 0):
                 loaded, runs = _ordered(tuple(map(_joined, zip(*runs, loaded)))), []
             runs.append(loaded)
-        limit = segments[i + 1].start if i + 1 < len(segments) else None
+        after = segments[i + 1] if i + 1 < len(segments) else None
         kept = []
         for block, rank, record in runs:
-            cut = len(block) if limit is None else int(np.searchsorted(block.log_time_ns, limit, side="left"))
+            cut = len(block) if after is None else _before(block.log_time_ns, rank, after.start, ranks[after.rank])
             if cut:
                 yield block.rows(0, cut)
             if cut < len(block):
                 kept.append((block.rows(cut, len(block)), rank[cut:], record[cut:]))
         runs = kept
+
+
+def _before(log_ns: np.ndarray, rank: np.ndarray, start: int, start_rank: int) -> int:
+    """How many of the ordered messages come before (start, start_rank)."""
+    lo, hi = np.searchsorted(log_ns, [start, start + 1])
+    return int(lo + np.searchsorted(rank[lo:hi], start_rank))
 
 
 def _key(run, row: int) -> tuple[int, int, int]:
@@ -334,7 +339,8 @@ class _McapFile:
         with self.path.open("rb") as stream:
             stream.seek(index.chunk_start_offset)
             raw = stream.read(index.chunk_length + index.message_index_length)
-            records = _chunk_records(raw, index.chunk_length)
+            chunk = raw[:index.chunk_length]
+            records = _chunk_records(chunk)
             found = None if records is None else _message_records(records, _index_hints(raw, index))
             if found is None:
                 with _corruption_as_bag_error(self.path):
@@ -343,9 +349,11 @@ class _McapFile:
                     messages = [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
                 return self._pack(messages, topics, type_names)
         offsets, head = found
-        topic = self._topics_of(head["channel"].astype(np.int64))
-        return MessageBlock(topics, type_names, topic, head["log_time"].astype(np.int64), offsets,
-                            head["length"].astype(np.int64) + _RECORD_HEAD.size, records)
+        sizes = head["length"].astype(np.int64) + _RECORD_HEAD.size
+        whole = len(offsets) and offsets[0] == 0 and np.array_equal(offsets[1:], offsets[:-1] + sizes[:-1]) and (
+            int(offsets[-1] + sizes[-1]) == len(records))
+        return MessageBlock(topics, type_names, self._topics_of(head["channel"].astype(np.int64)),
+                            head["log_time"].astype(np.int64), offsets, sizes, records, chunk if whole else None)
 
     def _pack(self, messages: list[Message], topics: Sequence[str], type_names: Sequence[str]) -> MessageBlock:
         block = pack_messages(messages, topics, type_names, lambda channel_id: -1)
@@ -385,32 +393,25 @@ def _corruption_as_bag_error(path: Path) -> Iterator[None]:
         raise BagError(path, f"corrupt MCAP data ({detail})") from None
 
 
-def _chunk_records(raw: bytes, chunk_length: int) -> np.ndarray | None:
-    """The records of the chunk record at the start of raw, decompressed and CRC-checked, or None
-    if anything is off (mcap then reads the chunk, to report the damage its way)."""
-    if len(raw) < _CHUNK_HEAD.size:
+def _chunk_records(chunk: bytes) -> np.ndarray | None:
+    """The records of a chunk record, decompressed and CRC-checked, or None if anything is off
+    (mcap then reads the chunk, to report the damage its way)."""
+    head = chunk_head(chunk)
+    if head is None:
         return None
-    opcode, length, _, _, size, crc, name_length = _CHUNK_HEAD.unpack_from(raw)
-    name_end = _CHUNK_HEAD.size + name_length
-    if opcode != Opcode.CHUNK or _RECORD_HEAD.size + length != chunk_length or name_end + 8 > chunk_length:
-        return None
-    compression = raw[_CHUNK_HEAD.size:name_end]
-    (data_length,) = struct.unpack_from("<Q", raw, name_end)
-    if name_end + 8 + data_length != chunk_length or len(raw) < chunk_length:
-        return None
-    data = memoryview(raw)[name_end + 8:chunk_length]
+    data = memoryview(chunk)[head.data_at:]
     try:
-        if compression == b"zstd" and zstandard is not None:
-            records = zstandard.decompress(data, size)
-        elif compression == b"lz4" and lz4_frame is not None:
+        if head.compression == b"zstd" and zstandard is not None:
+            records = zstandard.decompress(data, head.uncompressed_size)
+        elif head.compression == b"lz4" and lz4_frame is not None:
             records = lz4_frame.decompress(data)
-        elif compression == b"":
+        elif head.compression == b"":
             records = bytes(data)
         else:
             return None
     except Exception:  # noqa: BLE001 - corrupt data: mcap reports it
         return None
-    if len(records) != size or (crc and zlib.crc32(records) != crc):
+    if len(records) != head.uncompressed_size or (head.uncompressed_crc and zlib.crc32(records) != head.uncompressed_crc):
         return None
     return np.frombuffer(records, dtype=np.uint8)
 

@@ -26,7 +26,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, M
 from rclpy.serialization import serialize_message
 
 from .block import CHANNEL_AT, HEAD_SIZE, MESSAGE_HEAD, MESSAGE_OPCODE, PUBLISH_TIME_AT, SEQUENCE_AT, MessageBlock
-from .block import distinct, heads
+from .block import ChunkHead, chunk_head, distinct, heads
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_name_of
 
@@ -131,7 +131,7 @@ class BagWriter:
             self._stream = self._temporary.open("xb")
         except OSError as exc:
             raise BagError(self.path, f"cannot create ({exc.strerror})") from None
-        self._compression = compression
+        self._chunk_compression = "" if compression == "none" else compression  # as chunk records name it
         self._chunk_size = chunk_size
         self._schemas: dict[str, Schema] = {}
         self._channels: list[Channel] = []
@@ -212,14 +212,17 @@ class BagWriter:
             channel_of[topic] = entry.channel_id
             sequence[rows] = entry.message_count + np.arange(len(rows))
             entry.message_count += len(rows)
-        self._join_loose()
         packed = block.packed()
-        records, offsets, channels = packed.records.copy(), packed.offsets, channel_of[packed.topic]
+        channels = channel_of[packed.topic]
+        self._first_ns = min(self._first_ns, int(packed.log_time_ns.min()))
+        self._last_ns = max(self._last_ns, int(packed.log_time_ns.max()))
+        if self._copied(packed, channels, sequence):
+            return
+        self._join_loose()
+        records, offsets = packed.records.copy(), packed.offsets
         records[offsets[:, None] + np.arange(CHANNEL_AT, CHANNEL_AT + 2)] = channels.astype("<u2").view(np.uint8).reshape(-1, 2)
         records[offsets[:, None] + np.arange(SEQUENCE_AT, SEQUENCE_AT + 4)] = (
             sequence.astype("<u4").view(np.uint8).reshape(-1, 4))
-        self._first_ns = min(self._first_ns, int(packed.log_time_ns.min()))
-        self._last_ns = max(self._last_ns, int(packed.log_time_ns.max()))
         ends = np.cumsum(packed.sizes)
         done = 0  # messages of the block in chunks
         while done < len(packed):
@@ -232,6 +235,20 @@ class BagWriter:
             done = stop
             if self._open.size > self._chunk_size:
                 self._finish_chunk()
+
+    def _copied(self, block: MessageBlock, channels: np.ndarray, sequence: np.ndarray) -> bool:
+        """Write the block's chunk record as it is, if it has one that is exactly what this writer
+        would write for it (compression, channel ids, sequence numbers, time range); whether done."""
+        head = None if block.chunk is None else chunk_head(block.chunk)
+        if head is None or head.compression.decode() != self._chunk_compression or (
+                head.message_start_time, head.message_end_time) != (block.log_time_ns.min(), block.log_time_ns.max()):
+            return False
+        fields = heads(block.records, block.offsets)
+        if not (np.array_equal(fields["channel"], channels) and np.array_equal(fields["sequence"], sequence)):
+            return False
+        self._finish_chunk()  # anything before it, in its own chunk
+        self._put_chunk(block.chunk, head, block.log_time_ns, channels, block.offsets)
+        return True
 
     def close(self) -> None:
         """Write the summary and the rosbag2 metadata record, then move the file into place."""
@@ -283,22 +300,29 @@ class BagWriter:
         records = b"".join(part.data if isinstance(part, np.ndarray) else part for part in chunk.parts)
         log_times, channels, sizes = (np.concatenate(values).astype(np.int64)
                                       for values in (chunk.log_times, chunk.channels, chunk.sizes))
-        offsets = np.cumsum(sizes) - sizes
-        compression = "" if self._compression == "none" else self._compression
-        if compression == "zstd":
+        if self._chunk_compression == "zstd":
             import zstandard
 
             data = zstandard.ZstdCompressor(level=3).compress(records)
-        elif compression == "lz4":
+        elif self._chunk_compression == "lz4":
             import lz4.frame
 
             data = lz4.frame.compress(records)
         else:
             data = records
-        start_ns, end_ns = int(log_times.min()), int(log_times.max())
-        start = self._put(Chunk(compression=compression, data=data, message_start_time=start_ns,
-                                message_end_time=end_ns, uncompressed_crc=zlib.crc32(records),
-                                uncompressed_size=len(records)))
+        builder = RecordBuilder()
+        Chunk(compression=self._chunk_compression, data=data, message_start_time=int(log_times.min()),
+              message_end_time=int(log_times.max()), uncompressed_crc=zlib.crc32(records),
+              uncompressed_size=len(records)).write(builder)
+        record = builder.end()
+        self._put_chunk(record, chunk_head(record), log_times, channels, np.cumsum(sizes) - sizes)
+
+    def _put_chunk(self, record: bytes, head: ChunkHead, log_times: np.ndarray, channels: np.ndarray,
+                   offsets: np.ndarray) -> None:
+        """Write a chunk record, the message indexes of its messages (log times, channel ids and
+        record offsets) and keep its chunk index."""
+        start = self._stream.tell()
+        self._stream.write(record)
         indexes_start = self._stream.tell()
         index_offsets, indexes = {}, []
         for channel in distinct(channels):
@@ -310,10 +334,10 @@ class BagWriter:
             self._channel_counts[channel] = self._channel_counts.get(channel, 0) + int(rows.sum())
         self._stream.write(b"".join(indexes))
         self._chunk_indexes.append(ChunkIndex(
-            message_start_time=start_ns, message_end_time=end_ns, chunk_start_offset=start,
-            chunk_length=indexes_start - start, message_index_offsets=index_offsets,
-            message_index_length=self._stream.tell() - indexes_start, compression=compression,
-            compressed_size=len(data), uncompressed_size=len(records)))
+            message_start_time=head.message_start_time, message_end_time=head.message_end_time,
+            chunk_start_offset=start, chunk_length=len(record), message_index_offsets=index_offsets,
+            message_index_length=self._stream.tell() - indexes_start, compression=head.compression.decode(),
+            compressed_size=head.data_size, uncompressed_size=head.uncompressed_size))
 
     def _finish(self) -> None:
         """The rosbag2 metadata record, then the summary section and footer (as mcap's writer lays
