@@ -5,6 +5,11 @@ each good input message in log-time order the estimator steps up to (not includi
 time with the inputs held so far, then holds the new input. It starts at the log time of the
 message that completes the inputs (spin and velocity both seen) and, at the end, steps up to
 and including the last good input's log time.
+
+That is computed in bulk: the bag is read in blocks of messages (bag.block), the inputs of
+each decoded in NumPy where their layout allows (else one by one), the held inputs of every
+step found at the end and run through the model at once (TireForceEstimator.held_series,
+run_held); input messages are copied to the output as records, /tire_force added after them.
 """
 from __future__ import annotations
 
@@ -19,7 +24,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..bag import BagError, BagReader, BagWriter
-from ..bag.block import BagMessage, MessageBlock, stacked_block
+from ..bag.block import MessageBlock, stacked_block
 from ..errors import UserError
 from ..estimator import NS
 from ..inputs import JOINT_STATE, TWIST, WRENCH as WRENCH_TYPE, Route, make_estimator, output_topics, output_values
@@ -45,20 +50,34 @@ def parse_remaps(specs: Iterable[str]) -> dict[str, str]:
     return remaps
 
 
+PHASES = ("read", "deserialize", "step", "serialize", "write")
+
+
 @dataclass
 class PhaseTimes:
-    """Wall time (s) spent in each phase of a replay."""
+    """Wall time (s) spent in each phase of a replay, and CPU time (s) by phase name in cpu."""
 
-    read: float = 0.0         # reading and decompressing the input bag
-    deserialize: float = 0.0  # CDR -> message objects, input checks
+    read: float = 0.0         # reading and decompressing the input bag, the window
+    deserialize: float = 0.0  # CDR -> input values, input checks
     step: float = 0.0         # the estimator: sample-and-hold and the model
     model: float = 0.0        # of step: the model's own run over the held inputs
-    serialize: float = 0.0    # forces -> WrenchStamped CDR
+    serialize: float = 0.0    # forces -> WrenchStamped CDR records
     write: float = 0.0        # the output bag (incl. compression and closing)
+    cpu: dict[str, float] = field(default_factory=lambda: dict.fromkeys((*PHASES, "model"), 0.0))
 
     @property
     def total(self) -> float:
-        return self.read + self.deserialize + self.step + self.serialize + self.write
+        return sum(getattr(self, name) for name in PHASES)
+
+    @contextlib.contextmanager
+    def timed(self, name: str):
+        """Add the wall and CPU time of the with block to phase name."""
+        wall, cpu = time.perf_counter(), time.process_time()
+        try:
+            yield
+        finally:
+            setattr(self, name, getattr(self, name) + time.perf_counter() - wall)
+            self.cpu[name] += time.process_time() - cpu
 
 
 @dataclass
@@ -148,8 +167,7 @@ def replay(
     only messages within it are read and copied. progress(done, total) is called about every
     1 % of the bag's messages (at most every 1000) and once at the end.
     """
-    clock = time.perf_counter
-    began = clock()
+    began = time.perf_counter()
     blocks = reader.blocks()  # checks every topic's encoding first
     estimator, routes, vehicle = make_estimator(params)
     roles = input_topics(reader, remaps or {}, routes)
@@ -162,11 +180,10 @@ def replay(
     with BagWriter(output) if output is not None else contextlib.nullcontext() as writer:
         iterator = iter(blocks)
         while True:
-            tick = clock()
-            block = next(iterator, None)
-            if block is not None:
-                block, beyond, window = _in_window(block, window, start_offset, duration)
-            phases.read += clock() - tick
+            with phases.timed("read"):
+                block = next(iterator, None)
+                if block is not None:
+                    block, beyond, window = _in_window(block, window, start_offset, duration)
             if block is None:
                 break
             if len(block):
@@ -176,38 +193,33 @@ def replay(
                 messages += len(block)
                 first_ns = int(block.log_time_ns[0]) if first_ns is None else first_ns
                 last_ns = int(block.log_time_ns[-1])
-                tick = clock()
-                held.add(block)
-                phases.deserialize += clock() - tick
+                with phases.timed("deserialize"):
+                    held.add(block)
                 if writer is not None:
-                    tick = clock()
-                    writer.write_block(block)
-                    phases.write += clock() - tick
+                    with phases.timed("write"):
+                        writer.write_block(block)
             if beyond:
                 break
-        tick = clock()
-        stamps, forces, steering = held.run(phases)
-        phases.step += clock() - tick
-        tick = clock()
-        values = _output_values(forces, steering, vehicle)                   # (T, topics, 3)
-        outputs = output_topics(estimator.params)
-        wrenches = np.zeros(values.shape[:2] + (6,))                           # force x, y, z, torque x, y, z
-        wrenches[..., [0, 1, 5]] = values
-        force_block = stacked_block(["/" + topic for topic, _ in outputs], [WRENCH_TYPE] * len(outputs), stamps,
-                                    [stamped_six_rows(stamps, frame_id, wrenches[:, j])
-                                     for j, (_, frame_id) in enumerate(outputs)])
-        phases.serialize += clock() - tick
+        with phases.timed("step"):
+            stamps, forces, steering = held.run(phases)
+        with phases.timed("serialize"):
+            values = _output_values(forces, steering, vehicle)                   # (T, topics, 3)
+            outputs = output_topics(estimator.params)
+            wrenches = np.zeros(values.shape[:2] + (6,))                           # force x, y, z, torque x, y, z
+            wrenches[..., [0, 1, 5]] = values
+            force_block = stacked_block(["/" + topic for topic, _ in outputs], [WRENCH_TYPE] * len(outputs), stamps,
+                                        [stamped_six_rows(stamps, frame_id, wrenches[:, j])
+                                         for j, (_, frame_id) in enumerate(outputs)])
         if writer is not None:
-            tick = clock()
-            writer.write_block(force_block)
-            writer.close()
-            phases.write += clock() - tick
+            with phases.timed("write"):
+                writer.write_block(force_block)
+                writer.close()
     if progress is not None:
         progress(total, total)
     return ReplayResult(
         messages=messages, inputs=held.count, dropped=held.dropped, first_ns=first_ns, last_ns=last_ns,
         stamps_ns=stamps, forces=values if vehicle is not None else values.reshape(-1, 3),
-        wall=clock() - began, phases=phases, warnings=list(reader.warnings),
+        wall=time.perf_counter() - began, phases=phases, warnings=list(reader.warnings),
     )
 
 
@@ -252,7 +264,7 @@ class _Samples:
     def decoded(self, block: MessageBlock, rows: np.ndarray, routes: list[Route]):
         """(row, route, value) of the good messages at rows (on routes), decoded singly as the node
         does; counts the others as dropped."""
-        for row, route, message in zip(rows.tolist(), routes, block.take(rows).messages()):
+        for row, route, message in zip(rows.tolist(), routes, block.take(rows).messages() if len(rows) else ()):
             value, problem = _decode(self.reader, message, route)
             if problem:
                 self.dropped[message.topic] += 1
@@ -264,9 +276,8 @@ class _Samples:
         if not len(stamps_ns):
             return np.zeros(0, dtype=np.int64), np.zeros((0, self.estimator.n, 3)), np.zeros(0, dtype=np.int64)
         steps, rows, series = self.estimator.held_series(stamps_ns, omega, vx, vy, normal_force)
-        tick = time.perf_counter()
-        forces, _ = self.estimator.run_held(series)
-        phases.model += time.perf_counter() - tick
+        with phases.timed("model"):
+            forces, _ = self.estimator.run_held(series)
         return steps, forces, rows
 
 

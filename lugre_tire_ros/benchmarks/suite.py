@@ -225,19 +225,31 @@ def replay_once(bag: Path, output: Path):
 
 
 def replay_table(bag: Path, directory: Path) -> Table:
-    """Real-time factor of a replay and its split by phase."""
+    """Real-time factor of a replay and its split by phase (wall and CPU), the model's own run
+    apart from the rest of the step phase."""
+    from ..api.replay import PHASES
+
     result, cpu = replay_once(bag, directory / "replay_out.mcap")
     table = Table("replay", "Replay, %g s bag at 1 kHz (inputs both topics), exact quartic" % result.duration,
-                  ["phase", "wall_s", "share", "us_per_step"])
+                  ["phase", "wall_s", "cpu_s", "share", "us_per_step"])
     phases = result.phases
-    for name in ("read", "deserialize", "step", "serialize", "write"):
-        seconds = getattr(phases, name)
-        table.rows.append([name, seconds, f"{seconds / result.wall:.1%}", 1e6 * seconds / result.steps])
-    other = result.wall - phases.total
-    table.rows += [["other", other, f"{other / result.wall:.1%}", 1e6 * other / result.steps],
-                   ["total", result.wall, "100.0%", 1e6 * result.wall / result.steps]]
+
+    def row(name: str, wall: float, cpu_s: float) -> list:
+        return [name, wall, cpu_s, f"{wall / result.wall:.1%}", 1e6 * wall / max(result.steps, 1)]
+
+    for name in PHASES:
+        table.rows.append(row(name, getattr(phases, name), phases.cpu[name]))
+        if name == "step":
+            table.rows += [row("step: model", phases.model, phases.cpu["model"]),
+                           row("step: sample-and-hold", phases.step - phases.model,
+                               phases.cpu["step"] - phases.cpu["model"])]
+    other, other_cpu = result.wall - phases.total, cpu - sum(phases.cpu[name] for name in PHASES)
+    table.rows += [row("other", other, other_cpu), row("all but the model", result.wall - phases.model,
+                                                       cpu - phases.cpu["model"]),
+                   row("total", result.wall, cpu)]
     table.notes += [f"real-time factor {result.real_time_factor:.3g} (bag {result.duration:.3f} s / wall "
-                    f"{result.wall:.3f} s); CPU {cpu:.3f} s; {result.steps} steps, {result.messages} messages."]
+                    f"{result.wall:.3f} s); CPU {cpu:.3f} s (bag / CPU {result.duration / cpu:.3g}); "
+                    f"{result.steps} steps, {result.messages} messages."]
     return table
 
 
