@@ -1,6 +1,7 @@
 """Bag I/O on bags written here: roundtrip, rosbag2 compatibility, split bags and damaged files."""
 from __future__ import annotations
 
+import heapq
 import struct
 from pathlib import Path
 
@@ -592,3 +593,141 @@ def test_any_flipped_bit_reads_or_raises_bag_error(bag, scratch, position, bit):
         list(reader.messages())
     except BagError as error:
         assert_one_line_naming(error, scratch)
+
+
+# --- blocks: the same order as mcap's reader, whatever the chunks ---------------------------
+
+
+def mcap_order(files, topics=None, start_ns=None, end_ns=None):
+    """(topic, log time, publish time, data, sequence) of the files' messages as mcap's reader
+    orders each file (log time, then position), merged over the files by log time (heapq.merge)."""
+    per_file = []
+    for path in files:
+        with path.open("rb") as stream:
+            per_file.append([
+                (channel.topic, m.log_time, m.publish_time, bytes(m.data), m.sequence)
+                for _, channel, m in make_reader(stream).iter_messages(topics=topics, log_time_order=True)
+                if (start_ns is None or m.log_time >= start_ns) and (end_ns is None or m.log_time < end_ns)
+            ])
+    return list(heapq.merge(*per_file, key=lambda row: row[1]))
+
+
+def as_rows(messages):
+    return [(m.topic, m.log_time_ns, m.publish_time_ns, m.data, m.sequence) for m in messages]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    messages=st.lists(st.tuples(st.sampled_from(list(TYPES)), st.integers(0, 30), st.binary(max_size=40)),
+                      min_size=1, max_size=120),
+    chunk_size=st.integers(100, 3000),
+    parts=st.integers(1, 3),
+    window=st.tuples(st.integers(0, 15), st.integers(10, 31)),
+)
+def test_blocks_read_in_mcap_order_over_overlapping_chunks_and_files(
+        tmp_path_factory, messages, chunk_size, parts, window):
+    """Unsorted writes make chunks whose time ranges overlap, with many equal log times."""
+    directory = tmp_path_factory.mktemp("order")
+    files = []
+    for part in range(parts):
+        files.append(directory / f"part_{part}.mcap")
+        with BagWriter(files[-1], chunk_size=chunk_size) as writer:
+            for topic, log_ms, data in messages[part::parts]:
+                writer.write(topic, TYPES[topic], b"\0\1\0\0" + data, T0 + log_ms * 1_000_000)
+    reader = BagReader(directory if parts > 1 else files[0])
+    assert as_rows(reader.messages()) == mcap_order(files)
+    start, end = T0 + window[0] * 1_000_000, T0 + window[1] * 1_000_000
+    topics = sorted({topic for topic, _, _ in messages} - {"/vehicle/twist"})
+    if topics:
+        assert as_rows(reader.messages(topics, start, end)) == mcap_order(files, topics, start, end)
+    blocks = list(reader.blocks())
+    assert sum(len(block) for block in blocks) == len(messages)
+
+
+def message_index_entries(path: Path) -> list[int]:
+    """File offsets of the first (log time, offset) entry of each message index record."""
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    return [offset + 15 for index in summary.chunk_indexes for offset in index.message_index_offsets.values()]
+
+
+@pytest.mark.parametrize("damage", ["offset + 1", "offset of another message", "huge offset", "entries cut",
+                                    "one message left out"])
+def test_wrong_message_indexes_do_not_change_what_is_read(tmp_path, bag, damage):
+    """Message indexes only locate records: where they disagree with a chunk, it is walked."""
+    data = bytearray(bag.read_bytes())
+    for entry in message_index_entries(bag):
+        (offset,) = struct.unpack_from("<Q", data, entry + 8)
+        if damage == "offset + 1":
+            struct.pack_into("<Q", data, entry + 8, offset + 1)
+        elif damage == "offset of another message":
+            struct.pack_into("<Q", data, entry + 8, struct.unpack_from("<Q", data, entry + 24)[0]
+                             if struct.unpack_from("<I", data, entry - 4)[0] > 16 else 0)
+        elif damage == "huge offset":
+            struct.pack_into("<Q", data, entry + 8, 2**63 + 5)
+        else:  # one entry fewer; the record's length too, unless cut
+            struct.pack_into("<I", data, entry - 4, struct.unpack_from("<I", data, entry - 4)[0] - 16)
+            if damage == "one message left out":
+                struct.pack_into("<Q", data, entry - 14, struct.unpack_from("<Q", data, entry - 14)[0] - 16)
+    path = tmp_path / "reindexed.mcap"
+    path.write_bytes(bytes(data))
+    reader = BagReader(path)
+    assert list(reader.messages()) == list(BagReader(bag).messages()) and len(list(reader.messages())) == 100
+    assert reader.warnings == []
+
+
+# --- writer: blocks ---------------------------------------------------------------------------
+
+
+def chunk_records(path: Path) -> list[bytes]:
+    """The chunk records of an MCAP file, in its chunk index order."""
+    data = path.read_bytes()
+    return [data[i.chunk_start_offset:i.chunk_start_offset + i.chunk_length] for i in summary_of(path).chunk_indexes]
+
+
+def write_raw(path: Path, records) -> Path:
+    """A bag of (topic, CDR bytes, log time) records, written one by one."""
+    with BagWriter(path, chunk_size=1500) as writer:
+        for topic, data, log_time_ns in records:
+            writer.write(topic, TYPES[topic], data, log_time_ns)
+    return path
+
+
+def test_write_block_writes_what_write_does(tmp_path, records):
+    """The blocks of a bag written again: the chunks and summary of its messages written one by
+    one in log-time order (blocks of unsorted, overlapping chunks are merged, then re-chunked)."""
+    raw = [(topic, serialize_message(message), t) for topic, message, t in records]  # serialized once
+    unsorted = write_raw(tmp_path / "unsorted.mcap", raw)
+    blocks = list(BagReader(unsorted).blocks())
+    assert len(blocks) > 1
+    with BagWriter(tmp_path / "blocks.mcap", chunk_size=1500) as writer:
+        for block in blocks:
+            writer.write_block(block)
+    ordered = write_raw(tmp_path / "ordered.mcap", by_log_time(raw))
+    assert chunk_records(tmp_path / "blocks.mcap") == chunk_records(ordered) and len(chunk_records(ordered)) > 3
+    got, expected = summary_of(tmp_path / "blocks.mcap"), summary_of(ordered)
+    assert (got.schemas, got.channels, got.statistics) == (expected.schemas, expected.channels, expected.statistics)
+    assert list(BagReader(tmp_path / "blocks.mcap").messages()) == list(BagReader(ordered).messages())
+
+
+def test_write_block_copies_chunks_only_when_they_are_what_it_would_write(tmp_path, records):
+    """A chunk read whole is copied (same compressed bytes) if its channel ids and sequence numbers
+    are the output's; with the topics in another order (other channel ids) it is rewritten."""
+    source = write_bag(tmp_path / "source.mcap", by_log_time(records), chunk_size=1500)
+    chunk_bytes = chunk_records
+
+    def copy(target, extra_first=None):
+        with BagWriter(target, chunk_size=1500) as writer:
+            if extra_first:
+                writer.write(extra_first, TYPES[extra_first], serialize_message(TwistStamped()), T0 - 1)
+            for block in BagReader(source).blocks():
+                writer.write_block(block)
+        return target
+
+    assert chunk_bytes(copy(tmp_path / "same.mcap")) == chunk_bytes(source)
+    other = copy(tmp_path / "other.mcap", extra_first="/vehicle/twist")
+    assert not set(chunk_bytes(other)) & set(chunk_bytes(source))
+    expected = [(m.topic, m.log_time_ns, m.data) for m in BagReader(source).messages()]
+    got = list(BagReader(other).messages())
+    assert [(m.topic, m.log_time_ns, m.data) for m in got[1:]] == expected
+    assert [m.sequence for m in got if m.topic == "/vehicle/twist"] == list(range(21))

@@ -244,3 +244,92 @@ def test_malformed_cdr_is_rejected():
         cdr.read_joint_state(b"\x00\x01\x00\x00\x01")
     with pytest.raises(ValueError):
         cdr.read_stamped_six(b"\x00\x00\x00\x00" + bytes(64))  # big endian: left to rclpy
+
+
+# --- bulk decoding: the same values and decisions as decoding one by one -------------------
+
+
+def cdr_rows(messages: list[bytes]):
+    """(records, offsets, sizes) of messages laid one after the other with 31-byte gaps (as in
+    MCAP message records)."""
+    records, offsets = bytearray(), []
+    for data in messages:
+        records += bytes(31)
+        offsets.append(len(records))
+        records += data
+    return (np.frombuffer(bytes(records), dtype=np.uint8), np.array(offsets, dtype=np.int64),
+            np.array([len(data) for data in messages], dtype=np.int64))
+
+
+def test_bulk_joint_velocities_read_what_read_joint_state_reads():
+    messages = [cdr.joint_state(NS + k, ["wheel"], velocity=[1.5 * k]) for k in range(5)]      # one layout
+    messages += [cdr.joint_state(7, ["a", "wheel"], position=[1.0, 2.0], velocity=[3.0, -4.0]),
+                 cdr.joint_state(8, ["other"], velocity=[1.0]),                               # no joint
+                 cdr.joint_state(9, ["wheel"], velocity=[]),                                  # no velocity
+                 cdr.joint_state(10, ["wheel"], velocity=[2.5], frame_id="abcdefghij"),      # other size
+                 cdr.joint_state(10, ["wheel"], velocity=[2.5], frame_id="x"),               # same size, unlike
+                 cdr.joint_state(11, ["wheek"], velocity=[1.0]),                              # same size, no joint
+                 b"\x00\x01\x00\x00\x01"]                                                       # malformed
+    velocity, read = cdr.joint_velocities(*cdr_rows(messages), "wheel")
+    assert len({len(m) for m in messages[:5] + messages[9:11]}) == 1  # the first layout's size
+    assert read.tolist() == [True] * 5 + [True, False, False, True, False, False, False]
+    assert velocity[read].tolist() == [0.0, 1.5, 3.0, 4.5, 6.0, -4.0, 2.5]
+
+
+def test_bulk_stamped_six_values_read_what_read_stamped_six_reads():
+    messages = [cdr.stamped_six(NS * k, "wheel", (k, -k, 0.5, 0.0, 0.0, 2.0 * k)) for k in range(4)]
+    messages += [cdr.stamped_six(3, "", (9.0, 8.0, 7.0, 6.0, 5.0, 4.0)), b"\x00\x00\x00\x00" + bytes(64)]
+    values, read = cdr.stamped_six_values(*cdr_rows(messages))
+    assert read.tolist() == [True] * 5 + [False]
+    assert [tuple(row) for row in values[read]] == [cdr.read_stamped_six(m) for m in messages[:5]]
+
+
+def test_stamped_six_rows_are_stamped_six():
+    stamps = np.array([0, 5, 1_700_000_000 * NS + 123_456_789])
+    values = np.arange(18.0).reshape(3, 6) - 7.25
+    for frame_id in ("", "w", "wheel", "wheel_fl_extra"):
+        rows = cdr.stamped_six_rows(stamps, frame_id, values)
+        assert [row.tobytes() for row in rows] == [cdr.stamped_six(int(t), frame_id, v) for t, v in zip(stamps, values)]
+
+
+def test_bulk_decoding_equals_decoding_each_message(tmp_path, monkeypatch):
+    """Inputs at and beyond the node's limits, non-finite, of other layouts: the same values held,
+    messages dropped and forces as when every message is decoded and checked one by one."""
+    from lugre_tire_ros.api import replay as replay_module
+    from lugre_tire_ros.ros.messages import MAX_SPEED, MAX_SPIN
+
+    first = next(iter(open_bag(BAG).messages())).log_time_ns
+    spin = next(m for m in open_bag(BAG).messages() if m.topic == JOINT_STATES).data
+    spins = [MAX_SPIN, -MAX_SPIN, np.nextafter(MAX_SPIN, np.inf), math.inf, -math.inf, math.nan]
+    early = [(JOINT_STATES, "sensor_msgs/msg/JointState", cdr.joint_state(first - 10 + k, ["wheel"], velocity=[w]),
+              first - 10 + k) for k, w in enumerate(spins)]        # before the start: held or dropped
+    early.append((JOINT_STATES, "sensor_msgs/msg/JointState", spin, first - 1))   # what the estimator starts with
+    speeds = [np.nextafter(MAX_SPEED, np.inf), -math.inf, math.nan]
+    late = [(WHEEL_VELOCITY, "geometry_msgs/msg/TwistStamped", cdr.stamped_six(first + k * 10_000_003, "wheel",
+             (v, 0.0, 0, 0, 0, 0) if k % 2 else (1.0, v, 0, 0, 0, 0)), first + k * 10_000_003)
+            for k, v in enumerate(speeds * 2, start=1)]
+    other = [(JOINT_STATES, "sensor_msgs/msg/JointState", cdr.joint_state(first + k * 3_000_007, ["x", "wheel"],
+              velocity=[0.0, 20.0 + k]), first + k * 3_000_007) for k in range(1, 6)]
+    bag = renamed_copy(BAG, tmp_path / "edges.mcap", {}, early + late + other)
+    bulk = replay(open_bag(bag), {**defaults(), **PARAMS})
+
+    def unread(records, offsets, sizes, *args):
+        values, read = original[len(args)](records, offsets, sizes, *args)
+        return values, np.zeros_like(read)
+
+    original = {1: cdr.joint_velocities, 0: cdr.stamped_six_values}
+    monkeypatch.setattr(replay_module, "joint_velocities", unread)
+    monkeypatch.setattr(replay_module, "stamped_six_values", unread)
+    single = replay(open_bag(bag), {**defaults(), **PARAMS})
+    assert bulk.dropped == single.dropped == {JOINT_STATES: 4, WHEEL_VELOCITY: 6}
+    assert bulk.inputs == single.inputs and bulk.inputs == bulk.messages - 10
+    assert np.array_equal(bulk.stamps_ns, single.stamps_ns) and len(bulk.stamps_ns) > 400
+    assert np.array_equal(bulk.forces, single.forces)
+
+
+def test_phases_split_the_wall_and_cpu_time(tmp_path):
+    result = replay(open_bag(BAG), {**defaults(), **PARAMS}, tmp_path / "out.mcap")
+    phases = result.phases
+    assert 0 < phases.model <= phases.step and 0 < phases.total <= result.wall
+    assert set(phases.cpu) == {"read", "deserialize", "step", "model", "serialize", "write"}
+    assert 0 < phases.cpu["model"] <= phases.cpu["step"] and all(value >= 0 for value in phases.cpu.values())
