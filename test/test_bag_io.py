@@ -731,3 +731,20 @@ def test_write_block_copies_chunks_only_when_they_are_what_it_would_write(tmp_pa
     got = list(BagReader(other).messages())
     assert [(m.topic, m.log_time_ns, m.data) for m in got[1:]] == expected
     assert [m.sequence for m in got if m.topic == "/vehicle/twist"] == list(range(21))
+
+
+def test_message_on_an_undeclared_channel_is_an_error(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "stray.mcap"
+    with path.open("wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        channel = writer.register_channel("/chatter", "cdr", schema)
+        writer.add_message(channel, log_time=1, publish_time=1, data=b"\0\1\0\0\1\0\0\0\0")
+        writer.add_message(channel + 7, log_time=2, publish_time=2, data=b"")
+        writer.finish()
+    with pytest.raises(BagError, match="message on undeclared channel 8") as error:
+        list(BagReader(path).messages())
+    assert_one_line_naming(error.value, path)

@@ -44,7 +44,6 @@ SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
 _RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary start, summary offset start, CRC
 _MESSAGE_INDEX_HEAD = struct.Struct("<BQHI")  # opcode, length, channel id, entries length
-_CHANNEL_IDS = 1 << 16
 _LOOKALIKES = {
     b"version https://git-lfs": "a Git LFS pointer; fetch the file with `git lfs pull`",
     b"SQLite format 3\0": "a SQLite rosbag2 file; convert it with `ros2 bag convert`",
@@ -256,7 +255,6 @@ class _McapFile:
         self.path = path
         self._recovered: list[Message] | None = None  # the messages, if read by a linear scan
         self._chunk_indexes: list[ChunkIndex] = []
-        self.topic_of = np.full(_CHANNEL_IDS, -1, dtype=np.int64)  # channel id -> blocks' topic index (BagReader)
         size, damaged = _sniff(path)
         summary = None
         if not damaged:
@@ -285,6 +283,8 @@ class _McapFile:
             channel_id: _type_name(self.schemas.get(channel.schema_id))
             for channel_id, channel in self.channels.items()
         }
+        # channel id -> index of the blocks' topics (set by BagReader), -1 for an undeclared one
+        self.topic_of = np.full(max(self.channels, default=0) + 1, -1, dtype=np.int64)
 
     def check_channel(self, channel: Channel) -> None:
         """Raise BagError unless the channel holds CDR messages with a ROS 2 schema."""
@@ -362,7 +362,8 @@ class _McapFile:
 
     def _topics_of(self, channel_ids: np.ndarray) -> np.ndarray:
         """The blocks' topic index of each channel id; BagError for an undeclared channel."""
-        topic = self.topic_of[channel_ids]
+        topic = np.where(channel_ids < len(self.topic_of),
+                         self.topic_of[np.minimum(channel_ids, len(self.topic_of) - 1)], -1)
         if len(topic) and topic.min() < 0:
             raise BagError(self.path, f"message on undeclared channel {int(channel_ids[topic < 0][0])}")
         return topic
