@@ -22,7 +22,7 @@ from .closure import FOREVER, derive_records
 from .distributed import MAX_PANELS
 from .exact import MAX_INFLOW_SUBSTEPS, RESYNC_DAMPING, RESYNC_PER_TRANSIT, ExactLumpedModel
 from .friction import relax
-from .rk4 import STEP_RATE_LIMIT, shift_polynomials, substep_counts
+from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 MAPS_BLOCK = 4096   # rows per block of the step maps
@@ -264,7 +264,9 @@ def _block_maps(lay, h, counts, starts, z, w, vr, c0, basis):
     """_step_maps of rows by descending count (the rows still stepping at sub-step i are a prefix)."""
     J, E = lay.shift_powers.shape[1], len(lay.ends)
     hs = h / counts
-    r, p0, ph, total = shift_polynomials(-hs[:, None] * c0, hs * w, J)[:, :, :, None]   # (J, 2, 1, rows)
+    coefficients = np.zeros((4, J, 2, len(counts)))                         # polynomial, power, direction, row
+    coefficients[:, :5] = polynomial_coefficients(-hs[:, None] * c0, hs * w).transpose(1, 3, 2, 0)
+    r, p0, ph, total = coefficients[:, :, :, None]                          # (J, 2, 1, rows)
     degree = min(J, 5)                                                      # R is of degree 4 in Z
     work = np.zeros((J, 2, E + 1, len(counts)))                             # E boundary columns, then sum_m R^m
     nodes = np.minimum(np.arange(2 * int(counts[0]) + 1)[:, None], 2 * counts[None, :])
@@ -366,15 +368,14 @@ def _resyncs(model, w, c0) -> list[tuple[int, int]]:
     """(step, tire) of every re-derivation the live path makes (from its counters)."""
     length, h = model.load.patch_length, model.period
     T, n = w.shape
-    speed = np.where(w > 0.0, w, 1.0)
-    damping = np.where(w > 0.0, c0.min(axis=2) * length / speed, np.inf)
-    interval = RESYNC_PER_TRANSIT * length / (speed * h)
+    weak = (np.minimum(c0[..., 0], c0[..., 1]) * length <= RESYNC_DAMPING * w) & (w > 0.0)
+    interval = RESYNC_PER_TRANSIT * length / (np.where(weak, w, 1.0) * h)
     events = []
     for i in range(n):
         since = float(model._since_resync[i])
-        for k, (d, every) in enumerate(zip(damping[:, i].tolist(), interval[:, i].tolist())):
+        for k, (is_weak, every) in enumerate(zip(weak[:, i].tolist(), interval[:, i].tolist())):
             since += 1
-            if d > RESYNC_DAMPING:
+            if not is_weak:
                 since = np.inf
             elif since >= every:
                 events.append((k, i))
