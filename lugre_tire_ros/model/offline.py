@@ -4,7 +4,7 @@ Equal to initialize(u_0) and then output(u_k), step(u_k) for every k, but vector
 time, as the model allows: the closure depends only on the inputs, so every z(t, b) at every
 RK4 node of every step is computed in one pass (each step at its own 2 count + 1 nodes).
 With the inputs held, A = -C0_d I + |omega r| N per direction d (N the nilpotent shift), so
-every RK4 matrix of a step is a polynomial in N per direction (rk4.step_coefficients), and
+every RK4 matrix of a step is a polynomial in N per direction (rk4.polynomial_coefficients), and
 so is the step's map M_(k+1) = Phi_k M_k + gamma_k, its sub-steps composed: Phi_k = R^count,
 and gamma_k is a polynomial in N applied to the boundary and source columns, accumulated by
 Horner over the sub-steps. A re-derivation of the moments from the closure is the map
