@@ -32,7 +32,7 @@ setup(
     entry_points={
         "console_scripts": [
             "lugre-tire = lugre_tire_ros.cli:main",
-            "tire_force_node = lugre_tire_ros.ros.node:main",
+            "tire_force_node = lugre_tire_ros.cli:tire_force_node",
         ],
     },
 )

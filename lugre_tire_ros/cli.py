@@ -11,7 +11,11 @@ import importlib
 import os
 import sys
 
-from .errors import UserError
+# The model's matrices are small (13 x 13 for the quartic load): threaded BLAS costs more CPU than it
+# saves (~1.5-1.9x on the offline path here). Set before NumPy loads; the environment may override.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from .errors import UserError  # noqa: E402
 
 VERBS = ("simulate", "replay", "play", "node", "figures", "demo", "bench")
 
@@ -64,6 +68,15 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+
+
+def tire_force_node() -> int:
+    """The `tire_force_node` console script (`ros2 run lugre_tire_ros tire_force_node --ros-args ...`):
+    the node's main with this module's environment set-up."""
+    ensure_ament_prefix()
+    from .ros.node import main as node_main
+
+    return node_main()
 
 
 if __name__ == "__main__":
