@@ -82,6 +82,12 @@ class MomentLayout:
     def size(self) -> int:
         return len(self.direction) + 2 * len(self.ends)
 
+    def stiffness(self, c0x: np.ndarray, c0y: np.ndarray, w: np.ndarray) -> np.ndarray:
+        """max C0 + |omega r| max p/l: the rate (1/s) that sets the RK4 sub-steps of held inputs."""
+        rate = np.maximum(c0x, c0y)
+        rate += w * self.coupling_rate
+        return rate
+
     @functools.cached_property
     def coupling_rate(self) -> float:
         """max p / l over the moments: the transport part of the stiffness, per m/s."""
@@ -155,6 +161,17 @@ RESYNC_DAMPING = 30.0
 RESYNC_PER_TRANSIT = 0.5
 
 
+def weakly_damped(c0: np.ndarray, w: np.ndarray, length: float) -> np.ndarray:
+    """Moving with C0 L / |omega r| <= RESYNC_DAMPING in both directions: (...,) bool for c0
+    (..., 2), w (...,), patch length L (m); the moments are then re-derived from the closure."""
+    return (np.minimum(c0[..., 0], c0[..., 1]) * length <= RESYNC_DAMPING * w) & (w > 0.0)
+
+
+def resync_interval(w, length: float, period: float):
+    """Steps between re-derivations at patch speed w > 0 (m/s): RESYNC_PER_TRANSIT transits."""
+    return RESYNC_PER_TRANSIT * length / (w * period)
+
+
 class ExactLumpedModel:
     """Exact aggregate LuGre model for n tires, stepped by RK4 at a fixed period."""
 
@@ -225,14 +242,10 @@ class ExactLumpedModel:
             return cached
         law, lay, length = self.law, self.layout, self.load.patch_length
         kin = Kinematics.of(law, inputs, self.wheel_radius)
-        c0x, c0y = kin.c0[:, 0], kin.c0[:, 1]
-        stiffness = np.maximum(c0x, c0y)
-        stiffness += kin.w * lay.coupling_rate
-        weak = np.minimum(c0x, c0y) * length <= RESYNC_DAMPING * kin.w
-        weak &= kin.w > 0.0
+        stiffness = lay.stiffness(kin.c0[:, 0], kin.c0[:, 1], kin.w)
         self._held = HeldStep(inputs, law, self.wheel_radius, kin, held_record(kin.w, kin.vr, kin.c0, self.period),
                               np.exp(-self.period * kin.c0), stiffness, substep_counts(self.period, stiffness),
-                              self._output_factors(kin, inputs), weak)
+                              self._output_factors(kin, inputs), weakly_damped(kin.c0, kin.w, length))
         return self._held
 
     def initialize(self, inputs: TireInputs) -> None:
@@ -393,7 +406,7 @@ class ExactLumpedModel:
             return
         since[~held.weak] = np.inf
         for i in np.nonzero(held.weak)[0]:
-            if since[i] < RESYNC_PER_TRANSIT * self.load.patch_length / (held.kin.w[i] * self.period):
+            if since[i] < resync_interval(held.kin.w[i], self.load.patch_length, self.period):
                 continue
             bands = self.history.bands(i)
             if bands is None:

@@ -20,7 +20,7 @@ import numpy as np
 from .base import Kinematics, TireInputs
 from .closure import FOREVER, derive_records
 from .distributed import MAX_PANELS
-from .exact import MAX_INFLOW_SUBSTEPS, RESYNC_DAMPING, RESYNC_PER_TRANSIT, ExactLumpedModel
+from .exact import MAX_INFLOW_SUBSTEPS, ExactLumpedModel, resync_interval, weakly_damped
 from .friction import relax
 from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
@@ -181,7 +181,7 @@ def _chunk(model, closure: _Closure, sl, w, vr, c0):
     vrf, c0f = (np.ascontiguousarray(a.transpose(2, 1, 0)).reshape(2, -1) for a in (vr, c0))   # (2, rows)
     last = np.repeat(np.arange(n), m) * closure.size + np.tile(closure.offset + np.arange(sl.start, sl.stop), n)
     base = closure.table[:, last]                                           # record of t_k (fields, rows)
-    stiffness = c0f.max(axis=0) + wf * lay.coupling_rate
+    stiffness = lay.stiffness(c0f[0], c0f[1], wf)
     counts = substep_counts(h, stiffness)
     cap = MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / h
     transit = np.divide(lay.ends[:, None], wf[None, :], out=np.full((len(lay.ends), len(wf)), FOREVER),
@@ -368,8 +368,8 @@ def _resyncs(model, w, c0) -> list[tuple[int, int]]:
     """(step, tire) of every re-derivation the live path makes (from its counters)."""
     length, h = model.load.patch_length, model.period
     T, n = w.shape
-    weak = (np.minimum(c0[..., 0], c0[..., 1]) * length <= RESYNC_DAMPING * w) & (w > 0.0)
-    interval = RESYNC_PER_TRANSIT * length / (np.where(weak, w, 1.0) * h)
+    weak = weakly_damped(c0, w, length)
+    interval = resync_interval(np.where(weak, w, 1.0), length, h)
     events = []
     for i in range(n):
         since = float(model._since_resync[i])
