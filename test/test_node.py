@@ -30,7 +30,7 @@ from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from lugre_tire_ros import params  # noqa: E402
-from lugre_tire_ros.benchmarks.node import private_domain_id, start_process  # noqa: E402
+from lugre_tire_ros.benchmarks.node import cpu_seconds, private_domain_id, start_process  # noqa: E402
 from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
 from lugre_tire_ros.ros.node import STATUS_NAME  # noqa: E402
 
@@ -215,6 +215,12 @@ def test_steady_state_forces_equal_the_estimator(node, bench):
     values = bench.diagnostics()
     assert values["model"] == "exact" and float(values["rate_hz"]) == 200.0 and int(values["steps"]) > 0
     assert float(values["joint_states rate (Hz)"]) > 0 and float(values["wheel_velocity age (s)"]) < 0.3
+
+
+def test_diagnostics_report_the_estimator_cpu_within_the_process_cpu(node, bench):
+    bench.wait_for(lambda: bench.status is not None and int(bench.diagnostics()["steps"]) >= 200, "200 steps")
+    estimator_cpu = float(bench.diagnostics()["estimator CPU (s)"])
+    assert 0.0 < estimator_cpu < cpu_seconds(node.pid)
 
 
 def test_parameter_change_moves_to_the_new_steady_state(node, bench):

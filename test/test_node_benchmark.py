@@ -5,15 +5,21 @@ pytest.importorskip("rclpy")
 
 from lugre_tire_ros.benchmarks.node import run  # noqa: E402
 
-KEYS = {"duration_s", "rate_hz", "bare_timer_cpu_s", "bare_timer_cpu_per_tick_ms", "node_cpu_s",
-        "node_cpu_fraction", "node_cpu_per_step_ms", "expected_steps", "received_steps", "missed_steps",
-        "node_step_rate_hz", "node_overruns", "node_restarts", "inputs_published", "input_to_output_p50_ms",
-        "input_to_output_p99_ms", "step_to_receipt_p50_ms", "step_to_receipt_p99_ms"}
+KEYS = {"step_batch", "feed_hz", "duration_s", "rate_hz", "bare_timer_cpu_s", "bare_timer_cpu_per_tick_ms",
+        "bare_events_timer_cpu_s", "bare_events_timer_cpu_per_tick_ms", "node_cpu_s", "node_cpu_fraction",
+        "node_cpu_per_step_ms", "node_cpu_over_bare_timer", "node_cpu_over_bare_events_timer",
+        "node_estimator_cpu_per_step_ms", "node_other_cpu_per_step_ms", "expected_steps", "received_steps",
+        "missed_steps", "node_step_rate_hz", "node_overruns", "node_restarts", "inputs_published",
+        "input_to_output_p50_ms", "input_to_output_p99_ms", "step_to_receipt_p50_ms", "step_to_receipt_p99_ms"}
 
 
 def test_benchmark_runs_and_reports_every_figure():
-    result = run(duration_s=2.0, rate_hz=200.0)
+    result = run(duration_s=2.0, rate_hz=200.0, step_batch=5, feed_hz=50.0)
     assert set(result) == KEYS
+    assert result["step_batch"] == 5 and result["feed_hz"] == 50.0
     assert result["received_steps"] > 0 and result["inputs_published"] > 0
-    assert result["bare_timer_cpu_s"] > 0 and result["node_cpu_s"] > 0
+    assert result["bare_timer_cpu_s"] > 0 and result["bare_events_timer_cpu_s"] > 0 and result["node_cpu_s"] > 0
+    assert result["node_cpu_over_bare_timer"] == result["node_cpu_s"] / result["bare_timer_cpu_s"]
+    # The estimator's share is part of the node's CPU per step.
+    assert 0 < result["node_estimator_cpu_per_step_ms"] < result["node_cpu_per_step_ms"]
     assert result["input_to_output_p99_ms"] >= result["input_to_output_p50_ms"] > 0

@@ -1,11 +1,19 @@
 """Benchmark of the lugre_tire node in real time: CPU per step, missed steps, latency.
 
 `run()` starts, each in its own process and on a private ROS domain (localhost only),
-(a) a bare rclpy node whose timer at rate_hz does nothing, the executor's floor, and
-(b) the tire force node (`lugre-tire node`) at rate_hz. This process feeds (b) constant
-joint_states + wheel_velocity at 100 Hz, each stamped with the wall time at publication,
-and receives tire_force and /diagnostics. Over the measured window:
-  - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step;
+(a) a bare rclpy node whose timer at rate_hz does nothing, spun by rclpy.spin (the default
+SingleThreadedExecutor): what an rclpy timer at rate_hz costs;
+(b) the same on the EventsExecutor the node spins on (where rclpy has it): the floor of the
+node's own executor;
+(c) the tire force node (`lugre-tire node`) at rate_hz. This process feeds (c) constant
+joint_states + wheel_velocity at feed_hz (default 100 Hz, a ros2_control joint_state_broadcaster's
+usual rate; wheel-speed and INS sources run 100-500 Hz), each stamped with the wall time at
+publication, and receives tire_force and /diagnostics on an EventsExecutor (a light receiver,
+so that receipt times are not its own queueing). Over the measured window:
+  - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step, and the
+    node's over each bare timer's;
+  - the node's split: CPU of its thread in the estimator (model and stepping, from
+    /diagnostics "estimator CPU (s)") and the rest (rclpy, DDS threads, messages), per step;
   - missed steps: rate_hz * duration minus the tire_force messages received; the node's
     own step rate, overrun (late step) and restart (fell behind) counters from /diagnostics;
   - latency: wall time from an input's publication to the receipt of the first tire_force
@@ -15,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import math
 import os
 import signal
 import subprocess
@@ -26,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-FEED_HZ = 100.0
+from ..params import SPECS
+
+FEED_HZ = 100.0      # Hz, each input
 WARM_UP_S = 2.0
 STARTUP_TIMEOUT_S = 30.0
 NS = 1_000_000_000
@@ -52,16 +63,27 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")   # proc(5) fields 14, 15
 
 
-def bare_timer(rate_hz: float) -> None:
-    """A node with one timer at rate_hz doing nothing, until SIGINT."""
+def bare_timer(rate_hz: float, executor: str) -> None:
+    """A node with one timer at rate_hz doing nothing, until SIGINT: spun by rclpy.spin
+    (executor "default") or as the node spins ("node": ros.node.make_executor)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
+    from ..ros.node import make_executor, spin_until, stop_on_signals
+
+    default = executor == "default"
+    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL if default else SignalHandlerOptions.NO)
     node = rclpy.create_node("bare_timer")
     node.create_timer(1.0 / rate_hz, lambda: None)
     try:
-        rclpy.spin(node)
+        if default:
+            rclpy.spin(node)
+        else:
+            stop = stop_on_signals()
+            spinner = make_executor()
+            spinner.add_node(node)
+            spin_until(spinner, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -72,15 +94,15 @@ def bare_timer(rate_hz: float) -> None:
 class _Probe:
     """This process's side: the input feed and the tire_force / diagnostics capture."""
 
-    def __init__(self, domain_id: int):
+    def __init__(self, domain_id: int, feed_hz: float):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
+        from rclpy.task import Future
         from sensor_msgs.msg import JointState
 
-        from ..ros.node import STATUS_NAME
+        from ..ros.node import STATUS_NAME, make_executor, spin_until
 
         self._rclpy, self._status_name = rclpy, STATUS_NAME
         self.context = rclpy.Context()
@@ -96,10 +118,11 @@ class _Probe:
         self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
         self.node.create_subscription(WrenchStamped, "tire_force", self._on_force, 1000)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.node.create_timer(1.0 / FEED_HZ, self._feed)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.node.create_timer(1.0 / feed_hz, self._feed)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._stop = Future()
+        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop, 0.1), daemon=True)
         self._thread.start()
 
     def _feed(self) -> None:
@@ -120,10 +143,11 @@ class _Probe:
                 self.diagnostics["stamp_ns"] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
     def close(self) -> None:
+        self._stop.set_result(True)
+        self._thread.join(timeout=5.0)
         self.executor.shutdown()
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=5.0)
 
 
 def _wait(predicate, what: str, process: subprocess.Popen) -> None:
@@ -163,22 +187,31 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
     input_latency = _percentiles_ms(receipts[first[matched]] - inputs[matched])
     step_delay = _percentiles_ms(receipts - stamps)
     cpu = {name: cpu1[name] - cpu0[name] for name in pids}
-    counter = lambda key: int(diag1.get(key, 0)) - int(diag0.get(key, 0))  # noqa: E731
-    diagnostics_s = counter("stamp_ns") / NS
+    counter = lambda key: float(diag1.get(key, 0)) - float(diag0.get(key, 0))  # noqa: E731
+    diagnostics_s, diagnostics_steps = counter("stamp_ns") / NS, counter("steps")
+    node_per_step_ms = 1e3 * cpu["node"] / max(len(received), 1)
+    estimator_per_step_ms = 1e3 * counter("estimator CPU (s)") / diagnostics_steps if diagnostics_steps else math.nan
+    ratio = lambda bare: cpu["node"] / cpu[bare] if cpu[bare] > 0 else math.inf  # noqa: E731
     return {
         "duration_s": elapsed,
         "rate_hz": rate_hz,
         "bare_timer_cpu_s": cpu["bare_timer"],
         "bare_timer_cpu_per_tick_ms": 1e3 * cpu["bare_timer"] / expected,
+        "bare_events_timer_cpu_s": cpu["bare_events_timer"],
+        "bare_events_timer_cpu_per_tick_ms": 1e3 * cpu["bare_events_timer"] / expected,
         "node_cpu_s": cpu["node"],
         "node_cpu_fraction": cpu["node"] / elapsed,
-        "node_cpu_per_step_ms": 1e3 * cpu["node"] / max(len(received), 1),
+        "node_cpu_per_step_ms": node_per_step_ms,
+        "node_cpu_over_bare_timer": ratio("bare_timer"),
+        "node_cpu_over_bare_events_timer": ratio("bare_events_timer"),
+        "node_estimator_cpu_per_step_ms": estimator_per_step_ms,
+        "node_other_cpu_per_step_ms": node_per_step_ms - estimator_per_step_ms,
         "expected_steps": int(round(expected)),
         "received_steps": len(received),
         "missed_steps": max(0, int(round(expected)) - len(received)),
-        "node_step_rate_hz": counter("steps") / diagnostics_s if diagnostics_s > 0 else float("nan"),
-        "node_overruns": counter("overruns"),
-        "node_restarts": counter("restarts"),
+        "node_step_rate_hz": diagnostics_steps / diagnostics_s if diagnostics_s > 0 else math.nan,
+        "node_overruns": int(counter("overruns")),
+        "node_restarts": int(counter("restarts")),
         "inputs_published": len(inputs),
         "input_to_output_p50_ms": input_latency[0],
         "input_to_output_p99_ms": input_latency[1],
@@ -187,18 +220,23 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
     }
 
 
-def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | None = None) -> dict:
-    """Benchmark the node for duration_s at rate_hz; prints and returns the figures."""
+def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | None = None,
+        feed_hz: float = FEED_HZ) -> dict:
+    """Benchmark the node for duration_s at rate_hz (step_batch: the node's default if None), its
+    inputs fed at feed_hz; prints and returns the figures."""
+    step_batch = SPECS["step_batch"].default if step_batch is None else int(step_batch)
     domain_id = private_domain_id()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
         params_file = Path(tmp, "params.yaml")
-        batch = "" if step_batch is None else f"    step_batch: {int(step_batch)}\n"
-        params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n{batch}")
+        params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n"
+                               f"    step_batch: {step_batch}\n")
+        bare = [sys.executable, "-m", f"{__package__}.node", "--bare-timer", str(rate_hz), "--executor"]
         commands = {
-            "bare_timer": [sys.executable, "-m", f"{__package__}.node", "--bare-timer", str(rate_hz)],
+            "bare_timer": [*bare, "default"],
+            "bare_events_timer": [*bare, "node"],
             "node": [sys.executable, "-m", "lugre_tire_ros.cli", "node", "--ros-args", "--params-file",
                      str(params_file)],
         }
@@ -206,7 +244,7 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
         processes = {name: start_process(command, env=env, stdout=subprocess.DEVNULL,
                                          stderr=stderr if name == "node" else subprocess.DEVNULL)
                      for name, command in commands.items()}
-        probe = _Probe(domain_id)
+        probe = _Probe(domain_id, feed_hz)
         try:
             _wait(lambda: probe.received and probe.diagnostics, "tire_force and diagnostics", processes["node"])
             time.sleep(WARM_UP_S)
@@ -224,6 +262,7 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
                 except subprocess.TimeoutExpired:
                     process.kill()
             stderr.close()
+    result = {"step_batch": step_batch, "feed_hz": feed_hz, **result}
     print(format_result(result))
     return result
 
@@ -239,13 +278,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lugre_tire_ros.benchmarks.node",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="measured window, s")
-    parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of both timers, Hz")
+    parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of the node and the bare timers, Hz")
+    parser.add_argument("--step-batch", type=int, help="the node's step_batch (default: the node's default)")
+    parser.add_argument("--feed-hz", type=float, default=FEED_HZ, help=f"input rate, Hz (default {FEED_HZ:g})")
     parser.add_argument("--bare-timer", type=float, metavar="RATE_HZ", help=argparse.SUPPRESS)
+    parser.add_argument("--executor", choices=("default", "node"), default="default", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.bare_timer:
-        bare_timer(args.bare_timer)
+        bare_timer(args.bare_timer, args.executor)
     else:
-        run(args.duration, args.rate)
+        run(args.duration, args.rate, args.step_batch, args.feed_hz)
     return 0
 
 

@@ -17,8 +17,9 @@ set_parameters services are validated as a set, then the estimator applies them 
 next step, geometry and load re-initialise at steady state).
 
 States (the diagnostics message): "waiting" until both inputs have arrived; "running" from
-then on, one estimator step per timer tick on the node clock (use_sim_time honoured), missed
-ticks caught up and counted as overruns; "stale" as soon as an input is older than
+then on, stepping on a timer on the node clock (use_sim_time honoured): one step per tick, or
+with step_batch > 1 one tick per batch that computes and publishes the batch's steps; steps
+beyond a tick's share (a late tick) are caught up and counted as overruns; "stale" as soon as an input is older than
 input_timeout (node clock, since its receipt): publication stops until both are fresh again,
 and the estimator then restarts at the steady state of the held inputs. Likewise, if the
 estimator falls input_timeout behind the clock (or the clock jumps) it restarts at steady state
@@ -27,10 +28,18 @@ estimator falls input_timeout behind the clock (or the clock jumps) it restarts 
 Inputs are sampled and held: a message first completes the steps due before its receipt with
 the inputs held so far, then replaces them. Bad messages (lugre_tire_ros.ros.messages) are
 dropped and counted, with a throttled warning; a non-finite output is never published.
+
+Cost (rclpy spends far more CPU per callback than the estimator's bookkeeping): the node spins
+on rclpy's C++ EventsExecutor where rclpy has it (Jazzy's rclpy 7.1.x does), a fraction of the
+SingleThreadedExecutor's CPU per callback; wrenches are published as CDR bytes (api.cdr), not
+built as message objects; with step_batch > 1 the step timer wakes once per batch. The
+diagnostics report the CPU time the node's thread spent in the estimator ("estimator CPU (s)").
 """
 from __future__ import annotations
 
 import contextlib
+import math
+import signal
 import sys
 import time
 
@@ -38,15 +47,18 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
+from ..api import cdr
 from ..bag.typesupport import message_class
 from ..estimator import ForceSample
 from ..inputs import make_estimator, output_topics, output_values, required_topics
 from ..params import NODE_NAME, ParameterError, validate
-from .messages import NS, InputMonitor, diagnostic_status, stamp, to_wrench
+from .messages import NS, InputMonitor, diagnostic_status, stamp
 from .parameters import add_parameter_callbacks, declare_schema, values_from_node
 
 STATUS_NAME = f"{NODE_NAME}: estimator"
@@ -63,6 +75,7 @@ class TireForceNode(Node):
         self.state = "waiting"
         self.steps = self.overruns = self.restarts = self.non_finite = 0
         self.substeps_last = self.substeps_max = 0
+        self.estimator_cpu_ns = 0        # CPU time of this thread in the estimator's stepping
         qos = qos_profile_sensor_data if params["input_qos"] == "sensor_data" else QoSProfile(depth=10)
         self._inputs = {route.topic: InputMonitor(route.topic) for route in routes}
         self._required = [self._inputs[topic] for topic in required_topics(routes)]
@@ -72,13 +85,14 @@ class TireForceNode(Node):
         self._outputs = [(self.create_publisher(WrenchStamped, topic, 10), frame)
                          for topic, frame in output_topics(params)]
         self._diagnostics_publisher = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._step_timer = self.create_timer(self.estimator.period, self._on_step)
-        self.create_timer(1.0, self._publish_diagnostics)
-        add_parameter_callbacks(self, self._reconfigure)
         self._batched = params["step_batch"] > 1 and hasattr(self.estimator.model, "run")
+        self._steps_per_tick = params["step_batch"] if self._batched else 1
         self._pending: list = []                  # (sample, steering) recorded, not yet computed
         if self._batched:
             self.estimator.defer()
+        self._step_timer = self.create_timer(self._steps_per_tick * self.estimator.period, self._on_step)
+        self.create_timer(1.0, self._publish_diagnostics)
+        add_parameter_callbacks(self, self._reconfigure)
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -96,7 +110,7 @@ class TireForceNode(Node):
             self.get_logger().warning(f"dropped a {monitor.topic} message: {problem}", throttle_duration_sec=1.0)
             return False
         now = self._now_ns()
-        self._emit(self.estimator.advance_to(now))
+        self._emit(self._advance(now, inclusive=False))
         monitor.received(now)
         return True
 
@@ -111,7 +125,7 @@ class TireForceNode(Node):
                 self.state = "stale"
                 self.get_logger().warning("inputs stale: tire_force stopped")
             return
-        # At a tick the next step is due (lag >= 0) or, if an input callback emitted it, one period ahead.
+        # At a tick the next step is due (lag >= 0) or, if an input callback emitted it, one step ahead.
         if estimator.running and not -self._step_timer.timer_period_ns <= now - estimator.next_step_ns <= timeout_ns:
             with self._settled():
                 estimator.stop()
@@ -119,34 +133,45 @@ class TireForceNode(Node):
             self.get_logger().warning("estimator fell behind the clock (or the clock jumped): restarting",
                                       throttle_duration_sec=1.0)
         if not estimator.running:
-            # Step 0 at this tick's scheduled time, so that each later tick is due one step.
+            # Step 0 at this tick's scheduled time, so that each later tick is due its share of steps.
             scheduled = now + self._step_timer.time_until_next_call() - self._step_timer.timer_period_ns
             estimator.start(min(now, scheduled))
             self.state = "running"
             self.get_logger().info("estimator started at the steady state of the held inputs")
-        samples = estimator.advance_to(now, inclusive=True)
-        self.overruns += max(0, len(samples) - 1)
-        self._emit(samples)
+        samples = self._advance(now, inclusive=True)
+        self.overruns += max(0, len(samples) - self._steps_per_tick)
+        self._emit(samples, flush=True)
 
-    def _emit(self, samples: list[ForceSample]) -> None:
-        """Publish the samples, or (step_batch > 1) keep them until a batch is complete."""
+    def _advance(self, now_ns: int, inclusive: bool) -> list[ForceSample]:
+        """estimator.advance_to, its CPU time counted."""
+        start = time.thread_time_ns()
+        samples = self.estimator.advance_to(now_ns, inclusive)
+        self.estimator_cpu_ns += time.thread_time_ns() - start
+        return samples
+
+    def _emit(self, samples: list[ForceSample], flush: bool = False) -> None:
+        """Publish the samples, or (step_batch > 1) keep them until the batch's tick (flush) or
+        until a batch is complete."""
         steering = None if self._vehicle is None else self._vehicle.steer.copy()
         if not self._batched:
-            self._publish([(sample, steering) for sample in samples])
+            for sample in samples:
+                self._publish(sample, steering)
             return
         self._pending.extend((sample, steering) for sample in samples)
-        if len(self._pending) >= self.estimator.params["step_batch"]:
+        if flush or len(self._pending) >= self._steps_per_tick:
             self._flush()
 
     def _flush(self) -> None:
         """Compute the pending batch in one vectorised pass and publish it."""
         if not self._pending:
             return
+        start = time.thread_time_ns()
         forces, counts = self.estimator.finish()
         self.estimator.defer()
+        self.estimator_cpu_ns += time.thread_time_ns() - start
         pending, self._pending = self._pending, []
-        self._publish([(ForceSample(sample.stamp_ns, sample.step, f, int(c)), steering)
-                       for (sample, steering), f, c in zip(pending, forces, counts)])
+        for (sample, steering), step_forces, substeps in zip(pending, forces, counts.tolist()):
+            self._publish(ForceSample(sample.stamp_ns, sample.step, step_forces, substeps), steering)
 
     @contextlib.contextmanager
     def _settled(self):
@@ -160,21 +185,20 @@ class TireForceNode(Node):
             if self._batched:
                 self.estimator.defer()
 
-    def _publish(self, samples: list) -> None:
-        """Publish (sample, road-wheel angles it was computed with) pairs."""
-        params = self.estimator.params
-        for sample, steering in samples:
-            self.steps += 1
-            self.substeps_last = sample.substeps
-            self.substeps_max = max(self.substeps_max, sample.substeps)
-            if sample.step % params["publish_decimation"]:
-                continue
-            if not np.isfinite(sample.forces).all():
-                self.non_finite += 1
-                self.get_logger().error("non-finite forces not published", throttle_duration_sec=1.0)
-                continue
-            for (publisher, frame), values in zip(self._outputs, output_values(sample.forces, self._vehicle, steering)):
-                publisher.publish(to_wrench(values, sample.stamp_ns, frame))
+    def _publish(self, sample: ForceSample, steering: np.ndarray | None) -> None:
+        """Count one step and publish its wrenches (steering: the road-wheel angles it was computed with)."""
+        self.steps += 1
+        self.substeps_last = sample.substeps
+        self.substeps_max = max(self.substeps_max, sample.substeps)
+        if sample.step % self.estimator.params["publish_decimation"]:
+            return
+        rows = output_values(sample.forces, self._vehicle, steering).tolist()
+        if not all(math.isfinite(value) for row in rows for value in row):
+            self.non_finite += 1
+            self.get_logger().error("non-finite forces not published", throttle_duration_sec=1.0)
+            return
+        for (publisher, frame), (fx, fy, mz) in zip(self._outputs, rows):
+            publisher.publish(cdr.stamped_six(sample.stamp_ns, frame, (fx, fy, 0.0, 0.0, 0.0, mz)))
 
     # --- parameters and diagnostics
     def _reconfigure(self, changes: dict) -> None:
@@ -183,7 +207,7 @@ class TireForceNode(Node):
         if self._vehicle is not None:
             self._vehicle.reconfigure()
         if "rate_hz" in changes:
-            self._step_timer.timer_period_ns = round(self.estimator.period * NS)
+            self._step_timer.timer_period_ns = round(self._steps_per_tick * self.estimator.period * NS)
         self.get_logger().info(f"parameters {', '.join(sorted(changes))} set: {outcome}")
 
     def _publish_diagnostics(self) -> None:
@@ -197,6 +221,7 @@ class TireForceNode(Node):
             "rate_hz": params["rate_hz"], "model": params["model"], "distribution": params["distribution"],
             "steps": self.steps, "substeps (last)": self.substeps_last, "substeps (max)": self.substeps_max,
             "overruns": self.overruns, "restarts": self.restarts, "non-finite outputs": self.non_finite,
+            "estimator CPU (s)": self.estimator_cpu_ns / NS,
         })
         diagnostics = DiagnosticArray()
         diagnostics.header.stamp = stamp(now)
@@ -205,38 +230,56 @@ class TireForceNode(Node):
         self._diagnostics_publisher.publish(diagnostics)
 
 
-def _shutting_down(wait_s: float = 0.5) -> bool:
-    """True once the rclpy context is shut down (waiting up to wait_s for it)."""
-    deadline = time.monotonic() + wait_s
-    while rclpy.ok():
-        if time.monotonic() >= deadline:
-            return False
-        time.sleep(0.01)
-    return True
+def make_executor(context=None):
+    """rclpy's EventsExecutor (C++ event queue and timers) where this rclpy has it, else the
+    SingleThreadedExecutor, which rebuilds its wait set in Python at every callback."""
+    try:
+        from rclpy.experimental import EventsExecutor
+    except ImportError:
+        return SingleThreadedExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
+def stop_on_signals() -> Future:
+    """A future that SIGINT or SIGTERM completes, by Python handlers in place of rclpy's: those
+    shut the context down from their own thread, under a callback that may be publishing."""
+    stop = Future()
+
+    def request_stop(signum, frame) -> None:
+        if not stop.done():
+            stop.set_result(signal.Signals(signum).name)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, request_stop)
+    return stop
+
+
+def spin_until(executor, stop: Future, poll_s: float = 1.0) -> None:
+    """Spin the executor until stop is done, in spins of at most poll_s (s): without a timeout,
+    rclpy 7.1.6's EventsExecutor busy-waits."""
+    while not stop.done():
+        executor.spin_until_future_complete(stop, timeout_sec=poll_s)
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT / SIGTERM (exit 0); an invalid parameter exits 2 with one line."""
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:      # rcl: unreadable params file, unknown ROS arguments
         print(f"{NODE_NAME}: error: invalid ROS arguments: {str(exc).split(', at ')[0]}", file=sys.stderr)
         return 2
+    stop = stop_on_signals()
     node = None
     try:
         node = TireForceNode()
-        rclpy.spin(node)
+        executor = make_executor()
+        executor.add_node(node)
+        spin_until(executor, stop)
     except ParameterError as exc:
         print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
-    except Exception:
-        # rclpy's signal handlers shut the context down from their own thread: a callback
-        # publishing, or a message being taken, at that moment fails, and that is a clean
-        # exit too. The shutdown may land a moment after the failure it caused.
-        if not _shutting_down():
-            raise
     finally:
         if node is not None:
             node.destroy_node()
