@@ -32,7 +32,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from lugre_tire_ros import params  # noqa: E402
 from lugre_tire_ros.benchmarks.node import cpu_seconds, private_domain_id, start_process  # noqa: E402
 from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
-from lugre_tire_ros.ros.node import STATUS_NAME  # noqa: E402
+from lugre_tire_ros.ros.node import STATUS_NAME, make_executor, spin_until, stop_on_signals  # noqa: E402
 
 CONFIG = os.path.join(os.path.dirname(__file__), os.pardir, "config", "lugre_tire.yaml")
 NODE_COMMAND = [sys.executable, "-m", "lugre_tire_ros.cli", "node"]
@@ -199,6 +199,36 @@ def node(start_node):
 def assert_forces(messages, expected, rtol=1e-6) -> None:
     for msg in messages:
         np.testing.assert_allclose(wrench_forces(msg), expected, rtol=rtol)
+
+
+@pytest.mark.parametrize("kind", ["node's", "single-threaded"])
+def test_spin_until_a_signal_runs_callbacks_then_returns(ros_env, kind):
+    """The node's spin loop on either executor: ticks run until SIGINT completes the stop future."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("spin_until_test", context=context)
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    ticks = []
+
+    def tick():
+        ticks.append(time.monotonic())
+        if len(ticks) == 5:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    try:
+        stop = stop_on_signals()
+        node.create_timer(0.01, tick)
+        executor = make_executor(context) if kind == "node's" else SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        spin_until(executor, stop, poll_s=0.05)
+        assert stop.result() == "SIGINT"
+        assert 5 <= len(ticks) <= 6          # the handler runs at the next bytecode: in the 5th tick or the 6th
+        executor.shutdown()
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def test_config_file_is_the_schema_defaults():

@@ -1,14 +1,18 @@
 """Smoke test of the node benchmark: it runs, and reports every figure (no timing assertions)."""
+import math
+
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
 
-from lugre_tire_ros.benchmarks.node import run  # noqa: E402
+from lugre_tire_ros.benchmarks.node import missed_steps, run  # noqa: E402
 
 KEYS = {"step_batch", "feed_hz", "duration_s", "rate_hz", "bare_timer_cpu_s", "bare_timer_cpu_per_tick_ms",
         "bare_events_timer_cpu_s", "bare_events_timer_cpu_per_tick_ms", "node_cpu_s", "node_cpu_fraction",
         "node_cpu_per_step_ms", "node_cpu_over_bare_timer", "node_cpu_over_bare_events_timer",
-        "node_estimator_cpu_per_step_ms", "node_other_cpu_per_step_ms", "expected_steps", "received_steps",
+        "node_estimator_cpu_per_step_ms", "node_main_thread_rest_cpu_per_step_ms",
+        "node_other_threads_cpu_per_step_ms", "probe_cpu_fraction", "expected_steps", "received_steps",
         "missed_steps", "node_step_rate_hz", "node_overruns", "node_restarts", "inputs_published",
         "input_to_output_p50_ms", "input_to_output_p99_ms", "step_to_receipt_p50_ms", "step_to_receipt_p99_ms"}
 
@@ -20,6 +24,15 @@ def test_benchmark_runs_and_reports_every_figure():
     assert result["received_steps"] > 0 and result["inputs_published"] > 0
     assert result["bare_timer_cpu_s"] > 0 and result["bare_events_timer_cpu_s"] > 0 and result["node_cpu_s"] > 0
     assert result["node_cpu_over_bare_timer"] == result["node_cpu_s"] / result["bare_timer_cpu_s"]
-    # The estimator's share is part of the node's CPU per step.
-    assert 0 < result["node_estimator_cpu_per_step_ms"] < result["node_cpu_per_step_ms"]
+    # The split adds up to the node's CPU per step; each part is a share of it.
+    split = [result[f"node_{part}_cpu_per_step_ms"] for part in ("estimator", "main_thread_rest", "other_threads")]
+    assert math.isclose(sum(split), result["node_cpu_per_step_ms"], rel_tol=1e-9)
+    assert 0 < split[0] < result["node_cpu_per_step_ms"] and split[2] >= 0
     assert result["input_to_output_p99_ms"] >= result["input_to_output_p50_ms"] > 0
+
+
+def test_missed_steps_are_the_gaps_in_the_received_stamps():
+    period = 1_000_000                                       # ns at 1 kHz
+    stamps = np.array([0, 1, 2, 5, 6, 6, 9]) * period         # 3, 4, 7, 8 absent; 6 twice
+    assert missed_steps(stamps, 1000.0) == 4
+    assert missed_steps(np.arange(10) * period, 1000.0) == 0

@@ -12,9 +12,12 @@ publication, and receives tire_force and /diagnostics on an EventsExecutor (a li
 so that receipt times are not its own queueing). Over the measured window:
   - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step, and the
     node's over each bare timer's;
-  - the node's split: CPU of its thread in the estimator (model and stepping, from
-    /diagnostics "estimator CPU (s)") and the rest (rclpy, DDS threads, messages), per step;
-  - missed steps: rate_hz * duration minus the tire_force messages received; the node's
+  - the node's split, per step: CPU of its main thread in the estimator (model and stepping,
+    from /diagnostics "estimator CPU (s)"), the rest of its main thread (executor, taking and
+    converting messages, publishing, the node's bookkeeping) and its other threads (DDS);
+  - this process's own CPU (feed and capture), as a share of a core;
+  - missed steps: steps absent from the stamps of the tire_force messages received (expected
+    steps: rate_hz * duration; received: the messages that arrived in the window); the node's
     own step rate, overrun (late step) and restart (fell behind) counters from /diagnostics;
   - latency: wall time from an input's publication to the receipt of the first tire_force
     stamped at or after it, and from a step's stamp to its receipt (p50 / p99, ms).
@@ -26,6 +29,7 @@ import ctypes
 import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -44,6 +48,7 @@ NS = 1_000_000_000
 PR_SET_PDEATHSIG = 1
 _prctl = ctypes.CDLL(None, use_errno=True).prctl     # resolved here: only called in the forked child
 OMEGA, VX, VY = 30.0, 8.5, 0.3      # rad/s, m/s, m/s
+STAMP = struct.Struct("<iI")        # builtin_interfaces/Time in little-endian CDR
 
 
 def private_domain_id() -> int:
@@ -57,9 +62,10 @@ def start_process(command: list[str], **popen_kwargs) -> subprocess.Popen:
     return subprocess.Popen(command, preexec_fn=lambda: _prctl(PR_SET_PDEATHSIG, signal.SIGTERM), **popen_kwargs)
 
 
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process so far, s."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def cpu_seconds(pid: int, thread: int | None = None) -> float:
+    """User + system CPU time of a process (or of one of its threads) so far, s."""
+    stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
+    fields = stat.read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")   # proc(5) fields 14, 15
 
 
@@ -98,7 +104,7 @@ class _Probe:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from rclpy.qos import qos_profile_sensor_data
+        from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
         from rclpy.task import Future
         from sensor_msgs.msg import JointState
 
@@ -116,7 +122,9 @@ class _Probe:
         self.diagnostics: dict[str, str] = {}
         self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
-        self.node.create_subscription(WrenchStamped, "tire_force", self._on_force, 1000)
+        # Raw CDR (the stamp is read from it) and keep-all: the capture keeps up and drops nothing.
+        self.node.create_subscription(WrenchStamped, "tire_force", self._on_force,
+                                      QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1), raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.node.create_timer(1.0 / feed_hz, self._feed)
         self.executor = make_executor(self.context)
@@ -133,8 +141,9 @@ class _Probe:
             publisher.publish(msg)
         self.published.append(now)
 
-    def _on_force(self, msg) -> None:
-        self.received.append((msg.header.stamp.sec * NS + msg.header.stamp.nanosec, time.time_ns()))
+    def _on_force(self, data: bytes) -> None:
+        sec, nanosec = STAMP.unpack_from(data, 4)        # after the CDR encapsulation header
+        self.received.append((sec * NS + nanosec, time.time_ns()))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -167,11 +176,21 @@ def _percentiles_ms(values_ns) -> tuple[float, float]:
     return p50 / 1e6, p99 / 1e6
 
 
+def missed_steps(stamps_ns: np.ndarray, rate_hz: float) -> int:
+    """Steps absent from the received ones between the first and the last (by stamp): never
+    published or lost, however late the others arrived."""
+    if len(stamps_ns) == 0:
+        return 0
+    unique = np.unique(stamps_ns)
+    return max(0, int(round((unique[-1] - unique[0]) * rate_hz / NS)) + 1 - len(unique))
+
+
 def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: float) -> dict:
     """Counters at both ends of a window of duration_s, and the figures from their differences."""
     def snapshot():
-        return (time.time_ns(), {name: cpu_seconds(pid) for name, pid in pids.items()},
-                dict(probe.diagnostics), len(probe.published), len(probe.received))
+        cpu = {name: cpu_seconds(pid) for name, pid in pids.items()}
+        cpu["node_main_thread"] = cpu_seconds(pids["node"], thread=pids["node"])
+        return time.time_ns(), cpu, dict(probe.diagnostics), len(probe.published), len(probe.received)
 
     t0, cpu0, diag0, inputs0, outputs0 = snapshot()
     time.sleep(duration_s)
@@ -186,10 +205,11 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
     matched = first < len(stamps)
     input_latency = _percentiles_ms(receipts[first[matched]] - inputs[matched])
     step_delay = _percentiles_ms(receipts - stamps)
-    cpu = {name: cpu1[name] - cpu0[name] for name in pids}
+    cpu = {name: cpu1[name] - cpu0[name] for name in cpu0}
     counter = lambda key: float(diag1.get(key, 0)) - float(diag0.get(key, 0))  # noqa: E731
     diagnostics_s, diagnostics_steps = counter("stamp_ns") / NS, counter("steps")
-    node_per_step_ms = 1e3 * cpu["node"] / max(len(received), 1)
+    per_step_ms = lambda seconds: 1e3 * seconds / max(len(received), 1)  # noqa: E731
+    node_per_step_ms = per_step_ms(cpu["node"])
     estimator_per_step_ms = 1e3 * counter("estimator CPU (s)") / diagnostics_steps if diagnostics_steps else math.nan
     ratio = lambda bare: cpu["node"] / cpu[bare] if cpu[bare] > 0 else math.inf  # noqa: E731
     return {
@@ -205,10 +225,12 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
         "node_cpu_over_bare_timer": ratio("bare_timer"),
         "node_cpu_over_bare_events_timer": ratio("bare_events_timer"),
         "node_estimator_cpu_per_step_ms": estimator_per_step_ms,
-        "node_other_cpu_per_step_ms": node_per_step_ms - estimator_per_step_ms,
+        "node_main_thread_rest_cpu_per_step_ms": per_step_ms(cpu["node_main_thread"]) - estimator_per_step_ms,
+        "node_other_threads_cpu_per_step_ms": per_step_ms(cpu["node"] - cpu["node_main_thread"]),
+        "probe_cpu_fraction": cpu["probe"] / elapsed,
         "expected_steps": int(round(expected)),
         "received_steps": len(received),
-        "missed_steps": max(0, int(round(expected)) - len(received)),
+        "missed_steps": missed_steps(stamps, rate_hz),
         "node_step_rate_hz": diagnostics_steps / diagnostics_s if diagnostics_s > 0 else math.nan,
         "node_overruns": int(counter("overruns")),
         "node_restarts": int(counter("restarts")),
@@ -248,7 +270,8 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
         try:
             _wait(lambda: probe.received and probe.diagnostics, "tire_force and diagnostics", processes["node"])
             time.sleep(WARM_UP_S)
-            result = _measure(probe, {name: p.pid for name, p in processes.items()}, duration_s, rate_hz)
+            pids = {"probe": os.getpid(), **{name: p.pid for name, p in processes.items()}}
+            result = _measure(probe, pids, duration_s, rate_hz)
         except RuntimeError as exc:
             stderr.seek(0)
             raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None

@@ -242,17 +242,19 @@ def replay_table(bag: Path, directory: Path) -> Table:
 
 
 def node_table(quick: bool = False) -> Table:
-    """benchmarks.node.run at 1 kHz; the error in the table if it fails."""
+    """benchmarks.node.run at 1 kHz, step_batch at its default (10) and 1, one column each; the
+    error in the table if a run fails."""
     from . import node
 
-    table = Table("node", "Node at 1 kHz (benchmarks.node.run)", ["figure", "value"])
-    try:
-        result = node.run(duration_s=5.0 if quick else 30.0, rate_hz=1000.0)
-    except Exception as exc:  # noqa: BLE001 - the suite reports and goes on
-        table.rows.append(["error", f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500]])
-        return table
-    cpu_ratio = result["node_cpu_s"] / result["bare_timer_cpu_s"] if result["bare_timer_cpu_s"] > 0 else float("inf")
-    table.rows += [[key, value] for key, value in result.items()] + [["node_cpu_over_bare_timer", cpu_ratio]]
+    table = Table("node", "Node at 1 kHz (benchmarks.node.run)", ["figure", "default step_batch", "step_batch 1"])
+    results = []
+    for batch in (None, 1):
+        try:
+            results.append(node.run(duration_s=5.0 if quick else 30.0, rate_hz=1000.0, step_batch=batch))
+        except Exception as exc:  # noqa: BLE001 - the suite reports and goes on
+            results.append({"error": f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500]})
+    keys = list(dict.fromkeys(key for result in results for key in result))
+    table.rows += [[key, *(result.get(key, "") for result in results)] for key in keys]
     return table
 
 

@@ -19,21 +19,22 @@ next step, geometry and load re-initialise at steady state).
 States (the diagnostics message): "waiting" until both inputs have arrived; "running" from
 then on, stepping on a timer on the node clock (use_sim_time honoured): one step per tick, or
 with step_batch > 1 one tick per batch that computes and publishes the batch's steps; steps
-beyond a tick's share (a late tick) are caught up and counted as overruns; "stale" as soon as an input is older than
-input_timeout (node clock, since its receipt): publication stops until both are fresh again,
-and the estimator then restarts at the steady state of the held inputs. Likewise, if the
-estimator falls input_timeout behind the clock (or the clock jumps) it restarts at steady state
-(counted as restarts).
+beyond a tick's share (a late tick) are caught up and counted as overruns; "stale" as soon
+as an input is older than input_timeout (node clock, since its receipt): publication stops
+until both are fresh again, and the estimator then restarts at the steady state of the held
+inputs. Likewise, if the estimator falls input_timeout behind the clock (or the clock jumps)
+it restarts at steady state (counted as restarts).
 
 Inputs are sampled and held: a message first completes the steps due before its receipt with
 the inputs held so far, then replaces them. Bad messages (lugre_tire_ros.ros.messages) are
 dropped and counted, with a throttled warning; a non-finite output is never published.
 
-Cost (rclpy spends far more CPU per callback than the estimator's bookkeeping): the node spins
-on rclpy's C++ EventsExecutor where rclpy has it (Jazzy's rclpy 7.1.x does), a fraction of the
-SingleThreadedExecutor's CPU per callback; wrenches are published as CDR bytes (api.cdr), not
-built as message objects; with step_batch > 1 the step timer wakes once per batch. The
-diagnostics report the CPU time the node's thread spent in the estimator ("estimator CPU (s)").
+CPU: the node spins on rclpy's C++ EventsExecutor where rclpy has it (Jazzy's rclpy 7.1.x
+does), about a seventh of the SingleThreadedExecutor's CPU per timer tick here; wrenches are
+published as CDR bytes (api.cdr), not built as message objects; with step_batch > 1 the step
+timer wakes once per batch. SIGINT and SIGTERM are handled by Python handlers that end the
+spin (exit 0). The diagnostics report the CPU time the node's main thread spent in the
+estimator ("estimator CPU (s)").
 """
 from __future__ import annotations
 
