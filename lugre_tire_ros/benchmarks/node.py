@@ -8,8 +8,9 @@ node's own executor;
 (c) the tire force node (`lugre-tire node`) at rate_hz. This process feeds (c) constant
 joint_states + wheel_velocity at feed_hz (default 100 Hz, a ros2_control joint_state_broadcaster's
 usual rate; wheel-speed and INS sources run 100-500 Hz), each stamped with the wall time at
-publication, and receives tire_force and /diagnostics on an EventsExecutor (a light receiver,
-so that receipt times are not its own queueing). Over the measured window:
+publication, and receives tire_force and /diagnostics on an EventsExecutor; tire_force raw
+(the stamp read from the CDR) with keep-all history, so that the capture costs a few percent of
+a core, keeps up and drops nothing (receipt times are not its own queueing). Over the window:
   - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step, and the
     node's over each bare timer's;
   - the node's split, per step: CPU of its main thread in the estimator (model and stepping,
