@@ -29,33 +29,58 @@ SCENARIOS: dict[str, Callable[[float], Excitation]] = {
     "lock_and_release": lambda r: scenarios.lock_and_release(wheel_radius=r),
 }
 GRID_RESOLUTIONS = (125, 250, 500, 1000, 2000, 4000, 8000)
+#: Finite-resolution solvers of the distributed model in the accuracy table: resolutions
+#: (grid intervals or points per patch length) bracketing TARGET_ERROR, and what each is.
+SERIES = {
+    "grid": (GRID_RESOLUTIONS, "Lagrangian grid, exact along characteristics"),
+    "upwind1": ((500, 1000, 2000, 4000, 8000), "Eulerian, 1st-order upwind + RK4"),
+    "upwind2": ((25, 50, 100, 200, 400, 800, 1600), "Eulerian, 2nd-order upwind + RK4"),
+}
+#: Repeat a timed accuracy run (median of 3) when one run takes less CPU than this, s.
+REPEAT_BELOW_S = 3.0
 TARGET_ERROR = 1e-3
+#: Steps each TireInputs is held for, per live path.
+HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
 
 
+def series_of(name: str) -> str | None:
+    """The SERIES key of a name S_R (S at resolution R), else None."""
+    series = name.rsplit("_", 1)[0]
+    return series if "_" in name and series in SERIES else None
+
+
 def model_params(name: str, load: str) -> dict:
-    """Validated parameters of a model name (grid_R: the distributed model's parameters)."""
-    return schema.validate({"model": "distributed" if name.startswith("grid") else name, "distribution": load})
+    """Validated parameters of a model name (S_R of SERIES: the distributed model's parameters)."""
+    return schema.validate({"model": "distributed" if series_of(name) else name, "distribution": load})
 
 
 def make_model(name: str, load: str, n: int = 1):
-    """A model of MODELS (or grid_R for any resolution R) for n tires, not initialised."""
+    """A model of MODELS (or S_R for a SERIES S at any resolution R) for n tires, not initialised."""
     p = model_params(name, load)
-    if not name.startswith("grid"):
+    series = series_of(name)
+    if series is None:
         return models.build(p, n)
-    return models.GridModel(models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"],
-                            1.0 / p["rate_hz"], n, resolution=int(name.split("_")[1]))
+    common = (models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"], 1.0 / p["rate_hz"],
+              n, int(name.rsplit("_", 1)[1]))
+    return models.GridModel(*common) if series == "grid" else models.EulerianModel(*common, scheme=series)
 
 
-def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None):
-    """The live path: a new TireInputs, model.output and model.step at each of `steps` samples
-    (m already initialised at sample 0); forces of tire 0 into out (steps, 3) if given."""
+def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None,
+             hold: int = 1) -> int:
+    """The live path: model.output and model.step at each of `steps` samples (m already
+    initialised at sample 0), with a new TireInputs every `hold` steps (1: every step; 4: inputs
+    at 250 Hz for a 1 kHz model, as the node holds them between samples); forces of tire 0 into
+    out (steps, 3) if given. Returns the sub-steps taken (the sum of model.step's counts)."""
+    substeps = 0
     for k in range(steps):
-        u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
+        if k % hold == 0:
+            u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
         forces = m.output(u)
-        m.step(u)
+        substeps += m.step(u)
         if out is not None:
             out[k] = forces[0]
+    return substeps
 
 
 def initialised(name: str, load: str, n: int, excitation: Excitation):
@@ -80,8 +105,10 @@ def median_times(prepare: Callable[[], Callable[[], None]], repeats: int) -> tup
 def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
     """(model, load, scenario, path, n, steps or None for the whole scenario) to measure.
 
-    Full: every model x load x scenario for one wheel; batches of 4 quartic only; a batch of 64 only quartic on the braking ramp, no grid; 300
-    steps (100 for the distributed model at 64) except the fast models at n <= 4 (whole run).
+    Full: every model x load x scenario for one wheel; batches of 4 quartic only; a batch of 64
+    only quartic on the braking ramp, no grid; 300 steps (100 for the distributed model at 64)
+    except the fast models at n <= 4 (whole run). Path live_250hz (exact, quartic, n = 1 and 4):
+    the live path with inputs held over 4 steps, as the node runs at 1 kHz on 250 Hz sensors.
     Quick: quartic, braking ramp, n = 1 and 4, 30 steps.
     """
     plan = []
@@ -94,6 +121,8 @@ def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
                 for scenario in ("braking_ramp_4deg",) if quick or n == 64 else tuple(SCENARIOS):
                     steps = 30 if quick else None if name in FAST and n <= 4 else 100 if n == 64 and name not in FAST else 300
                     plan += [(name, load, scenario, path, n, steps) for path in paths]
+                    if name == "exact" and load == "quartic" and n <= 4:
+                        plan.append((name, load, scenario, "live_250hz", n, steps))
     return plan
 
 
@@ -111,11 +140,11 @@ def step_table(quick: bool = False) -> Table:
     for name, load, scenario, path, n, steps in step_plan(quick):
         excitation = excitations[scenario]
         steps = steps or len(excitation.t)
-        if path == "live":
-            def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps):
+        if path.startswith("live"):
+            def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps, hold=HOLDS[path]):
                 m = initialised(name, load, n, excitation)
                 force = model_params(name, load)["normal_force"]
-                return lambda: run_live(m, excitation, steps, n, force)
+                return lambda: run_live(m, excitation, steps, n, force, hold=hold)
         else:
             def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps):
                 columns = [excitation.omega[:steps], excitation.vx[:steps], excitation.vy[:steps]]
@@ -128,7 +157,7 @@ def step_table(quick: bool = False) -> Table:
         table.rows.append([name, load, scenario, path, n, steps, 1e6 * cpu / steps, 1e6 * wall / steps,
                            1e6 * cpu / steps / n])
     table.notes += [
-        "live: TireInputs.of + model.output + model.step per step; offline: api.simulate.simulate on an "
+        "live: TireInputs.of + model.output + model.step per step (live_250hz: new inputs every 4th step); offline: api.simulate.simulate on an "
         "InputTable (estimator included), per output sample. grid_R: GridModel at R points per patch length "
         "(no offline path: not a `model` parameter).",
         step_plan.__doc__.split("\n\n")[1].strip().replace("\n    ", " "),
@@ -137,38 +166,73 @@ def step_table(quick: bool = False) -> Table:
     return table
 
 
-def accuracy_table(quick: bool = False) -> tuple[Table, float]:
-    """Error against the distributed reference versus µs per step on the 4 deg braking ramp;
-    returns the table and the cost ratio grid / exact at TARGET_ERROR."""
+def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]]]:
+    """Error against the distributed reference versus µs per step on the 4 deg braking ramp,
+    for the exact model and each SERIES at increasing resolution; returns the table and, per
+    series, (cost ratio series / exact, series µs/step, 'interpolated' or 'extrapolated') at
+    TARGET_ERROR."""
     load = "quartic"
     excitation = SCENARIOS["braking_ramp_4deg"](schema.defaults()["wheel_radius"])
     steps, force = len(excitation.t), model_params("exact", load)["normal_force"]
 
-    def run(name: str):
+    def timed(name: str, out: np.ndarray | None = None):
+        """(CPU s, sub-steps, model) of one live run from an initialised model."""
         m = initialised(name, load, 1, excitation)
-        out = np.empty((steps, 3))
         c0 = time.process_time()
-        run_live(m, excitation, steps, 1, force, out)
-        return out, 1e6 * (time.process_time() - c0) / steps
+        substeps = run_live(m, excitation, steps, 1, force, out)
+        return time.process_time() - c0, substeps, m
 
-    reference, reference_cost = run("distributed")
+    def run(name: str):
+        """Forces (steps, 3), µs per step (median of 3 if cheap), mean sub-steps and states."""
+        out = np.empty((steps, 3))
+        cpu, substeps, m = timed(name, out)
+        if cpu < REPEAT_BELOW_S and not quick:
+            cpu = float(np.median([cpu] + [timed(name)[0] for _ in range(2)]))
+        return out, 1e6 * cpu / steps, substeps / steps, m.n_states
+
+    reference, reference_cost, _, _ = run("distributed")
     peak = np.abs(reference).max(axis=0)
     table = Table("accuracy", "Accuracy per cost, braking ramp 4 deg, quartic load (%d steps)" % steps,
-                  ["model", "resolution", "error", "cpu_us_per_step"])
-    for name in ["exact"] + [f"grid_{r}" for r in (GRID_RESOLUTIONS[:4] if quick else GRID_RESOLUTIONS)]:
-        out, cost = run(name)
-        error = float(np.max(np.abs(out - reference).max(axis=0) / np.where(peak > 0.0, peak, 1.0)))
-        table.rows.append([name.split("_")[0], int(name.split("_")[1]) if "_" in name else "-", error, cost])
-    grid = [(row[2], row[3]) for row in table.rows if row[0] == "grid"]
-    grid_cost, how = loglog_at(grid, TARGET_ERROR)
-    ratio = grid_cost / table.rows[0][3]
+                  ["model", "resolution", "error", "worst_at", "cpu_us_per_step", "substeps_per_step", "states"])
+    names = ["exact"] + [f"{series}_{r}" for series, (resolutions, _) in SERIES.items()
+                         for r in (resolutions[:3] if quick else resolutions)]
+    for name in names:
+        out, cost, substeps, states = run(name)
+        relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)             # (steps, 3)
+        step, component = np.unravel_index(np.argmax(relative), relative.shape)
+        series = series_of(name)
+        table.rows.append([series or name, int(name.rsplit("_", 1)[1]) if series else "-", float(relative.max()),
+                           f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s", cost, substeps, states])
+    exact_error, exact_cost = table.rows[0][2], table.rows[0][4]
+
+    def ratios_at(error: float) -> dict[str, tuple[float, float, str]]:
+        ratios = {}
+        for series in SERIES:
+            cost, how = loglog_at([(row[2], row[4]) for row in table.rows if row[0] == series], error)
+            ratios[series] = (cost / exact_cost, cost, how)
+        return ratios
+
+    def summary(ratios) -> str:
+        return "; ".join(f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})" for series, (ratio, cost, how) in ratios.items())
+
+    ratios = ratios_at(TARGET_ERROR)
     table.notes += [
         "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: distributed model "
-        f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step). One timed run each.",
-        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}: grid / exact = {ratio:.3g}** "
-        f"(grid {grid_cost:.4g} µs/step at error {TARGET_ERROR:g}, {how} in log-log).",
+        f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step); worst_at: where it is. "
+        "Cost: CPU time of the live path (run_live: TireInputs.of + output + step per sample), median of 3 runs "
+        f"when one takes under {REPEAT_BELOW_S:g} s{' (quick: one run)' if quick else ''}.",
+        "exact: moments + closure (ExactLumpedModel). grid: GridModel, particles carried exactly along "
+        "characteristics, trapezoidal forces (resolution: points per patch length). upwind1 / upwind2: "
+        "EulerianModel, method of lines on a fixed grid (resolution: intervals per patch length), first-order / "
+        "second-order (no limiter) upwind dz/dxi, RK4 with held inputs in sub-steps from the CFL + stiffness "
+        "stability bound and C0 dt <= 1, trapezoidal forces with dz/dt from the right-hand side, steady start "
+        "of the discretisation. substeps_per_step: mean of model.step's count; states: model.n_states at the end.",
+        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}, series / exact ({exact_cost:.4g} µs/step): "
+        + summary(ratios) + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
+        "where marked).",
+        f"at the exact model's own error ({exact_error:.2g}): " + summary(ratios_at(exact_error)) + ".",
     ]
-    return table, ratio
+    return table, ratios
 
 
 def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
@@ -225,19 +289,31 @@ def replay_once(bag: Path, output: Path):
 
 
 def replay_table(bag: Path, directory: Path) -> Table:
-    """Real-time factor of a replay and its split by phase."""
+    """Real-time factor of a replay and its split by phase (wall and CPU), the model's own run
+    apart from the rest of the step phase."""
+    from ..api.replay import PHASES
+
     result, cpu = replay_once(bag, directory / "replay_out.mcap")
     table = Table("replay", "Replay, %g s bag at 1 kHz (inputs both topics), exact quartic" % result.duration,
-                  ["phase", "wall_s", "share", "us_per_step"])
+                  ["phase", "wall_s", "cpu_s", "share", "us_per_step"])
     phases = result.phases
-    for name in ("read", "deserialize", "step", "serialize", "write"):
-        seconds = getattr(phases, name)
-        table.rows.append([name, seconds, f"{seconds / result.wall:.1%}", 1e6 * seconds / result.steps])
-    other = result.wall - phases.total
-    table.rows += [["other", other, f"{other / result.wall:.1%}", 1e6 * other / result.steps],
-                   ["total", result.wall, "100.0%", 1e6 * result.wall / result.steps]]
+
+    def row(name: str, wall: float, cpu_s: float) -> list:
+        return [name, wall, cpu_s, f"{wall / result.wall:.1%}", 1e6 * wall / max(result.steps, 1)]
+
+    for name in PHASES:
+        table.rows.append(row(name, getattr(phases, name), phases.cpu[name]))
+        if name == "step":
+            table.rows += [row("step: model", phases.model, phases.cpu["model"]),
+                           row("step: sample-and-hold", phases.step - phases.model,
+                               phases.cpu["step"] - phases.cpu["model"])]
+    other, other_cpu = result.wall - phases.total, cpu - sum(phases.cpu[name] for name in PHASES)
+    table.rows += [row("other", other, other_cpu), row("all but the model", result.wall - phases.model,
+                                                       cpu - phases.cpu["model"]),
+                   row("total", result.wall, cpu)]
     table.notes += [f"real-time factor {result.real_time_factor:.3g} (bag {result.duration:.3f} s / wall "
-                    f"{result.wall:.3f} s); CPU {cpu:.3f} s; {result.steps} steps, {result.messages} messages."]
+                    f"{result.wall:.3f} s); CPU {cpu:.3f} s (bag / CPU {result.duration / cpu:.3g}); "
+                    f"{result.steps} steps, {result.messages} messages."]
     return table
 
 
@@ -332,9 +408,11 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             if section == "step":
                 emit(step_table(quick))
             elif section == "accuracy":
-                table, ratio = accuracy_table(quick)
+                table, ratios = accuracy_table(quick)
                 emit(table)
-                print(f"HEADLINE: grid / exact cost at equal accuracy {TARGET_ERROR:.1%}: {ratio:.3g}x\n")
+                print(f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
+                      + "; ".join(f"{series} ({SERIES[series][1]}) {ratio:.3g}x" for series, (ratio, _, _) in ratios.items())
+                      + "\n")
             elif section == "replay":
                 emit(replay_table(bag, Path(tmp)))
             elif section == "node":
