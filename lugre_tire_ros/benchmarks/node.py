@@ -1,12 +1,24 @@
 """Benchmark of the lugre_tire node in real time: CPU per step, missed steps, latency.
 
 `run()` starts, each in its own process and on a private ROS domain (localhost only),
-(a) a bare rclpy node whose timer at rate_hz does nothing, the executor's floor, and
-(b) the tire force node (`lugre-tire node`) at rate_hz. This process feeds (b) constant
-joint_states + wheel_velocity at 100 Hz, each stamped with the wall time at publication,
-and receives tire_force and /diagnostics. Over the measured window:
-  - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step;
-  - missed steps: rate_hz * duration minus the tire_force messages received; the node's
+(a) a bare rclpy node whose timer at rate_hz does nothing, spun by rclpy.spin (the default
+SingleThreadedExecutor): what an rclpy timer at rate_hz costs;
+(b) the same on the EventsExecutor the node spins on (where rclpy has it): the floor of the
+node's own executor;
+(c) the tire force node (`lugre-tire node`) at rate_hz. This process feeds (c) constant
+joint_states + wheel_velocity at feed_hz (default 100 Hz, a ros2_control joint_state_broadcaster's
+usual rate; wheel-speed and INS sources run 100-500 Hz), each stamped with the wall time at
+publication, and receives tire_force and /diagnostics on an EventsExecutor; tire_force raw
+(the stamp read from the CDR) with keep-all history, so that the capture costs a few percent of
+a core, keeps up and drops nothing (receipt times are not its own queueing). Over the window:
+  - CPU time of each process (utime + stime from /proc/PID/stat), per tick / step, and the
+    node's over each bare timer's;
+  - the node's split, per step: CPU of its main thread in the estimator (model and stepping,
+    from /diagnostics "estimator CPU (s)"), the rest of its main thread (executor, taking and
+    converting messages, publishing, the node's bookkeeping) and its other threads (DDS);
+  - this process's own CPU (feed and capture), as a share of a core;
+  - missed steps: steps absent from the stamps of the tire_force messages received (expected
+    steps: rate_hz * duration; received: the messages that arrived in the window); the node's
     own step rate, overrun (late step) and restart (fell behind) counters from /diagnostics;
   - latency: wall time from an input's publication to the receipt of the first tire_force
     stamped at or after it, and from a step's stamp to its receipt (p50 / p99, ms).
@@ -15,8 +27,10 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import math
 import os
 import signal
+import struct
 import subprocess
 import sys
 import tempfile
@@ -26,13 +40,16 @@ from pathlib import Path
 
 import numpy as np
 
-FEED_HZ = 100.0
+from ..params import SPECS
+
+FEED_HZ = 100.0      # Hz, each input
 WARM_UP_S = 2.0
 STARTUP_TIMEOUT_S = 30.0
 NS = 1_000_000_000
 PR_SET_PDEATHSIG = 1
 _prctl = ctypes.CDLL(None, use_errno=True).prctl     # resolved here: only called in the forked child
 OMEGA, VX, VY = 30.0, 8.5, 0.3      # rad/s, m/s, m/s
+STAMP = struct.Struct("<iI")        # builtin_interfaces/Time in little-endian CDR
 
 
 def private_domain_id() -> int:
@@ -46,22 +63,34 @@ def start_process(command: list[str], **popen_kwargs) -> subprocess.Popen:
     return subprocess.Popen(command, preexec_fn=lambda: _prctl(PR_SET_PDEATHSIG, signal.SIGTERM), **popen_kwargs)
 
 
-def cpu_seconds(pid: int) -> float:
-    """User + system CPU time of a process so far, s."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+def cpu_seconds(pid: int, thread: int | None = None) -> float:
+    """User + system CPU time of a process (or of one of its threads) so far, s."""
+    stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
+    fields = stat.read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")   # proc(5) fields 14, 15
 
 
-def bare_timer(rate_hz: float) -> None:
-    """A node with one timer at rate_hz doing nothing, until SIGINT."""
+def bare_timer(rate_hz: float, executor: str) -> None:
+    """A node with one timer at rate_hz doing nothing, until SIGINT: spun by rclpy.spin
+    (executor "default") or as the node spins ("node": ros.node.make_executor)."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init()
+    from ..ros.node import make_executor, spin_until, stop_on_signals
+
+    default = executor == "default"
+    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL if default else SignalHandlerOptions.NO)
     node = rclpy.create_node("bare_timer")
     node.create_timer(1.0 / rate_hz, lambda: None)
     try:
-        rclpy.spin(node)
+        if default:
+            rclpy.spin(node)
+        else:
+            stop = stop_on_signals()
+            spinner = make_executor()
+            spinner.add_node(node)
+            spin_until(spinner, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -72,15 +101,15 @@ def bare_timer(rate_hz: float) -> None:
 class _Probe:
     """This process's side: the input feed and the tire_force / diagnostics capture."""
 
-    def __init__(self, domain_id: int):
+    def __init__(self, domain_id: int, feed_hz: float):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, WrenchStamped
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import qos_profile_sensor_data
+        from rclpy.qos import HistoryPolicy, QoSProfile, qos_profile_sensor_data
+        from rclpy.task import Future
         from sensor_msgs.msg import JointState
 
-        from ..ros.node import STATUS_NAME
+        from ..ros.node import STATUS_NAME, make_executor, spin_until
 
         self._rclpy, self._status_name = rclpy, STATUS_NAME
         self.context = rclpy.Context()
@@ -94,12 +123,15 @@ class _Probe:
         self.diagnostics: dict[str, str] = {}
         self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
-        self.node.create_subscription(WrenchStamped, "tire_force", self._on_force, 1000)
+        # Raw CDR (the stamp is read from it) and keep-all: the capture keeps up and drops nothing.
+        self.node.create_subscription(WrenchStamped, "tire_force", self._on_force,
+                                      QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1), raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.node.create_timer(1.0 / FEED_HZ, self._feed)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.node.create_timer(1.0 / feed_hz, self._feed)
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._stop = Future()
+        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop, 0.1), daemon=True)
         self._thread.start()
 
     def _feed(self) -> None:
@@ -110,8 +142,9 @@ class _Probe:
             publisher.publish(msg)
         self.published.append(now)
 
-    def _on_force(self, msg) -> None:
-        self.received.append((msg.header.stamp.sec * NS + msg.header.stamp.nanosec, time.time_ns()))
+    def _on_force(self, data: bytes) -> None:
+        sec, nanosec = STAMP.unpack_from(data, 4)        # after the CDR encapsulation header
+        self.received.append((sec * NS + nanosec, time.time_ns()))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -120,10 +153,11 @@ class _Probe:
                 self.diagnostics["stamp_ns"] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
     def close(self) -> None:
+        self._stop.set_result(True)
+        self._thread.join(timeout=5.0)
         self.executor.shutdown()
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=5.0)
 
 
 def _wait(predicate, what: str, process: subprocess.Popen) -> None:
@@ -143,11 +177,21 @@ def _percentiles_ms(values_ns) -> tuple[float, float]:
     return p50 / 1e6, p99 / 1e6
 
 
+def missed_steps(stamps_ns: np.ndarray, rate_hz: float) -> int:
+    """Steps absent from the received ones between the first and the last (by stamp): never
+    published or lost, however late the others arrived."""
+    if len(stamps_ns) == 0:
+        return 0
+    unique = np.unique(stamps_ns)
+    return max(0, int(round((unique[-1] - unique[0]) * rate_hz / NS)) + 1 - len(unique))
+
+
 def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: float) -> dict:
     """Counters at both ends of a window of duration_s, and the figures from their differences."""
     def snapshot():
-        return (time.time_ns(), {name: cpu_seconds(pid) for name, pid in pids.items()},
-                dict(probe.diagnostics), len(probe.published), len(probe.received))
+        cpu = {name: cpu_seconds(pid) for name, pid in pids.items()}
+        cpu["node_main_thread"] = cpu_seconds(pids["node"], thread=pids["node"])
+        return time.time_ns(), cpu, dict(probe.diagnostics), len(probe.published), len(probe.received)
 
     t0, cpu0, diag0, inputs0, outputs0 = snapshot()
     time.sleep(duration_s)
@@ -162,23 +206,35 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
     matched = first < len(stamps)
     input_latency = _percentiles_ms(receipts[first[matched]] - inputs[matched])
     step_delay = _percentiles_ms(receipts - stamps)
-    cpu = {name: cpu1[name] - cpu0[name] for name in pids}
-    counter = lambda key: int(diag1.get(key, 0)) - int(diag0.get(key, 0))  # noqa: E731
-    diagnostics_s = counter("stamp_ns") / NS
+    cpu = {name: cpu1[name] - cpu0[name] for name in cpu0}
+    counter = lambda key: float(diag1.get(key, 0)) - float(diag0.get(key, 0))  # noqa: E731
+    diagnostics_s, diagnostics_steps = counter("stamp_ns") / NS, counter("steps")
+    per_step_ms = lambda seconds: 1e3 * seconds / max(len(received), 1)  # noqa: E731
+    node_per_step_ms = per_step_ms(cpu["node"])
+    estimator_per_step_ms = 1e3 * counter("estimator CPU (s)") / diagnostics_steps if diagnostics_steps else math.nan
+    ratio = lambda bare: cpu["node"] / cpu[bare] if cpu[bare] > 0 else math.inf  # noqa: E731
     return {
         "duration_s": elapsed,
         "rate_hz": rate_hz,
         "bare_timer_cpu_s": cpu["bare_timer"],
         "bare_timer_cpu_per_tick_ms": 1e3 * cpu["bare_timer"] / expected,
+        "bare_events_timer_cpu_s": cpu["bare_events_timer"],
+        "bare_events_timer_cpu_per_tick_ms": 1e3 * cpu["bare_events_timer"] / expected,
         "node_cpu_s": cpu["node"],
         "node_cpu_fraction": cpu["node"] / elapsed,
-        "node_cpu_per_step_ms": 1e3 * cpu["node"] / max(len(received), 1),
+        "node_cpu_per_step_ms": node_per_step_ms,
+        "node_cpu_over_bare_timer": ratio("bare_timer"),
+        "node_cpu_over_bare_events_timer": ratio("bare_events_timer"),
+        "node_estimator_cpu_per_step_ms": estimator_per_step_ms,
+        "node_main_thread_rest_cpu_per_step_ms": per_step_ms(cpu["node_main_thread"]) - estimator_per_step_ms,
+        "node_other_threads_cpu_per_step_ms": per_step_ms(cpu["node"] - cpu["node_main_thread"]),
+        "probe_cpu_fraction": cpu["probe"] / elapsed,
         "expected_steps": int(round(expected)),
         "received_steps": len(received),
-        "missed_steps": max(0, int(round(expected)) - len(received)),
-        "node_step_rate_hz": counter("steps") / diagnostics_s if diagnostics_s > 0 else float("nan"),
-        "node_overruns": counter("overruns"),
-        "node_restarts": counter("restarts"),
+        "missed_steps": missed_steps(stamps, rate_hz),
+        "node_step_rate_hz": diagnostics_steps / diagnostics_s if diagnostics_s > 0 else math.nan,
+        "node_overruns": int(counter("overruns")),
+        "node_restarts": int(counter("restarts")),
         "inputs_published": len(inputs),
         "input_to_output_p50_ms": input_latency[0],
         "input_to_output_p99_ms": input_latency[1],
@@ -187,18 +243,23 @@ def _measure(probe: _Probe, pids: dict[str, int], duration_s: float, rate_hz: fl
     }
 
 
-def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | None = None) -> dict:
-    """Benchmark the node for duration_s at rate_hz; prints and returns the figures."""
+def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | None = None,
+        feed_hz: float = FEED_HZ) -> dict:
+    """Benchmark the node for duration_s at rate_hz (step_batch: the node's default if None), its
+    inputs fed at feed_hz; prints and returns the figures."""
+    step_batch = SPECS["step_batch"].default if step_batch is None else int(step_batch)
     domain_id = private_domain_id()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
         params_file = Path(tmp, "params.yaml")
-        batch = "" if step_batch is None else f"    step_batch: {int(step_batch)}\n"
-        params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n{batch}")
+        params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n"
+                               f"    step_batch: {step_batch}\n")
+        bare = [sys.executable, "-m", f"{__package__}.node", "--bare-timer", str(rate_hz), "--executor"]
         commands = {
-            "bare_timer": [sys.executable, "-m", f"{__package__}.node", "--bare-timer", str(rate_hz)],
+            "bare_timer": [*bare, "default"],
+            "bare_events_timer": [*bare, "node"],
             "node": [sys.executable, "-m", "lugre_tire_ros.cli", "node", "--ros-args", "--params-file",
                      str(params_file)],
         }
@@ -206,11 +267,12 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
         processes = {name: start_process(command, env=env, stdout=subprocess.DEVNULL,
                                          stderr=stderr if name == "node" else subprocess.DEVNULL)
                      for name, command in commands.items()}
-        probe = _Probe(domain_id)
+        probe = _Probe(domain_id, feed_hz)
         try:
             _wait(lambda: probe.received and probe.diagnostics, "tire_force and diagnostics", processes["node"])
             time.sleep(WARM_UP_S)
-            result = _measure(probe, {name: p.pid for name, p in processes.items()}, duration_s, rate_hz)
+            pids = {"probe": os.getpid(), **{name: p.pid for name, p in processes.items()}}
+            result = _measure(probe, pids, duration_s, rate_hz)
         except RuntimeError as exc:
             stderr.seek(0)
             raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
@@ -224,6 +286,7 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
                 except subprocess.TimeoutExpired:
                     process.kill()
             stderr.close()
+    result = {"step_batch": step_batch, "feed_hz": feed_hz, **result}
     print(format_result(result))
     return result
 
@@ -239,13 +302,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m lugre_tire_ros.benchmarks.node",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="measured window, s")
-    parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of both timers, Hz")
+    parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of the node and the bare timers, Hz")
+    parser.add_argument("--step-batch", type=int, help="the node's step_batch (default: the node's default)")
+    parser.add_argument("--feed-hz", type=float, default=FEED_HZ, help=f"input rate, Hz (default {FEED_HZ:g})")
     parser.add_argument("--bare-timer", type=float, metavar="RATE_HZ", help=argparse.SUPPRESS)
+    parser.add_argument("--executor", choices=("default", "node"), default="default", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.bare_timer:
-        bare_timer(args.bare_timer)
+        bare_timer(args.bare_timer, args.executor)
     else:
-        run(args.duration, args.rate)
+        run(args.duration, args.rate, args.step_batch, args.feed_hz)
     return 0
 
 
