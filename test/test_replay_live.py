@@ -4,7 +4,8 @@ The node (use_sim_time) and the player run as processes on this session's own RO
 localhost only. The bag has both inputs at 100 Hz, half-way between the steps of the 10 ms grid
 of bag time (so /clock and the inputs, which DDS does not order, cannot race), constant for
 0.6 s (the node may start late, at the same steady state) and then a braking ramp; the node
-steps at 100 Hz on that grid, so its steps coincide with the replay's.
+steps at 100 Hz on that grid, so its steps coincide with the replay's. Its forces equal those of
+the estimator started at the node's first step (the replay's, when that is the bag's start).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from lugre_tire_ros.api import cdr  # noqa: E402
 from lugre_tire_ros.api.bundled_bags import START_NS  # noqa: E402
 from lugre_tire_ros.api.replay import INPUT_TYPES, JOINT_STATES, WHEEL_VELOCITY, replay  # noqa: E402
 from lugre_tire_ros.bag import BagWriter, open_bag  # noqa: E402
-from lugre_tire_ros.estimator import NS  # noqa: E402
+from lugre_tire_ros.estimator import NS, TireForceEstimator  # noqa: E402
 from lugre_tire_ros.params import defaults  # noqa: E402
 
 RATE_HZ = 100.0
@@ -35,19 +36,40 @@ DURATION = 2.0  # s of bag time
 CLI = [sys.executable, "-m", "lugre_tire_ros.cli"]
 
 
+VX, VY = 9.0, 0.3  # m/s
+
+
+def grid_samples() -> tuple[np.ndarray, np.ndarray]:
+    """Log times (ns) and omega (rad/s) of the inputs: both at START_NS, then every 10 ms half-way
+    between the node's steps (so that each reaches the node 5 ms before the step that uses it):
+    constant for 0.6 s, then omega falls 30 -> 10 rad/s."""
+    log_ns = np.array([START_NS + (k * PERIOD_NS + PERIOD_NS // 2 if k else 0)
+                       for k in range(int(DURATION * RATE_HZ) + 1)], dtype=np.int64)
+    t = (log_ns - START_NS) / NS
+    return log_ns, 30.0 - 20.0 * np.clip((t - 0.6) / 1.4, 0.0, 1.0)
+
+
 def write_grid_bag(path) -> None:
-    """Both inputs at START_NS, then every 10 ms half-way between the node's steps (so that each
-    reaches the node 5 ms before the step that uses it): constant for 0.6 s, then omega falls
-    30 -> 10 rad/s."""
     with BagWriter(path) as writer:
-        for k in range(int(DURATION * RATE_HZ) + 1):
-            log_ns = START_NS + (k * PERIOD_NS + PERIOD_NS // 2 if k else 0)
-            t = (log_ns - START_NS) / NS
-            omega = 30.0 - 20.0 * min(max(t - 0.6, 0.0) / 1.4, 1.0)
+        for log_ns, omega in zip(*(a.tolist() for a in grid_samples())):
             writer.write(JOINT_STATES, INPUT_TYPES[JOINT_STATES], cdr.joint_state(log_ns, ["wheel"], velocity=[omega]),
                          log_ns)
             writer.write(WHEEL_VELOCITY, INPUT_TYPES[WHEEL_VELOCITY],
-                         cdr.stamped_six(log_ns, "wheel", (9.0, 0.3, 0.0, 0.0, 0.0, 0.0)), log_ns)
+                         cdr.stamped_six(log_ns, "wheel", (VX, VY, 0.0, 0.0, 0.0, 0.0)), log_ns)
+
+
+def forces_from(start_ns: int) -> dict[int, np.ndarray]:
+    """{step stamp: forces} of the estimator started at start_ns (a step of the grid) at the steady
+    state of the inputs held then, as a node that came up late: the closure's re-derivations of the
+    moments run every half transit from the start, so their phase (and the integration error
+    between them, ~1e-5 here) depends on the start step."""
+    log_ns, omega = grid_samples()
+    held = np.searchsorted(log_ns, start_ns, side="right") - 1
+    stamps = np.concatenate([[start_ns], log_ns[held + 1:]])
+    estimator = TireForceEstimator({**defaults(), "rate_hz": RATE_HZ})
+    steps, _, series = estimator.held_series(stamps, omega[held:], np.full(len(stamps), VX), np.full(len(stamps), VY))
+    forces, _ = estimator.run_held(series)
+    return dict(zip(steps.tolist(), forces[:, 0]))
 
 
 @pytest.fixture
@@ -74,7 +96,9 @@ def test_node_on_played_bag_matches_replay(tmp_path, ros_env):
     bag = tmp_path / "grid.mcap"
     write_grid_bag(bag)
     offline = replay(open_bag(bag), {**defaults(), "rate_hz": RATE_HZ})
-    expected = dict(zip(offline.stamps_ns.tolist(), offline.forces))
+    grid = set(offline.stamps_ns.tolist())
+    assert forces_from(START_NS).keys() == grid and all(       # from the bag's start: the replay itself
+        np.array_equal(forces_from(START_NS)[s], f) for s, f in zip(offline.stamps_ns.tolist(), offline.forces))
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -114,9 +138,11 @@ def test_node_on_played_bag_matches_replay(tmp_path, ros_env):
         node.destroy_node()
         rclpy.shutdown(context=context)
 
-    common = sorted(set(received) & set(expected))
     assert len(received) > 50, f"only {len(received)} tire_force messages; node stderr: {lugre.stderr.read()[-2000:]}"
-    assert len(common) >= 0.9 * len(received), "node steps not on the replay's step grid"
+    assert set(received) <= grid, "node steps not on the replay's step grid"
+    expected = forces_from(min(received))
+    common = sorted(set(received) & set(expected))
+    assert len(common) >= 0.9 * len(received)
     scale = np.abs(offline.forces).max(axis=0)
     errors = np.array([np.abs(received[s] - expected[s]) / scale for s in common])
     assert errors.max() <= 1e-6, f"max relative error {errors.max():.3g} at {common[int(errors.max(axis=1).argmax())]}"
