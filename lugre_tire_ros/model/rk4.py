@@ -53,17 +53,3 @@ def polynomial_coefficients(decay: np.ndarray, transport: np.ndarray) -> np.ndar
     by_power = (decay[..., None] ** _POWERS) @ _TAYLOR_BY_POWER                  # (n, 2, 4 * 5)
     by_power = by_power.reshape(decay.shape + (4, 5)) * (transport[:, None, None, None] ** _POWERS)
     return by_power.transpose(0, 2, 1, 3)
-
-
-def step_coefficients(decay: np.ndarray, transport: np.ndarray, orders: int) -> np.ndarray:
-    """polynomial_coefficients padded with zeros to `orders` >= 5 powers of the shift: (n, 4, 2, orders)."""
-    coefficients = np.zeros(decay.shape[:1] + (4, 2, orders))
-    coefficients[..., :5] = polynomial_coefficients(decay, transport)
-    return coefficients
-
-
-def matrices_of(coefficients: np.ndarray, shift_powers: np.ndarray) -> np.ndarray:
-    """sum_j coefficients[..., d, j] rows_d(N^j): (..., K, K) from (..., 2, J) and (2, J, K, K)."""
-    flat = coefficients.reshape(-1, shift_powers.shape[0] * shift_powers.shape[1])
-    size = shift_powers.shape[-1]
-    return (flat @ shift_powers.reshape(-1, size * size)).reshape(coefficients.shape[:-2] + (size, size))
