@@ -44,11 +44,10 @@ class CharacteristicHistory:
         self._y = self._records[..., 4:6]       # running solution at record end, m
         self._vr = self._records[..., 6:8]
         self._c0 = self._records[..., 8:10]
-        # Derived, for the query: zeta = Y(t) + e (P - Q exp(-alpha (S_k - S_q))), e = exp(Lambda_k - Lambda(t)).
-        self._alpha = self._records[..., 10:12]  # C0 / |omega r|: relaxation per metre of entry, 1/m (inf if w = 0)
-        self._p = self._records[..., 12:14]      # v_r / C0 - Y_k, m
-        self._q = self._records[..., 14:16]      # v_r / C0 (0 where v_r = 0), m
-        self._inflow = self._records[..., 16:18]  # alpha, 0 where w = 0
+        # Derived (derive_records), for the query zeta = Y(t) + e (P - Q exp(-alpha (S_k - S_q))),
+        # e = exp(Lambda_k - Lambda(t)): 10:12 alpha = C0 / |omega r|, relaxation per metre of entry,
+        # 1/m (inf if w = 0); 12:14 P = v_r / C0 - Y_k, m; 14:16 Q = v_r / C0 (0 where v_r = 0), m;
+        # 16:18 the inflow rate alpha, 0 where w = 0.
         self._lo = self._hi = 0
         self._slot_base = (size * np.arange(n))[:, None, None]   # flat index of each tire's first record
         self._anchor: list | None = None       # per tire (positions, values) or None
@@ -128,10 +127,10 @@ class CharacteristicHistory:
     def _profile_at_record(self, k: int, i: int):
         """Particles sampling z(t_k, .) of tire i at the end of record k, on [0, L]."""
         positions = self.length * np.linspace(0.0, 1.0, ANCHOR_POINTS + 1)[1:] ** 3
-        s_eval = np.array([[self._s[i, k]]])
-        values, _ = self._evaluate(s_eval, self._lam[i:i + 1, k][:, None], self._y[i:i + 1, k][:, None],
-                                   positions, slice(self._lo, k + 1), tires=slice(i, i + 1))
-        return positions, values[0, :, :, 0].T.copy()              # (m,), (m, 2)
+        s_query = self._s[:, k, None, None] - positions                             # (n, 1, P)
+        zeros = np.zeros((self.n, 2))
+        values, _ = self._closed_form(k, s_query, np.zeros((self.n, 1)), zeros, zeros)
+        return positions, values[i, 0].copy()                                       # (P,), (P, 2)
 
     def _advance_particles(self, i: int, k: int):
         """Carry tire i's anchor particles through record k exactly."""
@@ -178,33 +177,40 @@ class CharacteristicHistory:
         last = self._records[:, self._hi - 1]
         travel = w[:, None] * offsets                                             # (n, Q)
         s_query = (last[:, 0, None] + travel)[:, :, None] - ends                  # (n, Q, E)
-        rec = self._records.reshape(-1, 18).take(self._entry_records(s_query), axis=0)   # (n, Q, E, 18)
-        reach = np.minimum(s_query - rec[..., 0], 0.0)[..., None]               # -(entry to record end), m
-        zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)
-        np.subtract(rec[..., 12:14], zeta, out=zeta)
-        zeta *= np.exp(rec[..., 2:4] - last[:, None, None, 2:4])
-        zeta += (last[:, 4:6] - steady)[:, None, None, :]
-        zeta *= np.exp(np.multiply(c0[:, None, :], -offsets[..., None]))[:, :, None, :]
-        zeta += steady[:, None, None, :]                                          # (n, Q, E, 2)
+        zeta, rec = self._closed_form(self._hi - 1, s_query, offsets, c0, steady)
         inflow = rec[..., 16:18].reshape(self.n, -1).max(axis=1) * w
         if self._anchor is not None:
-            s_eval = last[:, 0, None] + travel
             c0_s = c0[:, None, :] * offsets[..., None]
             y_eval = np.exp(-c0_s) * last[:, None, 4:6] + relax(record[:, None, 6:8], c0[:, None, :], offsets[..., None])
-            zeta = self._from_anchor(zeta, s_query, s_eval, last[:, None, 2:4] + c0_s, y_eval, slice(None))
+            zeta = self._from_anchor(zeta, s_query, last[:, None, 2:4] + c0_s, y_eval)
         if travel.max() >= ends[0]:
             zeta = self._entered_in_step(zeta, ends, travel, record)
         return zeta.transpose(0, 3, 2, 1), inflow
 
-    def _entry_records(self, s_query: np.ndarray) -> np.ndarray:
+    def _closed_form(self, k: int, s_query: np.ndarray, offsets: np.ndarray, c0: np.ndarray, steady: np.ndarray):
+        """zeta (n, Q, E, 2) at t_k + s (s = offsets (n, Q) under held C0 (n, 2) relaxing to steady
+        (n, 2)) of the characteristics at S_query (n, Q, E), entered in records lo .. k, and those
+        records (n, Q, E, 18); see values_in_step."""
+        now = self._records[:, k]
+        rec = self._records.reshape(-1, 18).take(self._entry_records(s_query, k + 1), axis=0)
+        reach = np.minimum(s_query - rec[..., 0], 0.0)[..., None]               # -(entry to record end), m
+        zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)
+        np.subtract(rec[..., 12:14], zeta, out=zeta)
+        zeta *= np.exp(rec[..., 2:4] - now[:, None, None, 2:4])
+        zeta += (now[:, 4:6] - steady)[:, None, None, :]
+        zeta *= np.exp(np.multiply(c0[:, None, :], -offsets[..., None]))[:, :, None, :]
+        zeta += steady[:, None, None, :]
+        return zeta, rec
+
+    def _entry_records(self, s_query: np.ndarray, stop: int) -> np.ndarray:
         """Flat index (tire * slots + slot) of the record in which each characteristic entered: the
-        first whose end is past s_query (n, Q, E), at most the newest."""
-        lo, hi = self._lo, self._hi
+        first of records lo .. stop - 1 whose end is past s_query (n, Q, E), at most the last."""
+        lo = self._lo
         index = np.empty(s_query.shape, dtype=np.int64)
         for i in range(self.n):
-            index[i] = np.searchsorted(self._s[i, lo:hi], s_query[i], side="right")
+            index[i] = np.searchsorted(self._s[i, lo:stop], s_query[i], side="right")
         index += lo
-        np.minimum(index, hi - 1, out=index)
+        np.minimum(index, stop - 1, out=index)
         index += self._slot_base
         return index
 
@@ -220,31 +226,19 @@ class CharacteristicHistory:
         entered = relax(record[:, None, 6:8], record[:, None, 8:10], transit[..., None])   # (n, E, 2)
         return np.where(fresh[..., None], entered[:, None], zeta)
 
-    def _evaluate(self, s_eval, lam_eval, y_eval, ends, records: slice, tires=slice(None)):
-        """zeta at evaluation points (S, Lambda, Y) for characteristics ending at `ends`,
-        entered in `records` or (before them) in the anchor. s_eval (m, Q); lam_eval,
-        y_eval (m, Q, 2). Returns zeta (m, 2, E, Q) and the gathered records (m, Q, E, 10)."""
-        rows = np.arange(self.n)[tires]
-        s_query = s_eval[:, :, None] - ends[None, None, :]                     # (m, Q, E)
-        zeta, rec = gather(self._records, rows, (records.start, records.stop), np.full(len(rows), records.stop - 1),
-                           s_eval, lam_eval, y_eval, ends)
-        zeta = zeta.transpose(0, 3, 2, 1)                                     # (m, Q, E, 2)
-        if self._anchor is not None:
-            zeta = self._from_anchor(zeta, s_query, s_eval, lam_eval, y_eval, tires)
-        return zeta.transpose(0, 3, 2, 1), rec                                # (m, 2, E, Q)
-
-
-    def _from_anchor(self, zeta, s_query, s_eval, lam_eval, y_eval, tires):
-        rows = range(self.n)[tires]
-        for m, i in enumerate(rows):
-            before = s_query[m] < self._anchor_s[i]
+    def _from_anchor(self, zeta, s_query, lam_eval, y_eval):
+        """zeta (n, Q, E, 2) with the characteristics that entered before the records (S_query
+        (n, Q, E) below the anchor's S) started from the anchor's particles; Lambda and Y at the
+        evaluation times lam_eval, y_eval (n, Q, 2)."""
+        for i in range(self.n):
+            before = s_query[i] < self._anchor_s[i]
             if not np.any(before):
                 continue
             positions, values = self._anchor[i]
-            start = particles.interpolate(positions, values, self._anchor_s[i] - s_query[m][before])
+            start = particles.interpolate(positions, values, self._anchor_s[i] - s_query[i][before])
             q_index = np.nonzero(before)[0]
-            decay = np.exp(self._anchor_lam[i] - lam_eval[m, q_index])
-            zeta[m][before] = y_eval[m, q_index] + decay * (start - self._anchor_y[i])
+            decay = np.exp(self._anchor_lam[i] - lam_eval[i, q_index])
+            zeta[i][before] = y_eval[i, q_index] + decay * (start - self._anchor_y[i])
         return zeta
 
 
@@ -275,22 +269,3 @@ def derive_records(records: np.ndarray) -> None:
     q.fill(0.0)
     np.divide(vr, c0, out=q, where=relaxing)
     np.subtract(q, records[..., 4:6], out=records[..., 12:14])
-
-
-def gather(records, tires, window, last, s_eval, lam_eval, y_eval, ends):
-    """zeta at evaluation points (S, Lambda, Y) of rows on `tires` (m,), for characteristics
-    ending at `ends` (E,), entered in a record of window = (first, stop) (None: all), at most
-    record `last` (m,). s_eval (m, Q); lam_eval, y_eval (m, Q, 2). Returns zeta (m, 2, E, Q)
-    and the gathered records (m, Q, E, 18)."""
-    first, stop = window if window is not None else (0, records.shape[1])
-    s_query = s_eval[:, :, None] - ends[None, None, :]                         # (m, Q, E)
-    index = np.empty(s_query.shape, dtype=np.int64)
-    for tire in np.unique(tires):
-        rows = tires == tire
-        index[rows] = np.searchsorted(records[tire, first:stop, 0], s_query[rows], side="right") + first
-    np.minimum(index, last[:, None, None], out=index)
-    rec = records[tires[:, None, None], index]                                 # (m, Q, E, 18)
-    decay = np.exp(rec[..., 2:4] - lam_eval[:, :, None])                      # (m, Q, E, 2)
-    before_end = np.maximum(rec[..., 0] - s_query, 0.0)[..., None]            # entry to record end, m
-    zeta = y_eval[:, :, None] + decay * (rec[..., 12:14] - np.exp(-rec[..., 10:12] * before_end) * rec[..., 14:16])
-    return zeta.transpose(0, 3, 2, 1), rec
