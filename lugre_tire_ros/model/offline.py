@@ -19,7 +19,7 @@ import numpy as np
 
 from .base import Kinematics, TireInputs
 from .closure import FOREVER, derive_records
-from .distributed import MAX_PANELS
+from . import distributed
 from .exact import MAX_INFLOW_SUBSTEPS, ExactLumpedModel, resync_interval, weakly_damped
 from .friction import relax
 from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
@@ -214,13 +214,9 @@ def _node_values(closure: _Closure, row, offsets, s_query, index, w, vr, c0, bas
     """z(t_k + s, xi0) (2, E, N) at nodes of `row` with offsets s, for xi0 in ends (E,): the
     characteristic entered in record `index` (E, N), or during the step (then `entered`)."""
     per_row = np.take(base[np.r_[1:3, 9:11]], row, axis=1)                  # Lambda, Y of t_k (4, N)
-    exponent = np.take(c0, row, axis=1) * -offsets                          # -C0 s (2, N)
-    lam_eval = per_row[0:2] - exponent
-    decayed = np.expm1(exponent)
-    relaxed = 1.0 + 0.5 * exponent                                          # relax(vr, C0, s) / (vr s)
-    np.divide(decayed, exponent, out=relaxed, where=exponent < -1e-12)
-    relaxed *= np.take(vr, row, axis=1) * offsets
-    y_eval = (decayed + 1.0) * per_row[2:4] + relaxed                       # Y(t) of the step
+    c0_rows = np.take(c0, row, axis=1)
+    lam_eval = per_row[0:2] + c0_rows * offsets
+    y_eval = np.exp(-c0_rows * offsets) * per_row[2:4] + relax(np.take(vr, row, axis=1), c0_rows, offsets)   # Y(t)
     reach = np.take(w, row) * offsets
     z = np.empty((2, len(ends), len(row)))
     for e, end in enumerate(ends):
@@ -402,25 +398,15 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
     young = np.clip(s - end, 0.0, length)
     old = np.clip(s - start, 0.0, length)
     w = rec[:, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(w > 0.0, w / np.max(rec[:, 8:10], axis=1), np.inf)
-    ratio = np.where(np.isfinite(scale) & (scale > 0.0), (old - young) / np.where(scale > 0, scale, 1.0), 1.0)
-    worst = np.maximum.reduceat(ratio, np.cumsum(sizes) - sizes)
-    panel_counts = np.minimum(MAX_PANELS, np.ceil(np.log(np.maximum(worst, 1.0)) / np.log(4.0)) + 2).astype(int)
+    scale, ratio = distributed.layer_scales(young, old, w, rec[:, 8:10])
+    panel_counts = distributed.panel_counts(np.maximum.reduceat(ratio, np.cumsum(sizes) - sizes))
     totals = np.zeros((len(tires), len(lay.direction)))
     nodes, node_weights = model._nodes, model._node_weights
     # per band: S now - S at its end, |omega r|, C0 (2), a vr (2), b (2)
     band_fields = np.concatenate([(s - end)[None], w[None], rec[:, 8:10].T, (a * rec[:, 6:8]).T, b.T])
     for count in np.unique(panel_counts).tolist():
         bands = np.nonzero(panel_counts[event] == count)[0]
-        grade = np.concatenate([[0.0], 4.0 ** np.arange(count - 1)])
-        span = (old - young)[bands]
-        with np.errstate(invalid="ignore"):
-            width = np.where(np.isfinite(scale[bands])[:, None],
-                             np.minimum(scale[bands][:, None] * grade[None, :], span[:, None]),
-                             span[:, None] * grade[None, :] / grade[-1])
-        width[:, -1] = span
-        edges = young[bands][:, None] + width
+        edges = distributed.graded_edges(young[bands], (old - young)[bands], scale[bands], count)
         panel_band = np.repeat(bands, count - 1)
         lo, hi = edges[:, :-1].ravel(), edges[:, 1:].ravel()
         for seg_a, seg_b, weights in model._moment_weights:
@@ -432,12 +418,8 @@ def _moments_from_records(model, records, tires, first, last) -> np.ndarray:
             panel = np.take(band_fields, k, axis=1)                                 # (9, P)
             with np.errstate(divide="ignore", invalid="ignore"):
                 tau = (xi - panel[0][:, None]) / panel[1][:, None]                  # entry to now, s
-            tau = np.minimum(np.where(np.isnan(tau), np.inf, tau), FOREVER)
-            c0_k = panel[2:4, :, None]                                              # (2, P, 1)
-            exponent = c0_k * tau                                                   # (2, P, G)
-            relaxed = tau * (1.0 - 0.5 * exponent)                                  # relax(vr, C0, tau) / vr
-            np.divide(1.0 - _exp(-exponent), c0_k, out=relaxed, where=exponent > 1e-12)
-            z = panel[4:6, :, None] * relaxed + panel[6:8, :, None]
+            tau = np.where(np.isnan(tau), np.inf, tau)
+            z = relax(panel[4:6, :, None], panel[2:4, :, None], tau) + panel[6:8, :, None]   # (2, P, G)
             z *= half[:, None] * node_weights[None, :]
             xi_powers = np.empty((len(weights),) + xi.shape)                        # (D, P, G)
             xi_powers[0] = 1.0
