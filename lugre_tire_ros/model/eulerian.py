@@ -26,6 +26,7 @@ import numpy as np
 from .base import Kinematics, TireInputs, road_on_tire, rolling_direction
 from .friction import FrictionLaw
 from .loads import PiecewisePolynomialLoad
+from .rk4 import substep_counts
 
 #: Weights s_k on z_{j-k} of dxi dz/dxi at xi_j, per scheme.
 SCHEMES = {"upwind1": (1.0, -1.0), "upwind2": (1.5, -2.0, 0.5)}
@@ -34,7 +35,6 @@ FIRST_ORDER = SCHEMES["upwind1"]
 STABLE_RATE = 2.5
 #: Largest C0 dt per RK4 sub-step: accuracy of the relaxation near lock.
 RELAXATION_LIMIT = 1.0
-MAX_SUBSTEPS = 100_000
 
 
 class EulerianModel:
@@ -110,7 +110,7 @@ class EulerianModel:
         relaxation = np.max(kin.c0, axis=1)
         rate = np.maximum((relaxation + self.symbol_radius * kin.w / self.spacing) / STABLE_RATE,
                           relaxation / RELAXATION_LIMIT)
-        return np.clip(np.ceil(rate * self.period), 1, MAX_SUBSTEPS).astype(np.int64)
+        return substep_counts(self.period, rate, limit=1.0)                   # rate: already per limit
 
     def step(self, inputs: TireInputs) -> int:
         """Advance one period with held inputs; returns the largest sub-step count. Tires

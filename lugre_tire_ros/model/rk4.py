@@ -26,9 +26,9 @@ def substep_count(period: float, rate: np.ndarray) -> int:
     return int(substep_counts(period, np.max(rate)))
 
 
-def substep_counts(period: float, rate: np.ndarray) -> np.ndarray:
-    """Per-entry sub-step counts so that period / count * rate <= STEP_RATE_LIMIT (1 .. MAX_SUBSTEPS)."""
-    counts = np.ceil(np.asarray(rate, float) * (period / STEP_RATE_LIMIT))
+def substep_counts(period: float, rate: np.ndarray, limit: float = STEP_RATE_LIMIT) -> np.ndarray:
+    """Per-entry sub-step counts so that period / count * rate <= limit (1 .. MAX_SUBSTEPS)."""
+    counts = np.ceil(np.asarray(rate, float) * (period / limit))
     return np.minimum(np.maximum(counts, 1.0), MAX_SUBSTEPS).astype(np.int64)
 
 
