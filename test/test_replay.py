@@ -231,9 +231,12 @@ def test_cdr_stamped_six_agrees_with_rclpy(frame_id):
     from geometry_msgs.msg import WrenchStamped
     from rclpy.serialization import deserialize_message, serialize_message
 
-    from lugre_tire_ros.ros.messages import to_wrench
+    from lugre_tire_ros.ros.messages import stamp
 
-    msg = to_wrench(np.array([1.5, -2.0, 0.25]), 1_700_000_000 * NS + 5, frame_id)
+    msg = WrenchStamped()              # as a node publishing message objects would fill it
+    msg.header.stamp = stamp(1_700_000_000 * NS + 5)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = 1.5, -2.0, 0.25
     data = cdr.stamped_six(1_700_000_000 * NS + 5, frame_id, (1.5, -2.0, 0.0, 0.0, 0.0, 0.25))
     assert deserialize_message(data, WrenchStamped) == msg
     assert cdr.read_stamped_six(serialize_message(msg)) == (1.5, -2.0, 0.0, 0.0, 0.0, 0.25)

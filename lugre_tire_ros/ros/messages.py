@@ -1,4 +1,4 @@
-"""Message conversions of the tire force node: inputs in, forces and diagnostics out.
+"""Message conversions of the tire force node: inputs in, stamps and diagnostics out.
 
 Inputs are checked here: a conversion returns ``(value, None)``, or ``(None, reason)`` for
 a message to drop (non-finite, joint missing, velocity array too short, absurd magnitude).
@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import TwistStamped, WrenchStamped
+from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import JointState
 
 MAX_SPIN = 1.0e4      # rad/s: |omega| above this is a corrupt message, not a wheel
@@ -54,15 +53,6 @@ def stamp(t_ns: int) -> Time:
     """builtin_interfaces/Time of a time in ns."""
     sec, nanosec = divmod(int(t_ns), NS)
     return Time(sec=sec, nanosec=nanosec)
-
-
-def to_wrench(forces: np.ndarray, t_ns: int, frame_id: str) -> WrenchStamped:
-    """[fx, fy, mz] (N, N, N m) of the road on the tire as force.x, force.y, torque.z at t_ns."""
-    msg = WrenchStamped()
-    msg.header.stamp = stamp(t_ns)
-    msg.header.frame_id = frame_id
-    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z = (float(f) for f in forces)
-    return msg
 
 
 class InputMonitor:
