@@ -267,12 +267,4 @@ def _run_steps(model, series: models.TireInputs, resume: bool) -> tuple[np.ndarr
     (resume) from the model's current state."""
     if hasattr(model, "run"):
         return model.run(series, resume=resume)
-    T = len(series.omega)
-    out, counts = np.empty(series.omega.shape + (3,)), np.empty(T, dtype=np.int64)
-    for k in range(T):
-        u = models.TireInputs(series.omega[k], series.vx[k], series.vy[k], series.normal_force[k])
-        if k == 0 and not resume:
-            model.initialize(u)
-        out[k] = model.output(u)
-        counts[k] = model.step(u)
-    return out, counts
+    return models.run_stepwise(model, series, resume)

@@ -7,15 +7,15 @@ from __future__ import annotations
 
 from . import loads
 from .approximate import ApproximateLumpedModel
-from .base import Kinematics, TireInputs
+from .base import Kinematics, TireInputs, run_stepwise
 from .distributed import DistributedModel
 from .eulerian import EulerianModel
 from .exact import ExactLumpedModel
 from .friction import FrictionLaw
 from .grid import GridModel
 
-__all__ = ["ApproximateLumpedModel", "DistributedModel", "EulerianModel", "ExactLumpedModel", "FrictionLaw", "GridModel",
-           "Kinematics", "TireInputs", "build", "loads"]
+__all__ = ["ApproximateLumpedModel", "DistributedModel", "EulerianModel", "ExactLumpedModel", "FrictionLaw",
+           "GridModel", "Kinematics", "TireInputs", "build", "loads", "run_stepwise"]
 
 
 def build(params: dict, n: int = 1):

@@ -47,6 +47,20 @@ class Kinematics:
         return cls(vr, law.c0(vr), np.abs(spin))
 
 
+def run_stepwise(model, inputs: TireInputs, resume: bool = False):
+    """Outputs (T, n, 3) and sub-step counts (T,) of any model over held inputs of shape (T, n):
+    initialize(u_0) (unless resume: from the current state), then output(u_k), step(u_k) per k."""
+    T = inputs.omega.shape[0]
+    out, counts = np.empty(inputs.omega.shape + (3,)), np.empty(T, dtype=np.int64)
+    for k in range(T):
+        u = TireInputs(inputs.omega[k], inputs.vx[k], inputs.vy[k], inputs.normal_force[k])
+        if k == 0 and not resume:
+            model.initialize(u)
+        out[k] = model.output(u)
+        counts[k] = model.step(u)
+    return out, counts
+
+
 def rolling_direction(inputs: TireInputs) -> np.ndarray:
     """+1 rolling forward, -1 backward (by omega, else vx): xi runs from the leading edge, so
     the aligning moment's lever arm L/2 - xi flips with the direction of rolling."""

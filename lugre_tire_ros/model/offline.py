@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Kinematics, TireInputs
+from .base import Kinematics, TireInputs, run_stepwise
 from .closure import FOREVER, derive_records
 from . import distributed
 from .exact import MAX_INFLOW_SUBSTEPS, ExactLumpedModel, resync_interval, weakly_damped
@@ -42,7 +42,7 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     T, n = inputs.omega.shape
     history = model.history
     if resume and history._anchor is not None:
-        return _live(model, inputs, resume)
+        return run_stepwise(model, inputs, resume)
     flat = TireInputs(*(np.ascontiguousarray(a).reshape(-1) for a in
                         (inputs.omega, inputs.vx, inputs.vy, inputs.normal_force)))
     kin_flat = Kinematics.of(model.law, flat, model.wheel_radius)
@@ -55,7 +55,7 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     offset = base.shape[1] - 1                                              # record of t_0
     lo = _first_records(records, model.load.patch_length, offset)            # (T,) live expiry rule
     if np.any(np.arange(T) + offset + 2 - lo > history.capacity):
-        return _live(model, inputs, resume)
+        return run_stepwise(model, inputs, resume)
     lay = model.layout
     moments0, z0 = model.moments.copy(), model.z_ends.copy()
     counts_all = np.empty((T, n), dtype=np.int64)
@@ -94,18 +94,6 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     history.load(records[:, lo[-1]:])
     model.last_substeps = int(counts_all[-1].max())
     return out.reshape(T, n, 3), counts_all.max(axis=1)
-
-
-def _live(model: ExactLumpedModel, inputs: TireInputs, resume: bool):
-    T = inputs.omega.shape[0]
-    out, counts = np.empty(inputs.omega.shape + (3,)), np.empty(T, dtype=np.int64)
-    for k in range(T):
-        u = TireInputs(inputs.omega[k], inputs.vx[k], inputs.vy[k], inputs.normal_force[k])
-        if k == 0 and not resume:
-            model.initialize(u)
-        out[k] = model.output(u)
-        counts[k] = model.step(u)
-    return out, counts
 
 
 def _records(model, base, w, vr, c0) -> np.ndarray:
