@@ -42,6 +42,8 @@ class FrictionLaw:
 
 #: A duration standing for "since ever" (the steady state), s.
 FOREVER = 1e30
+#: c0 dt below which relax() takes its limit vr dt (expm1(-x) / x is exact to rounding above).
+TINY_RATE_TIME = 1e-300
 
 
 def relax(vr: np.ndarray, c0: np.ndarray, dt) -> np.ndarray:
@@ -51,7 +53,8 @@ def relax(vr: np.ndarray, c0: np.ndarray, dt) -> np.ndarray:
     +inf (the steady state vr / c0, or 0 where vr = c0 = 0).
     """
     dt = np.minimum(dt, FOREVER)
-    x = c0 * dt
-    out = dt * (1.0 - 0.5 * x)
-    np.divide(-np.expm1(-x), c0, out=out, where=x > 1e-12)
-    return vr * out
+    x = np.asarray(c0 * dt, dtype=float)
+    ratio = np.expm1(-x)                       # -(1 - exp(-x)) / x -> -1 as x -> 0, exact to rounding
+    ratio /= np.maximum(x, TINY_RATE_TIME, out=x)
+    ratio *= dt
+    return ratio * -vr

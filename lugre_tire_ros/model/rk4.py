@@ -43,13 +43,23 @@ for _j in range(5):
     for _i in range(5 - _j):
         _TAYLOR[:, _j, _i] = _POLYNOMIALS[:, _i + _j] * math.comb(_i + _j, _j)
 _TAYLOR_BY_POWER = _TAYLOR.transpose(2, 0, 1).reshape(5, 20)                     # [i, (m, j)]
-_POWERS = np.arange(5.0)
+
+
+def _powers(x: np.ndarray) -> np.ndarray:
+    """x^0 .. x^4 along a new last axis, by products (a float ** is ~100 times slower)."""
+    out = np.empty(x.shape + (5,))
+    out[..., 0] = 1.0
+    out[..., 1] = x
+    np.multiply(x, x, out=out[..., 2])
+    np.multiply(out[..., 2], x, out=out[..., 3])
+    np.multiply(out[..., 2], out[..., 2], out=out[..., 4])
+    return out
 
 
 def polynomial_coefficients(decay: np.ndarray, transport: np.ndarray) -> np.ndarray:
     """Coefficients (n, 4, 2, 5) of R, P0, Ph, P0 + Ph + I in powers N^j, j < 5, of the shift, per
     direction, for Z = h A with A = -C0_d I + |omega r| N: decay = -h C0 (n, 2), transport =
     h |omega r| (n,). Since I and N commute, p(Z) = sum_j p^(j)(-h C0) (h |omega r|)^j / j! N^j."""
-    by_power = (decay[..., None] ** _POWERS) @ _TAYLOR_BY_POWER                  # (n, 2, 4 * 5)
-    by_power = by_power.reshape(decay.shape + (4, 5)) * (transport[:, None, None, None] ** _POWERS)
+    by_power = _powers(decay) @ _TAYLOR_BY_POWER                                 # (n, 2, 4 * 5)
+    by_power = by_power.reshape(decay.shape + (4, 5)) * _powers(transport)[:, None, None, :]
     return by_power.transpose(0, 2, 1, 3)
