@@ -89,6 +89,27 @@ def test_offline_run_equals_stepping():
         assert m.resyncs > 0                                       # and the re-derivations
 
 
+def test_offline_threads_do_not_change_the_result(monkeypatch):
+    """A long run takes the threaded path; its outputs are bit-identical to one thread's."""
+    from lugre_tire_ros.model import offline
+
+    cycle = [scenarios.lock_and_release(wheel_radius=0.3), scenarios.braking_ramp(15.0, 0.3)]
+    columns = [np.concatenate([getattr(e, key) for e in cycle] * 6)[:, None] for key in ("omega", "vx", "vy")]
+    T = len(columns[0])
+    assert T > 2 * offline.MAPS_SPAN
+    inputs = TireInputs(*columns, np.full((T, 1), 4000.0))
+    p = params.validate({"distribution": "quartic"})
+    results = []
+    for threads in (1, 2, 3):
+        monkeypatch.setattr(offline, "THREADS", threads)
+        m = model.build(p)
+        results.append((m.run(inputs), m.resyncs))
+    (out, counts), resyncs = results[0]
+    assert resyncs > 0 and counts.max() >= 10
+    for (other, other_counts), other_resyncs in results[1:]:
+        assert np.array_equal(other, out) and np.array_equal(other_counts, counts) and other_resyncs == resyncs
+
+
 def test_offline_resumes_from_a_live_state():
     """Live steps, then a resumed offline block, then live steps again: equal to stepping throughout."""
     excitation = scenarios.lock_and_release(wheel_radius=0.3)

@@ -15,6 +15,9 @@ path switches to its particle anchor) are run by the live path instead.
 """
 from __future__ import annotations
 
+import concurrent.futures
+import os
+
 import numpy as np
 
 from .base import Kinematics, TireInputs, run_stepwise
@@ -26,12 +29,16 @@ from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 MAPS_BLOCK = 4096   # rows per block of the step maps
-MAPS_SPAN = 16 * CHUNK   # steps whose RK4 nodes are held at once
+MAPS_SPAN = 4 * CHUNK    # steps whose RK4 nodes are held at once (a thread's task; fixed, so that
+                         # the result does not depend on the thread count)
 RESYNC_BATCH = 256  # re-derivations integrated together
 SCAN_BLOCK = 64    # steps per block of the affine scans
 # Record fields of the offline queries: S, Lambda (2), alpha (2), P (2), Q (2), Y (2).
 TABLE_FIELDS = np.r_[0, 2:4, 10:16, 4:6]
 EXP_FLOOR = -700.0
+#: Threads of a long run: NumPy releases the GIL in its loops, and the steps' maps are
+#: independent given the closure's records (results do not depend on the count).
+THREADS = min(4, len(os.sched_getaffinity(0)))
 
 
 def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
@@ -62,8 +69,9 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     phi, gamma = np.empty((T, n, 2, lay.shift_powers.shape[1])), np.empty((T, n, len(lay.direction)))
     z_after = np.empty((T, n, 2, len(lay.ends)))                            # z at the step ends
     closure = _Closure(records, lo, offset)
-    for first in range(0, T, MAPS_SPAN):                                    # bounds the nodes held at once
-        span = slice(first, min(T, first + MAPS_SPAN))
+
+    def maps_of(span: slice) -> None:                                       # steps of span: counts, maps, z at ends
+        first = span.start
         starts, pieces, total = np.empty((span.stop - first, n), dtype=np.int64), [], 0
         for start in range(first, span.stop, CHUNK):
             sl = slice(start, min(span.stop, start + CHUNK))
@@ -77,15 +85,27 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
         maps = _step_maps(lay, model.period, counts_all[span].reshape(-1), starts.reshape(-1), z, kin)
         phi[span], gamma[span] = maps[0].reshape(phi[span].shape), maps[1].reshape(gamma[span].shape)
         z_after[span] = np.moveaxis(z[:, :, starts + 2 * counts_all[span]], (0, 1), (2, 3))
-    resyncs = _resyncs(model, w, c0)
-    if resyncs:
-        steps, tires = np.array(resyncs).T
+
+    def resynced():                                                         # (steps, tires, moments) of re-derivations
+        events = np.array(_resyncs(model, w, c0), dtype=np.int64).reshape(-1, 2).T
+        moments = [_moments_from_records(model, records, events[1][b], lo[events[0][b]], offset + events[0][b] + 1)
+                   for b in (slice(i, i + RESYNC_BATCH) for i in range(0, events.shape[1], RESYNC_BATCH))]
+        return events, moments                                              # batches bound the quadrature nodes held
+
+    spans = [slice(first, min(T, first + MAPS_SPAN)) for first in range(0, T, MAPS_SPAN)]
+    if THREADS > 1 and len(spans) > 1:                                     # (a node's batches stay on its thread)
+        with concurrent.futures.ThreadPoolExecutor(THREADS) as pool:
+            pending = pool.submit(resynced)
+            list(pool.map(maps_of, spans))
+            (steps, tires), moments = pending.result()
+    else:
+        for span in spans:
+            maps_of(span)
+        (steps, tires), moments = resynced()
+    if len(steps):
         phi[steps, tires] = 0.0
-        for first in range(0, len(steps), RESYNC_BATCH):                    # bounds the quadrature nodes held
-            batch = slice(first, first + RESYNC_BATCH)
-            gamma[steps[batch], tires[batch]] = _moments_from_records(model, records, tires[batch], lo[steps[batch]],
-                                                                      offset + steps[batch] + 1)
-        model.resyncs += len(resyncs)
+        gamma[steps, tires] = np.concatenate(moments)
+        model.resyncs += len(steps)
     polynomials = _Polynomials(lay)
     moments = _affine_scan(np.moveaxis(phi, -1, 1), gamma, moments0, polynomials.compose, polynomials.apply)   # (T + 1, n, K)
     z_ends = np.concatenate([z0[None], z_after[:-1]])                       # (T, n, 2, E)
