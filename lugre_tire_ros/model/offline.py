@@ -375,15 +375,17 @@ def _resyncs(model, w, c0) -> list[tuple[int, int]]:
     weak = weakly_damped(c0, w, length)
     interval = resync_interval(np.where(weak, w, 1.0), length, h)
     events = []
-    for i in range(n):
-        since = float(model._since_resync[i])
-        for k, (is_weak, every) in enumerate(zip(weak[:, i].tolist(), interval[:, i].tolist())):
-            since += 1
-            if not is_weak:
-                since = np.inf
-            elif since >= every:
+    for i in range(n):                                                      # the live counter, over weak steps only
+        since, previous = float(model._since_resync[i]), -1
+        steps = np.flatnonzero(weak[:, i])
+        for k, every in zip(steps.tolist(), interval[steps, i].tolist()):
+            since = since + 1 if k == previous + 1 else np.inf              # a step not weak in between: inf
+            if since >= every:
                 events.append((k, i))
                 since = 0
+            previous = k
+        if previous != T - 1:
+            since = np.inf
         model._since_resync[i] = since
     return events
 
