@@ -260,12 +260,10 @@ def derive_records(records: np.ndarray) -> None:
     w, vr, c0 = records[..., 1:2], records[..., 6:8], records[..., 8:10]
     moving = w > 0.0
     inflow, alpha, q = records[..., 16:18], records[..., 10:12], records[..., 14:16]
-    inflow.fill(0.0)
     with np.errstate(over="ignore"):                        # a creeping wheel: C0 / |omega r| -> inf
-        np.divide(c0, w, out=inflow, where=moving)
+        np.divide(c0, np.where(moving, w, np.inf), out=inflow)   # 0 where w = 0 (unmasked: masked divides are slow)
     np.copyto(alpha, inflow)
     relaxing = c0 > 0.0
     np.copyto(alpha, np.inf, where=relaxing & ~moving)
-    q.fill(0.0)
-    np.divide(vr, c0, out=q, where=relaxing)
+    np.divide(vr, np.where(relaxing, c0, np.inf), out=q)    # 0 where c0 = 0
     np.subtract(q, records[..., 4:6], out=records[..., 12:14])
