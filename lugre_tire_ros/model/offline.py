@@ -29,8 +29,8 @@ from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 MAPS_BLOCK = 4096   # rows per block of the step maps
-MAPS_SPAN = 4 * CHUNK    # steps whose RK4 nodes are held at once (a thread's task; fixed, so that
-                         # the result does not depend on the thread count)
+MAPS_SPAN = 4 * CHUNK    # steps x tires whose RK4 nodes are held at once (a thread's task; fixed, so
+                         # that the result does not depend on the thread count)
 RESYNC_BATCH = 256  # re-derivations integrated together
 SCAN_BLOCK = 64    # steps per block of the affine scans
 # Record fields of the offline queries: S, Lambda (2), alpha (2), P (2), Q (2), Y (2).
@@ -92,7 +92,8 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
                    for b in (slice(i, i + RESYNC_BATCH) for i in range(0, events.shape[1], RESYNC_BATCH))]
         return events, moments                                              # batches bound the quadrature nodes held
 
-    spans = [slice(first, min(T, first + MAPS_SPAN)) for first in range(0, T, MAPS_SPAN)]
+    span = max(1, MAPS_SPAN // n)
+    spans = [slice(first, min(T, first + span)) for first in range(0, T, span)]
     if THREADS > 1 and len(spans) > 1:                                     # (a node's batches stay on its thread)
         with concurrent.futures.ThreadPoolExecutor(THREADS) as pool:
             pending = pool.submit(resynced)
