@@ -8,6 +8,7 @@ steady state of the first complete inputs (sec. 4.4).
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,6 +18,9 @@ from . import model as models
 from .params import REINITIALISES, SPECS, validate
 
 NS = 1_000_000_000
+#: Steps x tires per model.run() call of _run_steps: bounds the offline path's transient
+#: arrays (~1.5 kB per step and tire for the exact model) however long the series.
+SEGMENT_ROWS = 2048
 
 
 @dataclass(frozen=True)
@@ -192,8 +196,8 @@ class TireForceEstimator:
 
     def finish(self) -> tuple[np.ndarray, np.ndarray]:
         """Forces (T, n, 3) and sub-step counts (T,) of the steps emitted since defer(), computed
-        in one pass: by the model's vectorised run() where it has one (same results as stepping,
-        to rounding)."""
+        together: by the model's vectorised run() where it has one, SEGMENT_ROWS // n steps at a
+        time (same results as stepping, to rounding)."""
         recorder, self.model = self._deferred, self._deferred.model
         self._deferred = None
         return recorder.compute()
@@ -262,9 +266,16 @@ class _Recorder:
 
 
 def _run_steps(model, series: models.TireInputs, resume: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Outputs (T, n, 3) and sub-step counts (T,) for held inputs (T, n): by the model's vectorised
-    run() where it has one, else step by step; from the steady state of the first inputs, or
-    (resume) from the model's current state."""
-    if hasattr(model, "run"):
-        return model.run(series, resume=resume)
-    return models.run_stepwise(model, series, resume)
+    """Outputs (T, n, 3) and sub-step counts (T,) for held inputs (T, n), in segments of
+    SEGMENT_ROWS // n steps: each by the model's vectorised run() where it has one, else step
+    by step. The first from the steady state of its first inputs, or (resume) from the model's
+    current state; each later one resumes from the state the one before left."""
+    run = getattr(model, "run", None) or functools.partial(models.run_stepwise, model)
+    T, n = series.omega.shape
+    size = max(1, SEGMENT_ROWS // n)
+    out, counts = np.empty((T, n, 3)), np.empty(T, dtype=np.int64)
+    for first in range(0, T, size):
+        rows = slice(first, first + size)
+        part = models.TireInputs(series.omega[rows], series.vx[rows], series.vy[rows], series.normal_force[rows])
+        out[rows], counts[rows] = run(part, resume=resume or first > 0)
+    return out, counts

@@ -8,8 +8,8 @@ and including the last good input's log time.
 
 That is computed in bulk: the bag is read in blocks of messages (bag.block), the inputs of
 each decoded in NumPy where their layout allows (else one by one), the held inputs of every
-step found at the end and run through the model at once (TireForceEstimator.held_series,
-run_held); input messages are copied to the output as records, /tire_force added after them.
+step found at the end and run through the model in segments of bounded size
+(TireForceEstimator.held_series, run_held); input messages are copied to the output as records, /tire_force added after them.
 """
 from __future__ import annotations
 
