@@ -63,6 +63,30 @@ def start_process(command: list[str], **popen_kwargs) -> subprocess.Popen:
     return subprocess.Popen(command, preexec_fn=lambda: _prctl(PR_SET_PDEATHSIG, signal.SIGTERM), **popen_kwargs)
 
 
+def ros_environment(domain_id: int) -> dict[str, str]:
+    """This process's environment for children on ROS domain domain_id, localhost only."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
+                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
+
+
+def stop_processes(processes) -> None:
+    """SIGINT each process, then wait for each (killed after 10 s)."""
+    for process in processes:
+        process.send_signal(signal.SIGINT)
+    for process in processes:
+        try:
+            process.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+
+
+def memory_status(pid: int | str = "self") -> dict[str, float]:
+    """VmRSS and VmHWM (peak RSS) of a process, MB."""
+    fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    return {key: int(fields[key].split()[0]) / 1024.0 for key in ("VmRSS", "VmHWM")}
+
+
 def cpu_seconds(pid: int, thread: int | None = None) -> float:
     """User + system CPU time of a process (or of one of its threads) so far, s."""
     stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
@@ -99,9 +123,10 @@ def bare_timer(rate_hz: float, executor: str) -> None:
 
 
 class _Probe:
-    """This process's side: the input feed and the tire_force / diagnostics capture."""
+    """This process's side: the input feed and the tire_force / diagnostics capture (feed_hz None:
+    no feed; capture False: diagnostics only)."""
 
-    def __init__(self, domain_id: int, feed_hz: float):
+    def __init__(self, domain_id: int, feed_hz: float | None, capture: bool = True):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -121,13 +146,15 @@ class _Probe:
         self.published: list[int] = []               # input stamps, wall ns
         self.received: list[tuple[int, int]] = []    # (tire_force stamp, receipt), wall ns
         self.diagnostics: dict[str, str] = {}
-        self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
-        self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
-        # Raw CDR (the stamp is read from it) and keep-all: the capture keeps up and drops nothing.
-        self.node.create_subscription(WrenchStamped, "tire_force", self._on_force,
-                                      QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1), raw=True)
+        if feed_hz:
+            self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+            self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
+            self.node.create_timer(1.0 / feed_hz, self._feed)
+        if capture:
+            # Raw CDR (the stamp is read from it) and keep-all: the capture keeps up and drops nothing.
+            self.node.create_subscription(WrenchStamped, "tire_force", self._on_force,
+                                          QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1), raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.node.create_timer(1.0 / feed_hz, self._feed)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self._stop = Future()
@@ -150,6 +177,7 @@ class _Probe:
         for status in msg.status:
             if status.name == self._status_name:
                 self.diagnostics = {kv.key: kv.value for kv in status.values}
+                self.diagnostics["state"] = status.message
                 self.diagnostics["stamp_ns"] = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
     def close(self) -> None:
@@ -249,9 +277,7 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
     inputs fed at feed_hz; prints and returns the figures."""
     step_batch = SPECS["step_batch"].default if step_batch is None else int(step_batch)
     domain_id = private_domain_id()
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
-               AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
+    env = ros_environment(domain_id)
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
         params_file = Path(tmp, "params.yaml")
         params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n"
@@ -278,17 +304,49 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
             raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
         finally:
             probe.close()
-            for process in processes.values():
-                process.send_signal(signal.SIGINT)
-            for process in processes.values():
-                try:
-                    process.wait(timeout=10.0)
-                except subprocess.TimeoutExpired:
-                    process.kill()
+            stop_processes(processes.values())
             stderr.close()
     result = {"step_batch": step_batch, "feed_hz": feed_hz, **result}
     print(format_result(result))
     return result
+
+
+def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
+    """The node (`lugre-tire node`, default parameters) in real time on the inputs of bag played
+    again and again (`lugre-tire play --loop`), each a process on a private ROS domain: the node's
+    memory (memory_status) after warm_up_s of input and duration_s later, and its steps,
+    restarts and overruns (from /diagnostics) in between."""
+    domain_id = private_domain_id()
+    env = ros_environment(domain_id)
+    cli = [sys.executable, "-m", "lugre_tire_ros.cli"]
+    with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
+        stderr = Path(tmp, "node.stderr").open("w+")
+        node = start_process([*cli, "node"], env=env, stdout=subprocess.DEVNULL, stderr=stderr)
+        processes = [node]
+        probe = _Probe(domain_id, None, capture=False)
+        try:
+            _wait(lambda: probe.diagnostics, "diagnostics", node)
+            processes.append(start_process([*cli, "play", bag, "--loop", "--wait-for-subscribers", "10"], env=env,
+                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            _wait(lambda: probe.diagnostics.get("state") == "running", "the node running", node)
+            time.sleep(warm_up_s)
+            start, diagnostics0, began = memory_status(node.pid), dict(probe.diagnostics), time.perf_counter()
+            time.sleep(duration_s)
+            end, diagnostics1 = memory_status(node.pid), dict(probe.diagnostics)
+            if any(process.poll() is not None for process in processes):
+                raise RuntimeError("the node or the player exited during the run")
+        except RuntimeError as exc:
+            stderr.seek(0)
+            raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
+        finally:
+            probe.close()
+            stop_processes(processes)
+            stderr.close()
+    counts = {key: int(float(diagnostics1.get(key, 0)) - float(diagnostics0.get(key, 0)))
+              for key in ("steps", "restarts", "overruns")}
+    return {"start": start, "end": end, "seconds": time.perf_counter() - began,
+            "runs": f"{counts['steps']} steps, {counts['restarts']} restarts, {counts['overruns']} overruns "
+                    f"(node state {diagnostics1.get('state')})", "records": "-"}
 
 
 def format_result(result: dict) -> str:

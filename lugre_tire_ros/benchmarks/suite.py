@@ -19,6 +19,7 @@ from .. import model as models
 from .. import params as schema
 from .. import scenarios
 from ..scenarios import Excitation
+from .node import memory_run as node_loop, memory_status
 from .tables import SECTIONS, Table, machine
 
 FAST = ("exact", "kappa", "kappa_ss")
@@ -42,6 +43,8 @@ TARGET_ERROR = 1e-3
 #: Steps each TireInputs is held for, per live path.
 HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
+#: Duration of each memory workload, s: the issue's 10 minutes.
+MEMORY_S = 600.0
 
 
 def series_of(name: str) -> str | None:
@@ -334,12 +337,6 @@ def node_table(quick: bool = False) -> Table:
     return table
 
 
-def memory_status() -> dict[str, float]:
-    """VmRSS and VmHWM of this process, MB."""
-    fields = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines() if ":" in line)
-    return {key: int(fields[key].split()[0]) / 1024.0 for key in ("VmRSS", "VmHWM")}
-
-
 def replay_loop(bag: str, seconds: float) -> dict:
     """Replay bag repeatedly for `seconds` (at least once) after a first replay; memory after
     the first and at the end."""
@@ -369,20 +366,26 @@ def model_loop(seconds: float) -> dict:
             "records": m.history.records, "seconds": time.perf_counter() - began}
 
 
-def memory_table(bag: Path, seconds: float) -> Table:
-    """Peak RSS growth of a looping replay and of a long model run, each in a fresh process."""
+def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
+    """RSS and peak RSS growth of a looping replay, of a long model run and of the node over
+    `seconds` of input (real time, after the first bag_s), each in a fresh process."""
     table = Table("memory", "Memory growth (fresh process each; after the first run -> end)",
                   ["workload", "seconds", "runs", "rss_start_mb", "rss_end_mb", "rss_growth_mb",
                    "hwm_start_mb", "hwm_end_mb", "hwm_growth_mb", "history_records"])
-    jobs = {"looping replay": (replay_loop, str(bag), seconds), "exact model, looping input": (model_loop, seconds)}
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+    jobs = {"looping replay": (replay_loop, str(bag), seconds), "exact model, looping input": (model_loop, seconds),
+            "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds)}
+    spawn = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:   # one a job
         for workload, (function, *args) in jobs.items():
             r = pool.submit(function, *args).result()
             s, e = r["start"], r["end"]
             table.rows.append([workload, r["seconds"], r["runs"], s["VmRSS"], e["VmRSS"], e["VmRSS"] - s["VmRSS"],
                                s["VmHWM"], e["VmHWM"], e["VmHWM"] - s["VmHWM"], r["records"]])
     table.notes += [f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
-                    "history_records: model.history.records of the exact model at the end."]
+                    "history_records: model.history.records of the exact model at the end.",
+                    f"node: `lugre-tire node` (defaults: exact, step_batch 10) on `lugre-tire play --loop` of the bag "
+                    f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
+                    f"{seconds:g} s later (benchmarks.node.memory_run)."]
     return table
 
 
@@ -400,7 +403,8 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
         tables.append(table)
 
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
-        bag = make_bag(Path(tmp), 5.0 if quick else 60.0) if {"replay", "memory"} & set(only) else None
+        bag_s = 5.0 if quick else 60.0
+        bag = make_bag(Path(tmp), bag_s) if {"replay", "memory"} & set(only) else None
         for section in SECTIONS:
             if section not in only:
                 continue
@@ -418,6 +422,6 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             elif section == "node":
                 emit(node_table(quick))
             else:
-                emit(memory_table(bag, memory_s if memory_s is not None else 30.0 if quick else 60.0))
+                emit(memory_table(bag, bag_s, memory_s if memory_s is not None else 30.0 if quick else MEMORY_S))
             print(f"[{section}: {time.perf_counter() - began:.1f} s wall]", flush=True)
     return tables
