@@ -40,6 +40,9 @@ SERIES = {
 #: Repeat a timed accuracy run (median of 3) when one run takes less CPU than this, s.
 REPEAT_BELOW_S = 3.0
 TARGET_ERROR = 1e-3
+#: The accuracy table's row of the exact model on its offline path, and the runs it is the median of.
+OFFLINE_ROW = "exact_offline"
+OFFLINE_REPEATS = 5
 #: Steps each TireInputs is held for, per live path.
 HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
@@ -169,11 +172,13 @@ def step_table(quick: bool = False) -> Table:
     return table
 
 
-def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]]]:
+def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]],
+                                                 dict[str, tuple[float, float, str]]]:
     """Error against the distributed reference versus µs per step on the 4 deg braking ramp,
-    for the exact model and each SERIES at increasing resolution; returns the table and, per
-    series, (cost ratio series / exact, series µs/step, 'interpolated' or 'extrapolated') at
-    TARGET_ERROR."""
+    for the exact model (live path, and offline path apart) and each SERIES at increasing
+    resolution (live path: they have no other); returns the table and, per series, (cost ratio
+    series / exact, series µs/step, 'interpolated' or 'extrapolated') at TARGET_ERROR, against
+    the exact model's live path, then against its offline path."""
     load = "quartic"
     excitation = SCENARIOS["braking_ramp_4deg"](schema.defaults()["wheel_radius"])
     steps, force = len(excitation.t), model_params("exact", load)["normal_force"]
@@ -193,32 +198,53 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
             cpu = float(np.median([cpu] + [timed(name)[0] for _ in range(2)]))
         return out, 1e6 * cpu / steps, substeps / steps, m.n_states
 
+    def offline():
+        """Forces (steps, 3), µs per step (median of OFFLINE_REPEATS) and mean sub-steps of the exact
+        model's offline path: api.simulate.simulate of the excitation, estimator included."""
+        from ..api.simulate import simulate
+        from ..api.tables import InputTable
+
+        inputs = InputTable(excitation.t, excitation.omega, excitation.vx, excitation.vy)
+        p, results = model_params("exact", load), []
+
+        def prepare():
+            return lambda: results.append(simulate(p, inputs))
+
+        cpu, _ = median_times(prepare, 1 if quick else OFFLINE_REPEATS)
+        _, out, substeps = results[-1]
+        assert out.shape == (steps, 3)
+        return out, 1e6 * cpu / steps, float(substeps.mean())
+
     reference, reference_cost, _, _ = run("distributed")
     peak = np.abs(reference).max(axis=0)
     table = Table("accuracy", "Accuracy per cost, braking ramp 4 deg, quartic load (%d steps)" % steps,
                   ["model", "resolution", "error", "worst_at", "cpu_us_per_step", "substeps_per_step", "states"])
     names = ["exact"] + [f"{series}_{r}" for series, (resolutions, _) in SERIES.items()
                          for r in (resolutions[:3] if quick else resolutions)]
-    for name in names:
-        out, cost, substeps, states = run(name)
+
+    def add_row(label: str, resolution, out, cost: float, substeps: float, states: int) -> None:
         relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)             # (steps, 3)
         step, component = np.unravel_index(np.argmax(relative), relative.shape)
-        series = series_of(name)
-        table.rows.append([series or name, int(name.rsplit("_", 1)[1]) if series else "-", float(relative.max()),
+        table.rows.append([label, resolution, float(relative.max()),
                            f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s", cost, substeps, states])
-    exact_error, exact_cost = table.rows[0][2], table.rows[0][4]
 
-    def ratios_at(error: float) -> dict[str, tuple[float, float, str]]:
+    for name in names:
+        series = series_of(name)
+        add_row(series or name, int(name.rsplit("_", 1)[1]) if series else "-", *run(name))
+    add_row(OFFLINE_ROW, "-", *offline(), table.rows[0][6])
+    exact_error, exact_cost, offline_cost = table.rows[0][2], table.rows[0][4], table.rows[-1][4]
+
+    def ratios_at(error: float, base: float = exact_cost) -> dict[str, tuple[float, float, str]]:
         ratios = {}
         for series in SERIES:
             cost, how = loglog_at([(row[2], row[4]) for row in table.rows if row[0] == series], error)
-            ratios[series] = (cost / exact_cost, cost, how)
+            ratios[series] = (cost / base, cost, how)
         return ratios
 
     def summary(ratios) -> str:
         return "; ".join(f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})" for series, (ratio, cost, how) in ratios.items())
 
-    ratios = ratios_at(TARGET_ERROR)
+    ratios, offline_ratios = ratios_at(TARGET_ERROR), ratios_at(TARGET_ERROR, offline_cost)
     table.notes += [
         "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: distributed model "
         f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step); worst_at: where it is. "
@@ -234,8 +260,14 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
         + summary(ratios) + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
         "where marked).",
         f"at the exact model's own error ({exact_error:.2g}): " + summary(ratios_at(exact_error)) + ".",
+        f"{OFFLINE_ROW}: the exact model's offline path, api.simulate.simulate of the same inputs (estimator and "
+        f"vectorised model.run, as simulate and replay run it), CPU per output step, median of "
+        f"{1 if quick else OFFLINE_REPEATS}; the distributed solvers have no offline path, so their live cost is "
+        f"set against it. **Cost ratio at equal accuracy {TARGET_ERROR:.1%}, series (live) / exact offline path "
+        f"({offline_cost:.4g} µs/step): " + summary(offline_ratios) + "** (a different pair of paths from the "
+        "live / live ratio above).",
     ]
-    return table, ratios
+    return table, ratios, offline_ratios
 
 
 def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
@@ -412,11 +444,14 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             if section == "step":
                 emit(step_table(quick))
             elif section == "accuracy":
-                table, ratios = accuracy_table(quick)
+                table, ratios, offline_ratios = accuracy_table(quick)
                 emit(table)
                 print(f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
                       + "; ".join(f"{series} ({SERIES[series][1]}) {ratio:.3g}x" for series, (ratio, _, _) in ratios.items())
                       + "\n")
+                print(f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver (live) / "
+                      "exact lumped on its offline path (api.simulate): "
+                      + "; ".join(f"{series} {ratio:.3g}x" for series, (ratio, _, _) in offline_ratios.items()) + "\n")
             elif section == "replay":
                 emit(replay_table(bag, Path(tmp)))
             elif section == "node":
