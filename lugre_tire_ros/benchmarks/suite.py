@@ -19,6 +19,7 @@ from .. import model as models
 from .. import params as schema
 from .. import scenarios
 from ..scenarios import Excitation
+from .node import memory_run as node_loop, memory_status
 from .tables import SECTIONS, Table, machine
 
 FAST = ("exact", "kappa", "kappa_ss")
@@ -39,9 +40,14 @@ SERIES = {
 #: Repeat a timed accuracy run (median of 3) when one run takes less CPU than this, s.
 REPEAT_BELOW_S = 3.0
 TARGET_ERROR = 1e-3
+#: The accuracy table's row of the exact model on its offline path, and the runs it is the median of.
+OFFLINE_ROW = "exact_offline"
+OFFLINE_REPEATS = 5
 #: Steps each TireInputs is held for, per live path.
 HOLDS = {"live": 1, "live_250hz": 4}
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
+#: Duration of each memory workload, s: the issue's 10 minutes.
+MEMORY_S = 600.0
 
 
 def series_of(name: str) -> str | None:
@@ -166,11 +172,13 @@ def step_table(quick: bool = False) -> Table:
     return table
 
 
-def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]]]:
+def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]],
+                                                 dict[str, tuple[float, float, str]]]:
     """Error against the distributed reference versus µs per step on the 4 deg braking ramp,
-    for the exact model and each SERIES at increasing resolution; returns the table and, per
-    series, (cost ratio series / exact, series µs/step, 'interpolated' or 'extrapolated') at
-    TARGET_ERROR."""
+    for the exact model (live path, and offline path apart) and each SERIES at increasing
+    resolution (live path: they have no other); returns the table and, per series, (cost ratio
+    series / exact, series µs/step, 'interpolated' or 'extrapolated') at TARGET_ERROR, against
+    the exact model's live path, then against its offline path."""
     load = "quartic"
     excitation = SCENARIOS["braking_ramp_4deg"](schema.defaults()["wheel_radius"])
     steps, force = len(excitation.t), model_params("exact", load)["normal_force"]
@@ -190,32 +198,53 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
             cpu = float(np.median([cpu] + [timed(name)[0] for _ in range(2)]))
         return out, 1e6 * cpu / steps, substeps / steps, m.n_states
 
+    def offline():
+        """Forces (steps, 3), µs per step (median of OFFLINE_REPEATS) and mean sub-steps of the exact
+        model's offline path: api.simulate.simulate of the excitation, estimator included."""
+        from ..api.simulate import simulate
+        from ..api.tables import InputTable
+
+        inputs = InputTable(excitation.t, excitation.omega, excitation.vx, excitation.vy)
+        p, results = model_params("exact", load), []
+
+        def prepare():
+            return lambda: results.append(simulate(p, inputs))
+
+        cpu, _ = median_times(prepare, 1 if quick else OFFLINE_REPEATS)
+        _, out, substeps = results[-1]
+        assert out.shape == (steps, 3)
+        return out, 1e6 * cpu / steps, float(substeps.mean())
+
     reference, reference_cost, _, _ = run("distributed")
     peak = np.abs(reference).max(axis=0)
     table = Table("accuracy", "Accuracy per cost, braking ramp 4 deg, quartic load (%d steps)" % steps,
                   ["model", "resolution", "error", "worst_at", "cpu_us_per_step", "substeps_per_step", "states"])
     names = ["exact"] + [f"{series}_{r}" for series, (resolutions, _) in SERIES.items()
                          for r in (resolutions[:3] if quick else resolutions)]
-    for name in names:
-        out, cost, substeps, states = run(name)
+
+    def add_row(label: str, resolution, out, cost: float, substeps: float, states: int) -> None:
         relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)             # (steps, 3)
         step, component = np.unravel_index(np.argmax(relative), relative.shape)
-        series = series_of(name)
-        table.rows.append([series or name, int(name.rsplit("_", 1)[1]) if series else "-", float(relative.max()),
+        table.rows.append([label, resolution, float(relative.max()),
                            f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s", cost, substeps, states])
-    exact_error, exact_cost = table.rows[0][2], table.rows[0][4]
 
-    def ratios_at(error: float) -> dict[str, tuple[float, float, str]]:
+    for name in names:
+        series = series_of(name)
+        add_row(series or name, int(name.rsplit("_", 1)[1]) if series else "-", *run(name))
+    add_row(OFFLINE_ROW, "-", *offline(), table.rows[0][6])
+    exact_error, exact_cost, offline_cost = table.rows[0][2], table.rows[0][4], table.rows[-1][4]
+
+    def ratios_at(error: float, base: float = exact_cost) -> dict[str, tuple[float, float, str]]:
         ratios = {}
         for series in SERIES:
             cost, how = loglog_at([(row[2], row[4]) for row in table.rows if row[0] == series], error)
-            ratios[series] = (cost / exact_cost, cost, how)
+            ratios[series] = (cost / base, cost, how)
         return ratios
 
     def summary(ratios) -> str:
         return "; ".join(f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})" for series, (ratio, cost, how) in ratios.items())
 
-    ratios = ratios_at(TARGET_ERROR)
+    ratios, offline_ratios = ratios_at(TARGET_ERROR), ratios_at(TARGET_ERROR, offline_cost)
     table.notes += [
         "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: distributed model "
         f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step); worst_at: where it is. "
@@ -231,8 +260,14 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
         + summary(ratios) + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
         "where marked).",
         f"at the exact model's own error ({exact_error:.2g}): " + summary(ratios_at(exact_error)) + ".",
+        f"{OFFLINE_ROW}: the exact model's offline path, api.simulate.simulate of the same inputs (estimator and "
+        f"vectorised model.run, as simulate and replay run it), CPU per output step, median of "
+        f"{1 if quick else OFFLINE_REPEATS}; the distributed solvers have no offline path, so their live cost is "
+        f"set against it. **Cost ratio at equal accuracy {TARGET_ERROR:.1%}, series (live) / exact offline path "
+        f"({offline_cost:.4g} µs/step): " + summary(offline_ratios) + "** (a different pair of paths from the "
+        "live / live ratio above).",
     ]
-    return table, ratios
+    return table, ratios, offline_ratios
 
 
 def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
@@ -334,12 +369,6 @@ def node_table(quick: bool = False) -> Table:
     return table
 
 
-def memory_status() -> dict[str, float]:
-    """VmRSS and VmHWM of this process, MB."""
-    fields = dict(line.split(":", 1) for line in Path("/proc/self/status").read_text().splitlines() if ":" in line)
-    return {key: int(fields[key].split()[0]) / 1024.0 for key in ("VmRSS", "VmHWM")}
-
-
 def replay_loop(bag: str, seconds: float) -> dict:
     """Replay bag repeatedly for `seconds` (at least once) after a first replay; memory after
     the first and at the end."""
@@ -369,20 +398,26 @@ def model_loop(seconds: float) -> dict:
             "records": m.history.records, "seconds": time.perf_counter() - began}
 
 
-def memory_table(bag: Path, seconds: float) -> Table:
-    """Peak RSS growth of a looping replay and of a long model run, each in a fresh process."""
+def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
+    """RSS and peak RSS growth of a looping replay, of a long model run and of the node over
+    `seconds` of input (real time, after the first bag_s), each in a fresh process."""
     table = Table("memory", "Memory growth (fresh process each; after the first run -> end)",
                   ["workload", "seconds", "runs", "rss_start_mb", "rss_end_mb", "rss_growth_mb",
                    "hwm_start_mb", "hwm_end_mb", "hwm_growth_mb", "history_records"])
-    jobs = {"looping replay": (replay_loop, str(bag), seconds), "exact model, looping input": (model_loop, seconds)}
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+    jobs = {"looping replay": (replay_loop, str(bag), seconds), "exact model, looping input": (model_loop, seconds),
+            "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds)}
+    spawn = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:   # one a job
         for workload, (function, *args) in jobs.items():
             r = pool.submit(function, *args).result()
             s, e = r["start"], r["end"]
             table.rows.append([workload, r["seconds"], r["runs"], s["VmRSS"], e["VmRSS"], e["VmRSS"] - s["VmRSS"],
                                s["VmHWM"], e["VmHWM"], e["VmHWM"] - s["VmHWM"], r["records"]])
     table.notes += [f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
-                    "history_records: model.history.records of the exact model at the end."]
+                    "history_records: model.history.records of the exact model at the end.",
+                    f"node: `lugre-tire node` (defaults: exact, step_batch 10) on `lugre-tire play --loop` of the bag "
+                    f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
+                    f"{seconds:g} s later (benchmarks.node.memory_run)."]
     return table
 
 
@@ -400,7 +435,8 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
         tables.append(table)
 
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
-        bag = make_bag(Path(tmp), 5.0 if quick else 60.0) if {"replay", "memory"} & set(only) else None
+        bag_s = 5.0 if quick else 60.0
+        bag = make_bag(Path(tmp), bag_s) if {"replay", "memory"} & set(only) else None
         for section in SECTIONS:
             if section not in only:
                 continue
@@ -408,16 +444,19 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             if section == "step":
                 emit(step_table(quick))
             elif section == "accuracy":
-                table, ratios = accuracy_table(quick)
+                table, ratios, offline_ratios = accuracy_table(quick)
                 emit(table)
                 print(f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
                       + "; ".join(f"{series} ({SERIES[series][1]}) {ratio:.3g}x" for series, (ratio, _, _) in ratios.items())
                       + "\n")
+                print(f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver (live) / "
+                      "exact lumped on its offline path (api.simulate): "
+                      + "; ".join(f"{series} {ratio:.3g}x" for series, (ratio, _, _) in offline_ratios.items()) + "\n")
             elif section == "replay":
                 emit(replay_table(bag, Path(tmp)))
             elif section == "node":
                 emit(node_table(quick))
             else:
-                emit(memory_table(bag, memory_s if memory_s is not None else 30.0 if quick else 60.0))
+                emit(memory_table(bag, bag_s, memory_s if memory_s is not None else 30.0 if quick else MEMORY_S))
             print(f"[{section}: {time.perf_counter() - began:.1f} s wall]", flush=True)
     return tables
