@@ -20,7 +20,7 @@ from .params import REINITIALISES, SPECS, validate
 NS = 1_000_000_000
 #: Steps x tires per model.run() call of _run_steps: bounds the offline path's transient
 #: arrays (~1.5 kB per step and tire for the exact model) however long the series.
-SEGMENT_ROWS = 32768
+SEGMENT_ROWS = 16384
 
 
 @dataclass(frozen=True)

@@ -56,10 +56,9 @@ def test_segments_equal_one_run(model, n, deferred, monkeypatch):
                             or run(m, inputs, resume))
     segmented, counts, x = series_run(p, n, 600, monkeypatch, deferred)
     assert len(whole) == len(segmented) > 4 * 600 // n
-    # 1.6e-12 measured (boundaries in the lock): a resumed model.run sums S and Lambda from the
-    # history's last record as last + cumsum(steps), where one run (and the live path) sums them
-    # step by step; with running sums in offline._records it is 3e-14.
-    assert np.abs(segmented - whole).max() <= 1e-11 * np.abs(whole).max()
+    # segments differ from one run only in rounding (offline._records sums S and Lambda in the
+    # live history's order, so a resumed run continues them exactly)
+    assert np.abs(segmented - whole).max() <= 1e-12 * np.abs(whole).max()
     assert np.array_equal(counts, whole_counts)
     if model == "exact":
         assert len(calls) > 2 and all(rows * tires <= 600 for rows, tires in calls)

@@ -29,7 +29,7 @@ from .rk4 import STEP_RATE_LIMIT, polynomial_coefficients, substep_counts
 
 CHUNK = 2048       # steps per block of node evaluation (bounds memory)
 MAPS_BLOCK = 4096   # rows per block of the step maps
-MAPS_SPAN = 4 * CHUNK    # steps x tires whose RK4 nodes are held at once (a thread's task; fixed, so
+MAPS_SPAN = CHUNK        # steps x tires whose RK4 nodes are held at once (a thread's task; fixed, so
                          # that the result does not depend on the thread count)
 RESYNC_BATCH = 256  # re-derivations integrated together
 SCAN_BLOCK = 64    # steps per block of the affine scans
@@ -125,8 +125,9 @@ def _records(model, base, w, vr, c0) -> np.ndarray:
     records = np.zeros((n, R0 + T, 18))
     records[:, :R0] = base
     last = base[:, -1]
-    records[:, R0:, 0] = last[:, None, 0] + np.cumsum(w * h, axis=0).T
-    records[:, R0:, 2:4] = last[:, None, 2:4] + np.cumsum(c0 * h, axis=0).transpose(1, 0, 2)
+    # running sums from the last record, added in the live history's order (bit-equal on resume)
+    records[:, R0:, 0] = np.cumsum(np.concatenate([last[None, :, 0], w * h]), axis=0)[1:].T
+    records[:, R0:, 2:4] = np.cumsum(np.concatenate([last[None, :, 2:4], c0 * h]), axis=0)[1:].transpose(1, 0, 2)
     records[:, R0:, 1] = w.T
     records[:, R0:, 6:8], records[:, R0:, 8:10] = vr.transpose(1, 0, 2), c0.transpose(1, 0, 2)
     y = _affine_scan(np.exp(-c0 * h), relax(vr, c0, h), last[:, 4:6])
