@@ -16,6 +16,7 @@ path switches to its particle anchor) are run by the live path instead.
 from __future__ import annotations
 
 import concurrent.futures
+import functools
 import os
 
 import numpy as np
@@ -95,10 +96,10 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     span = max(1, MAPS_SPAN // n)
     spans = [slice(first, min(T, first + span)) for first in range(0, T, span)]
     if THREADS > 1 and len(spans) > 1:                                     # (a node's batches stay on its thread)
-        with concurrent.futures.ThreadPoolExecutor(THREADS) as pool:
-            pending = pool.submit(resynced)
-            list(pool.map(maps_of, spans))
-            (steps, tires), moments = pending.result()
+        pool = _pool(THREADS)
+        pending = pool.submit(resynced)
+        list(pool.map(maps_of, spans))
+        (steps, tires), moments = pending.result()
     else:
         for span in spans:
             maps_of(span)
@@ -115,6 +116,13 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
     history.load(records[:, lo[-1]:])
     model.last_substeps = int(counts_all[-1].max())
     return out.reshape(T, n, 3), counts_all.max(axis=1)
+
+
+@functools.lru_cache(maxsize=1)
+def _pool(threads: int) -> concurrent.futures.ThreadPoolExecutor:
+    """One pool for the process: its threads (and their malloc arenas) live on between runs
+    instead of new threads per run."""
+    return concurrent.futures.ThreadPoolExecutor(threads, thread_name_prefix="lugre-offline")
 
 
 def _records(model, base, w, vr, c0) -> np.ndarray:

@@ -1,6 +1,8 @@
 """lugre-tire replay INPUT -o OUTPUT.mcap [--params P.yaml] [--remap FROM:=TO ...] [--csv OUT.csv] ..."""
 from __future__ import annotations
 
+from . import add_threads_argument, apply_threads
+
 import sys
 from pathlib import Path
 
@@ -8,6 +10,7 @@ HELP = "run the estimator over a recorded bag; write the bag plus /tire_force (a
 
 
 def add_arguments(parser) -> None:
+    add_threads_argument(parser)
     parser.add_argument("input", metavar="INPUT", help="rosbag2 MCAP bag (.mcap file or bag directory)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTPUT.mcap",
                         help="the input's messages unchanged plus /tire_force (geometry_msgs/msg/WrenchStamped)")
@@ -30,6 +33,7 @@ def _progress_bar(done: int, total: int) -> None:
 
 
 def run(args) -> int:
+    apply_threads(args)
     from ..api.params_file import load_params
     from ..api.replay import check_output, parse_remaps, replay
     from ..api.tables import write_forces

@@ -1,10 +1,13 @@
 """lugre-tire simulate --params P.yaml --input IN.csv --output OUT.csv [--model M]"""
 from __future__ import annotations
 
+from . import add_threads_argument, apply_threads
+
 HELP = "step the tire model through a CSV of wheel inputs (t, omega, vx, vy[, normal_force])"
 
 
 def add_arguments(parser) -> None:
+    add_threads_argument(parser)
     parser.add_argument("--params", metavar="P.yaml", help="ROS 2 parameter file (lugre_tire: ros__parameters)")
     parser.add_argument("--input", required=True, metavar="IN.csv", help="columns t, omega, vx, vy [, normal_force]")
     parser.add_argument("--output", required=True, metavar="OUT.csv", help="written as t,fx,fy,mz (ROS signs)")
@@ -12,6 +15,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    apply_threads(args)
     from ..api.params_file import load_params
     from ..api.simulate import simulate
     from ..api.tables import read_inputs, write_forces
