@@ -252,11 +252,11 @@ class ExactLumpedModel:
         """Steady state of the held inputs (sec. 4.4, eqs. 24-28)."""
         kin = self.kinematics(inputs)
         lay = self.layout
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):                      # standing or creeping: inf
             travel = lay.quadrature_xi[None, :] / kin.w[:, None]                # (n, Q)
         profile = relax(kin.vr[:, :, None], kin.c0[:, :, None], travel[:, None, :])  # (n, 2, Q)
         self.moments = np.einsum("kq,nkq->nk", lay.quadrature, profile[:, lay.direction, :])
-        with np.errstate(divide="ignore"):
+        with np.errstate(divide="ignore", over="ignore"):
             end_travel = lay.ends[None, :] / kin.w[:, None]
         self.z_ends = relax(kin.vr[:, :, None], kin.c0[:, :, None], end_travel[:, None, :])
         self.history.reset(kin.w, kin.vr, kin.c0)
