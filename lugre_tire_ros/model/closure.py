@@ -194,7 +194,8 @@ class CharacteristicHistory:
         now = self._records[:, k]
         rec = self._records.reshape(-1, 18).take(self._entry_records(s_query, k + 1), axis=0)
         reach = np.minimum(s_query - rec[..., 0], 0.0)[..., None]               # -(entry to record end), m
-        zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)
+        with np.errstate(invalid="ignore"):     # inf * 0 only past the last record: entered in this
+            zeta = rec[..., 14:16] * np.exp(rec[..., 10:12] * reach)   # step, replaced by _entered_in_step
         np.subtract(rec[..., 12:14], zeta, out=zeta)
         zeta *= np.exp(rec[..., 2:4] - now[:, None, None, 2:4])
         zeta += (now[:, 4:6] - steady)[:, None, None, :]
