@@ -254,10 +254,9 @@ class ExactLumpedModel:
         lay = self.layout
         with np.errstate(divide="ignore", over="ignore"):                      # standing or creeping: inf
             travel = lay.quadrature_xi[None, :] / kin.w[:, None]                # (n, Q)
+            end_travel = lay.ends[None, :] / kin.w[:, None]                     # (n, E)
         profile = relax(kin.vr[:, :, None], kin.c0[:, :, None], travel[:, None, :])  # (n, 2, Q)
         self.moments = np.einsum("kq,nkq->nk", lay.quadrature, profile[:, lay.direction, :])
-        with np.errstate(divide="ignore", over="ignore"):
-            end_travel = lay.ends[None, :] / kin.w[:, None]
         self.z_ends = relax(kin.vr[:, :, None], kin.c0[:, :, None], end_travel[:, None, :])
         self.history.reset(kin.w, kin.vr, kin.c0)
         self._since_resync = np.full(self.n, np.inf)

@@ -87,14 +87,14 @@ def run(model: ExactLumpedModel, inputs: TireInputs, resume: bool = False):
         phi[span], gamma[span] = maps[0].reshape(phi[span].shape), maps[1].reshape(gamma[span].shape)
         z_after[span] = np.moveaxis(z[:, :, starts + 2 * counts_all[span]], (0, 1), (2, 3))
 
-    def resynced():                                                         # (steps, tires, moments) of re-derivations
+    def resynced():                                                         # ((steps, tires), moments batches) of re-derivations
         events = np.array(_resyncs(model, w, c0), dtype=np.int64).reshape(-1, 2).T
         moments = [_moments_from_records(model, records, events[1][b], lo[events[0][b]], offset + events[0][b] + 1)
                    for b in (slice(i, i + RESYNC_BATCH) for i in range(0, events.shape[1], RESYNC_BATCH))]
         return events, moments                                              # batches bound the quadrature nodes held
 
-    span = max(1, MAPS_SPAN // n)
-    spans = [slice(first, min(T, first + span)) for first in range(0, T, span)]
+    span_steps = max(1, MAPS_SPAN // n)
+    spans = [slice(first, min(T, first + span_steps)) for first in range(0, T, span_steps)]
     if THREADS > 1 and len(spans) > 1:                                     # (a node's batches stay on its thread)
         pool = _pool(THREADS)
         pending = pool.submit(resynced)

@@ -1,16 +1,15 @@
 """lugre-tire replay INPUT -o OUTPUT.mcap [--params P.yaml] [--remap FROM:=TO ...] [--csv OUT.csv] ..."""
 from __future__ import annotations
 
-from . import add_threads_argument, apply_threads
-
 import sys
 from pathlib import Path
+
+from . import add_threads_argument, apply_threads
 
 HELP = "run the estimator over a recorded bag; write the bag plus /tire_force (and a CSV)"
 
 
 def add_arguments(parser) -> None:
-    add_threads_argument(parser)
     parser.add_argument("input", metavar="INPUT", help="rosbag2 MCAP bag (.mcap file or bag directory)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTPUT.mcap",
                         help="the input's messages unchanged plus /tire_force (geometry_msgs/msg/WrenchStamped)")
@@ -21,6 +20,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
                         help="skip the first S seconds of the bag")
     parser.add_argument("--duration", type=float, metavar="S", help="replay only S seconds")
+    add_threads_argument(parser)
 
 
 def _progress_bar(done: int, total: int) -> None:

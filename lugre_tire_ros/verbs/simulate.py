@@ -7,11 +7,11 @@ HELP = "step the tire model through a CSV of wheel inputs (t, omega, vx, vy[, no
 
 
 def add_arguments(parser) -> None:
-    add_threads_argument(parser)
     parser.add_argument("--params", metavar="P.yaml", help="ROS 2 parameter file (lugre_tire: ros__parameters)")
     parser.add_argument("--input", required=True, metavar="IN.csv", help="columns t, omega, vx, vy [, normal_force]")
     parser.add_argument("--output", required=True, metavar="OUT.csv", help="written as t,fx,fy,mz (ROS signs)")
     parser.add_argument("--model", choices=("exact", "kappa", "kappa_ss", "distributed"), help="override 'model'")
+    add_threads_argument(parser)
 
 
 def run(args) -> int:
