@@ -24,7 +24,7 @@ class ForceSample(NamedTuple):
     stamp_ns: int
     step: int
     forces: np.ndarray          # (n, 3)
-    substeps: int               # RK4 sub-steps taken from this step to the next
+    substeps: int               # sub-steps from this step to the next (model.step: exact pieces, RK4 sub-steps)
 
 
 class TireForceEstimator:

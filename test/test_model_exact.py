@@ -34,11 +34,11 @@ def test_exact_matches_distributed(name, distribution, sigma0):
 
 
 @pytest.mark.parametrize("distribution", ["uniform", "quartic"])
-def test_inputs_new_every_step_keep_rk4_accurate(distribution):
+def test_inputs_new_every_step_stay_exact(distribution):
     """A drive whose inputs change every step (20 m/s, slip ratio +-3 %, slip angle +-2 deg): the inflow
-    z(t, L) has a kink once per step, where its characteristic changes record; RK4 sub-steps that
-    straddled it were 6e-3 of peak Mz from the reference (quartic), aligned with it 8e-5; 1.1e-4 with
-    the re-derivations every two transits instead of every half transit."""
+    z(t, L) has a kink once per step, where its characteristic changes record. Integrated exactly piece
+    by piece, the model is the reference to rounding (measured 3e-14 of peak F, 4e-12 Mz; RK4 sub-steps
+    aligned with the kinks were 8e-5 of peak Mz from it, straddling them 6e-3)."""
     p = params.validate({"distribution": distribution})
     t = np.arange(1500) / 1000.0
     vx = np.full_like(t, 20.0)
@@ -47,7 +47,27 @@ def test_inputs_new_every_step_keep_rk4_accurate(distribution):
     exact, _ = run(p, excitation)
     reference, _ = run(dict(p, model="distributed"), excitation)
     error = peak_relative_error(exact, reference)
-    assert error[0] <= 1e-5 and error[1] <= 1e-5 and error[2] <= 2e-4, error
+    assert error[0] <= 1e-10 and error[1] <= 1e-10 and error[2] <= 1e-9, error
+
+
+@pytest.mark.parametrize("distribution", ["trapezoidal", "quartic"])
+def test_a_jump_from_nearly_locked_to_free_rolling_stays_exact(distribution):
+    """0.4 s nearly locked (|omega r| = 0.02 m/s at 10 m/s: records a few um long), then free rolling
+    at 20 m/s: each step's characteristic at a segment end crosses tens of records, every one a piece
+    (a cap of 32 pieces left 7.6e-4 of peak F)."""
+    p = params.validate({"distribution": distribution})
+    t = np.arange(500) / 1000.0
+    locked = t < 0.4
+    vx = np.where(locked, 10.0, 20.0)
+    excitation = scenarios.Excitation(t, np.where(locked, 0.02, 20.0) / p["wheel_radius"], vx,
+                                      vx * np.tan(np.radians(1.0)))
+    inputs = TireInputs(*(np.asarray(a)[:, None] for a in (excitation.omega, excitation.vx, excitation.vy)),
+                        np.full((len(t), 1), 4000.0))
+    exact, counts = model.build(p).run(inputs)
+    reference, _ = run(dict(p, model="distributed"), excitation)
+    assert counts.max() > 32
+    error = peak_relative_error(exact[:, 0], reference)
+    assert error.max() <= 1e-9, error
 
 
 def test_reference_is_converged():

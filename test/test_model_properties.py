@@ -89,10 +89,15 @@ def step_by_step(m, inputs: TireInputs, resume: bool = False):
 @pytest.mark.parametrize("distribution", ["uniform", "trapezoidal", "quartic"])
 def test_series_run_equals_stepping(distribution):
     """model.run (the time loop in the kernel: simulate, replay) and output/step per step (the node)
-    are one computation: bit-equal, sub-steps (the lock's, where C0 h passes 10 and the moments
-    are split) and re-derivations included."""
+    are one computation: bit-equal, pieces (the release after the lock crosses many records a step)
+    and re-derivations (0.3 s of free rolling at slip 1e-7 after it) included."""
     p = params.validate({"distribution": distribution})
-    inputs = stacked([scenarios.lock_and_release(wheel_radius=0.3)], None)
+    lock = scenarios.lock_and_release(wheel_radius=0.3)
+    rolling = np.full(300, lock.vx[-1])
+    inputs = stacked([scenarios.Excitation(np.arange(len(lock.t) + 300) / 1000.0,
+                                           np.concatenate([lock.omega, rolling * (1.0 + 1e-7) / 0.3]),
+                                           np.concatenate([lock.vx, rolling]), np.concatenate([lock.vy, 0.0 * rolling]))],
+                     None)
     live = model.build(p)
     expected, expected_counts = step_by_step(live, inputs)
     m = model.build(p)

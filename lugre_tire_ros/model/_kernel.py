@@ -5,10 +5,16 @@ Python (with Cython's shadow module), which a test holds equal to the compiled m
 sets a model up once per parameter set (model/exact.py, model/approximate.py); the kernel
 owns the per-step state and does every loop: held inputs and kinematics (eqs. 5-8), the
 exact model's closure along characteristics with its bounded history (sec. 3.1, eqs.
-17-19), RK4 on the moment ODEs (eqs. 11-16) with automatic sub-steps, the re-derivation of
-the moments near free rolling, and the kappa / kappa_ss models (eqs. 29-33). The RK4 is the
-exponential one (ETDRK4, Cox & Matthews 2002; classical RK4 where C0 = 0): each state's decay
--C0 z, held over a step, is taken exactly, so C0 h (above 10 at lock) asks for no sub-steps.
+17-19), the moment ODEs (eqs. 11-16), the re-derivation of the moments near free rolling,
+and the kappa / kappa_ss models (eqs. 29-33).
+
+The moment ODEs are linear with C0 and |omega r| held over a step, and the closure gives their
+boundary values z(t, b) in closed form: a sum of exponentials in t between the kinks where the
+characteristic reaching b changes record. So the exact model's step is the variation of
+constants on each piece, exact to rounding (ExactKernel._integrate), and the fixed-rate RK4 of
+the design, its sub-steps and their errors, remain only for the approximate models, whose
+z~_y is driven by z_y: the exponential RK4 (ETDRK4, Cox & Matthews 2002; classical RK4 where
+C0 = 0) takes each state's decay exactly and sub-steps for the coupling |omega r| / L.
 A step from Python is one method call; `run` holds the whole time loop of a series.
 
 Sign conventions (model/friction.py): v_r = [omega r - vx, -vy]; outputs are the force and
@@ -23,21 +29,13 @@ from cython.cimports.libc.math import ceil, exp, expm1, hypot, log
 COMPILED = cython.compiled
 
 #: Largest h * (rate) per sub-step of the rates the exponential RK4 does not take exactly (the
-#: transport |omega r| p / l, the inflow z(t, b); 0.5 keeps a sub-step's transient error below 3e-4),
-#: and the most sub-steps of a step.
+#: coupling |omega r| / L of the approximate models; 0.5 keeps a sub-step's transient error below
+#: 3e-4), and the most sub-steps of a step.
 STEP_RATE_LIMIT = cython.declare(cython.double, 0.5)
 MAX_SUBSTEPS = cython.declare(cython.int, 100000)
-#: Above this C0 h per sub-step the exact model splits its moments M = P + exp(-C0 t) V, P taken
-#: exactly, so that no decay at C0 is sampled (ExactKernel._integrate; at 1, errors of stiff
-#: transients as at 0.5 and below the classical RK4's; at 2, up to 2.7x larger).
-SPLIT_DECAY = cython.declare(cython.double, 1.0)
-#: Inflow terms below exp(-INFLOW_NEGLIGIBLE) of their record's v_r / C0 ask for no sub-steps.
-INFLOW_NEGLIGIBLE = cython.declare(cython.double, 36.0)
-#: Cap on the sub-steps asked for by a steep inflow z(t, b) alone.
-MAX_INFLOW_SUBSTEPS = cython.declare(cython.int, 64)
-#: Below this C0 L / |omega r| (errors not damped within a transit) the moments are
-#: re-derived from the closure, every RESYNC_PER_TRANSIT transit times.
-RESYNC_DAMPING = cython.declare(cython.double, 30.0)
+#: Where the moment ODEs could amplify round-off more than RESYNC_GROWTH times (ExactKernel.resync_damping)
+#: the moments are re-derived from the closure, every RESYNC_PER_TRANSIT transit times.
+RESYNC_GROWTH = 1e3
 RESYNC_PER_TRANSIT = cython.declare(cython.double, 2.0)
 #: A duration standing for "since ever" (the steady state), s; c0 dt below TINY: limit vr dt.
 FOREVER = cython.declare(cython.double, 1e30)
@@ -56,8 +54,9 @@ COARSE_NODES = cython.declare(cython.int, 4)
 COARSE_PANEL_DECAY = cython.declare(cython.double, 0.1)
 #: The rules' node counts, for model/exact.py (fine, coarse).
 RESYNC_RULES = (FINE_NODES, COARSE_NODES)
-#: Most kinks of the inflow z(t, b) within a step that sub-steps are aligned with.
-MAX_KINKS = cython.declare(cython.int, 32)
+#: Most anchor particles a step's pieces are aligned with, per segment end (beyond, the anchor's profile
+#: is taken linear across them). Every record's end met is aligned with (ExactKernel.kinks).
+PARTICLE_KINKS = cython.declare(cython.int, 64)
 
 #: Read-only inputs (n,) and series (T, n).
 Inputs = cython.typedef(cython.const[cython.double][:])
@@ -87,6 +86,9 @@ def relax(vr: cython.double, c0: cython.double, dt: cython.double) -> cython.dou
 #: Terms of the phi-function series of LumpedKernel._set_weights: coefficients 1 / (n + k)!, n < PHI_TERMS.
 PHI_TERMS = cython.declare(cython.int, 17)
 PHI_SERIES = np.array([[1.0 / math.factorial(n + k) for n in range(PHI_TERMS)] for k in (1, 2, 3)])
+#: 1 / k (0 at k = 0) for the series of LumpedKernel._exponential_moments: to x = 2 they end by n = 30,
+#: and n + k + 2 < 64 for loads of degree up to 4 and beyond.
+RECIPROCALS = np.array([0.0] + [1.0 / k for k in range(1, 64)])
 
 
 @cython.cfunc
@@ -130,18 +132,13 @@ class LumpedKernel:
     decay: cython.double[:, ::1]       # (n, 2) exp(-C0 period)
     w: cython.double[::1]              # (n,) |omega r|, m/s
     roll: cython.double[::1]           # (n,) +1 rolling forward, -1 backward
-    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step
+    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact: pieces; else RK4 sub-steps)
     state: cython.double[:, ::1]       # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
     forces: cython.double[:, ::1]      # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
     forces_array: object
-    stage: cython.double[:, ::1]       # (7+, states) RK4 rates N_u, N_a, N_b, N_c, trial state, state, stage a
-    class_rows: cython.int[::1]        # (classes + 1,) the state rows decaying at linear[i, c]: class_rows[c] ..
-    linear: cython.double[:, ::1]      # (n, classes) the rates taken exactly by the exponential RK4, 1/s
-    weights: cython.double[:, ::1]     # (classes, 6) _set_weights of each class for a sub-step
-    weights_of: cython.double[:, ::1]  # (classes, 2) the rate and sub-step the weights are of
-    entry_moments: cython.double[::1]  # (terms,) E_k of _exponential_moments, scratch
-    relax_moments: cython.double[::1]  # (terms,) F_k
-    series: cython.double[:, ::1]      # PHI_SERIES
+    entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
+    relax_moments: cython.double[::1]     # (terms,) F_k
+    reciprocals: cython.double[::1]       # RECIPROCALS
 
     def __init__(self, n: cython.Py_ssize_t, period: cython.double, radius: cython.double,
                  length: cython.double):
@@ -155,9 +152,8 @@ class LumpedKernel:
         self.counts = np.ones(n, dtype=np.intc)
         self.forces_array = np.zeros((n, 3))
         self.forces = self.forces_array
-        self.stage = np.zeros((7, 0))
-        self.series = PHI_SERIES
-        self.entry_moments, self.relax_moments = np.zeros(0), np.zeros(0)
+        self.entry_moments, self.relax_moments = np.zeros((1, 0)), np.zeros(0)
+        self.reciprocals = RECIPROCALS
 
     # --- held inputs and friction law (Python API)
     def set_law(self, sigma0, sigma1, sigma2, mu_k: cython.double, mu_s: cython.double,
@@ -331,68 +327,29 @@ class LumpedKernel:
         return top
 
     @cython.cfunc
-    @cython.exceptval(check=False)
-    def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
-        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
-        of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
-        exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
-        phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by their series (PHI_SERIES, Horner)
-        below x = 1 (the last term < 1e-17), else by phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the
-        step is classical RK4."""
-        x: cython.double = rate * hs
-        half: cython.double
-        phi1: cython.double
-        phi2: cython.double
-        phi3: cython.double
-        n: cython.int
-        if x == 0.0:                                   # classical RK4
-            self.weights[c, 0] = self.weights[c, 2] = 1.0
-            self.weights[c, 1] = 0.5 * hs
-            self.weights[c, 3] = self.weights[c, 4] = self.weights[c, 5] = hs / 6.0
-            return
-        half = expm1(-0.5 * x)                         # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
-        self.weights[c, 0] = half + 1.0
-        self.weights[c, 1] = 0.5 * hs * (-half / (0.5 * x) if x > TINY else 1.0)
-        self.weights[c, 2] = self.weights[c, 0] * self.weights[c, 0]
-        if x < 1.0:
-            phi1 = self.series[0, PHI_TERMS - 1]
-            phi2 = self.series[1, PHI_TERMS - 1]
-            phi3 = self.series[2, PHI_TERMS - 1]
-            for n in range(PHI_TERMS - 2, -1, -1):
-                phi1 = phi1 * -x + self.series[0, n]
-                phi2 = phi2 * -x + self.series[1, n]
-                phi3 = phi3 * -x + self.series[2, n]
-        else:
-            phi1 = -(half * (half + 2.0)) / x
-            phi2 = (1.0 - phi1) / x
-            phi3 = (0.5 - phi2) / x
-        self.weights[c, 3] = hs * (phi1 - 3.0 * phi2 + 4.0 * phi3)
-        self.weights[c, 4] = hs * (phi2 - 2.0 * phi3)
-        self.weights[c, 5] = hs * (4.0 * phi3 - phi2)
-
-    @cython.cfunc
-    def _exponential_moments(self, x: cython.double, with_f: cython.bint = True):
-        """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[k] and (with_f) F_k(x) = int_0^1 u^k
+    def _exponential_moments(self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint):
+        """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[row, k] and (with_f) F_k(x) = int_0^1 u^k
         (1 - exp(-x u)) / x du = (1 / (k + 1) - E_k) / x into relax_moments[k], x >= 0. To x = 2: E_top by
         its series sum_n (-x)^n / n! / (n + top + 1) (terms at most 2, sums at least 0.02: rounding of a
         few ulp), then E_(k-1) = (x E_k + exp(-x)) / k, which damps errors by x / k, and F_k by its series
         sum_n (-x)^n / (n + 1)! / (n + k + 2) (its closed form cancels); beyond, E_0 = -expm1(-x) / x and
-        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term)."""
-        count: cython.Py_ssize_t = self.entry_moments.shape[0]
+        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term). Divisions by RECIPROCALS."""
+        count: cython.Py_ssize_t = self.entry_moments.shape[1]
         top: cython.Py_ssize_t = count - 1
         term: cython.double = 1.0                 # (-x)^n / n!
         n: cython.int = 0
         tail: cython.double = exp(-x)
         total: cython.double = 0.0
+        inverse: cython.double
         k: cython.Py_ssize_t
         if x <= 2.0:
             while term > 1e-18 or term < -1e-18:
-                total += term / (n + top + 1)
+                total += term * self.reciprocals[n + top + 1]
                 n += 1
-                term *= -x / n
-            self.entry_moments[top] = total
+                term *= -x * self.reciprocals[n]
+            self.entry_moments[row, top] = total
             for k in range(top, 0, -1):
-                self.entry_moments[k - 1] = (x * self.entry_moments[k] + tail) / k
+                self.entry_moments[row, k - 1] = (x * self.entry_moments[row, k] + tail) * self.reciprocals[k]
             if not with_f:
                 return
             for k in range(count):
@@ -400,77 +357,17 @@ class LumpedKernel:
             term, n = 1.0, 0
             while term > 1e-18 or term < -1e-18:
                 for k in range(count):
-                    self.relax_moments[k] += term / ((n + 1) * (n + k + 2))
+                    self.relax_moments[k] += term * (self.reciprocals[n + 1] * self.reciprocals[n + k + 2])
                 n += 1
-                term *= -x / n
+                term *= -x * self.reciprocals[n]
             return
-        self.entry_moments[0] = -expm1(-x) / x
+        inverse = 1.0 / x
+        self.entry_moments[row, 0] = -expm1(-x) * inverse
         for k in range(1, count):
-            self.entry_moments[k] = (k * self.entry_moments[k - 1] - tail) / x
+            self.entry_moments[row, k] = (k * self.entry_moments[row, k - 1] - tail) * inverse
         if with_f:
             for k in range(count):
-                self.relax_moments[k] = (1.0 / (k + 1) - self.entry_moments[k]) / x
-
-    @cython.cfunc
-    def _rk4(self, i: cython.Py_ssize_t, hs: cython.double, size: cython.Py_ssize_t, decaying: cython.bint = True):
-        """One exponential RK4 sub-step (_set_weights) of length hs of the state stage[5, :size]
-        of tire i: the rows of class c (class_rows[c] ..) decay at linear[i, c], taken exactly, and the
-        rest N of their rate (_rate) is sampled at the sub-step's start, middle and end (slots 0, 1, 2),
-        as in classical RK4. Not decaying: every row by the last class's weights (a linear rate of 0:
-        classical RK4)."""
-        self._prepare_weights(i, hs)
-        self._rate(i, 5, 0, 0)
-        self._stage(size, decaying, 6, 5, 0)                 # a = E2 u + P N_u
-        self._rate(i, 6, 1, 1)
-        self._stage(size, decaying, 4, 5, 1)                 # b = E2 u + P N_a
-        self._rate(i, 4, 1, 2)
-        for r in range(size):
-            self.stage[4, r] = 2.0 * self.stage[2, r] - self.stage[0, r]
-        self._stage(size, decaying, 4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
-        self._rate(i, 4, 2, 3)
-        self._stage(size, decaying, 5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
-
-    @cython.cfunc
-    def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
-        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
-        for c in range(self.weights.shape[0]):
-            if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
-                continue
-            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # x and y alike (isotropic sigma0)
-                for m in range(6):
-                    self.weights[c, m] = self.weights[c - 1, m]
-            else:
-                self._set_weights(c, self.linear[i, c], hs)
-            self.weights_of[c, 0], self.weights_of[c, 1] = self.linear[i, c], hs
-
-    @cython.cfunc
-    def _stage(self, size: cython.Py_ssize_t, decaying: cython.bint, out: cython.Py_ssize_t, base: cython.Py_ssize_t,
-               rate: cython.Py_ssize_t):
-        """stage[out] = E2 stage[base] + P stage[rate] class by class (weights[c] on rows class_rows[c] ..;
-        not decaying: the last class on all rows), or (rate < 0) the sub-step's end
-        E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
-        c: cython.Py_ssize_t
-        lo: cython.Py_ssize_t
-        hi: cython.Py_ssize_t
-        for k in range(self.weights.shape[0] if decaying else 1):
-            c = k if decaying else self.weights.shape[0] - 1
-            lo = self.class_rows[c] if decaying else 0
-            hi = min(self.class_rows[c + 1], size) if decaying else size
-            if rate < 0:
-                decay, f1, f2, f3 = self.weights[c, 2], self.weights[c, 3], 2.0 * self.weights[c, 4], self.weights[c, 5]
-                for r in range(lo, hi):
-                    self.stage[out, r] = (decay * self.stage[base, r] + f1 * self.stage[0, r]
-                                          + f2 * (self.stage[1, r] + self.stage[2, r]) + f3 * self.stage[3, r])
-                continue
-            decay, gain = self.weights[c, 0], self.weights[c, 1]
-            for r in range(lo, hi):
-                self.stage[out, r] = decay * self.stage[base, r] + gain * self.stage[rate, r]
-
-    @cython.cfunc
-    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, slot: cython.Py_ssize_t, out: cython.Py_ssize_t):
-        """The state's rate but for its linear decay (-linear[i, c] x_r, r in class c) at stage[at] (inputs of
-        time slot 0, 1, 2 of the sub-step) into stage[out]."""
-        pass
+                self.relax_moments[k] = (self.reciprocals[k + 1] - self.entry_moments[row, k]) * inverse
 
     @cython.cfunc
     def _held(self, i: cython.Py_ssize_t):
@@ -530,7 +427,7 @@ class History:
     anchor_s: cython.double[::1]
     anchor_lam: cython.double[:, ::1]
     anchor_y: cython.double[:, ::1]
-    pair: cython.double[::1]             # (2,) closed_form's result
+    parts: cython.double[:, ::1]         # (2, 2) closed_form's result per direction: held, inflow
 
     def __init__(self, n: cython.Py_ssize_t, length: cython.double, period: cython.double,
                  capacity: cython.Py_ssize_t):
@@ -545,7 +442,7 @@ class History:
         self.anchor_count = np.zeros(n, dtype=np.intc)
         self.anchor_pos, self.anchor_val = np.zeros((n, ANCHOR_CAPACITY)), np.zeros((n, ANCHOR_CAPACITY, 2))
         self.anchor_s, self.anchor_lam, self.anchor_y = np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2))
-        self.pair = np.zeros(2)
+        self.parts = np.zeros((2, 2))
 
     # --- Python API
     @property
@@ -648,19 +545,33 @@ class History:
     @cython.cfunc
     def closed_form(self, i: cython.Py_ssize_t, j: cython.Py_ssize_t, now: cython.Py_ssize_t,
                     s_query: cython.double):
-        """zeta_j - y_j (x and y into pair) of the characteristic at s_query (entered in record j),
-        carried to the end of record now: exp(lam_j - lam_now) (q_j - y_j - q_j exp(-alpha_j d))."""
-        reach: cython.double = s_query - self.s[i, j]
-        inflow0: cython.double = exp(self.alpha[i, j, 0] * reach) if reach < 0.0 else 1.0
-        carry0: cython.double = exp(self.lam[i, j, 0] - self.lam[i, now, 0])
-        inflow1: cython.double = inflow0
-        carry1: cython.double = carry0
-        if self.c0[i, j, 1] != self.c0[i, j, 0] or self.lam[i, j, 1] != self.lam[i, j, 0] or \
-                self.lam[i, now, 1] != self.lam[i, now, 0]:
-            inflow1 = exp(self.alpha[i, j, 1] * reach) if reach < 0.0 else 1.0
-            carry1 = exp(self.lam[i, j, 1] - self.lam[i, now, 1])
-        self.pair[0] = (self.q[i, j, 0] - self.y[i, j, 0] - self.q[i, j, 0] * inflow0) * carry0
-        self.pair[1] = (self.q[i, j, 1] - self.y[i, j, 1] - self.q[i, j, 1] * inflow1) * carry1
+        """zeta_j - y_j of the characteristic at s_query (entered in record j), carried to the end of record
+        now, in two parts into parts[d]: exp(lam_j - lam_now) (q_j - y_j), and the inflow
+        -exp(lam_j - lam_now) q_j exp(alpha_j reach), reach = min(s_query - s_j, 0)."""
+        reach: cython.double = min(s_query - self.s[i, j], 0.0)
+        inflow: cython.double = 1.0
+        carry: cython.double = 1.0
+        for d in range(2):
+            if d == 0 or self.c0[i, j, 1] != self.c0[i, j, 0] or self.lam[i, j, 1] != self.lam[i, j, 0] or \
+                    self.lam[i, now, 1] != self.lam[i, now, 0]:
+                inflow = exp(self.alpha[i, j, d] * reach) if reach < 0.0 else 1.0
+                carry = exp(self.lam[i, j, d] - self.lam[i, now, d])
+            self.parts[d, 0] = (self.q[i, j, d] - self.y[i, j, d]) * carry
+            self.parts[d, 1] = -self.q[i, j, d] * inflow * carry
+
+    @cython.cfunc
+    @cython.exceptval(check=False)
+    def particle_at(self, i: cython.Py_ssize_t, position: cython.double) -> cython.Py_ssize_t:
+        """The first of tire i's anchor particles at or past a position (m from the entry); the count if none."""
+        first: cython.Py_ssize_t = 0
+        last: cython.Py_ssize_t = self.anchor_count[i]
+        while first < last:
+            middle = (first + last) >> 1
+            if self.anchor_pos[i, middle] < position:
+                first = middle + 1
+            else:
+                last = middle
+        return first
 
     @cython.cfunc
     @cython.exceptval(check=False)
@@ -668,14 +579,7 @@ class History:
         """The anchor's profile of tire i at a position (m from the entry), linear between its
         particles, z(0) = 0, constant past the last."""
         count: cython.Py_ssize_t = self.anchor_count[i]
-        first: cython.Py_ssize_t = 0
-        last: cython.Py_ssize_t = count
-        while first < last:                                     # first particle at or past position
-            middle = (first + last) >> 1
-            if self.anchor_pos[i, middle] < position:
-                first = middle + 1
-            else:
-                last = middle
+        first: cython.Py_ssize_t = self.particle_at(i, position)
         if first == count:
             return self.anchor_val[i, count - 1, d]
         x1: cython.double = self.anchor_pos[i, first]
@@ -712,7 +616,7 @@ class History:
             self.anchor_pos[i, p] = position
             self.closed_form(i, j, k, self.s[i, k] - position)
             for d in range(2):
-                self.anchor_val[i, p, d] = self.pair[d] + self.y[i, k, d]
+                self.anchor_val[i, p, d] = self.parts[d, 0] + self.parts[d, 1] + self.y[i, k, d]
         self.anchor_count[i] = ANCHOR_POINTS
 
     @cython.cfunc
@@ -761,8 +665,9 @@ class ExactKernel(LumpedKernel):
 
     State per tire: K moments M_r (direction d_r, segment, power p_r), then z_x and z_y at the
     E segment ends. dM_r/dt = source_r v_r,d - C0_d M_r + |omega r| shift_r M_(r-1)
-    - |omega r| z_d(t, b) [+ |omega r| z_d(t, a) for p = 0 past the first segment] (eqs. 11-12),
-    the z(t, .) from the closure at each RK4 node, sub-steps for the transport and the inflow.
+    - |omega r| z_d(t, b) [+ |omega r| z_d(t, a) for p = 0 past the first segment] (eqs. 11-12):
+    linear, with C0 and |omega r| held over a step and the z(t, .) of the closure (sec. 3.1) in
+    closed form, so a step is integrated exactly, piece by piece between the kinks of z(t, .).
     """
 
     size: cython.Py_ssize_t
@@ -771,11 +676,9 @@ class ExactKernel(LumpedKernel):
     direction: cython.int[::1]
     segment: cython.int[::1]
     power: cython.int[::1]
-    outflow_end: cython.int[::1]       # (K,) end index b of each row's segment
-    inflow_end: cython.int[::1]        # (K,) end index of a (p = 0, past the first segment), else -1
     shift: cython.double[::1]          # (K,) p / l, 1/m
     source: cython.double[::1]         # (K,) l / (p + 1), m
-    ends: cython.double[::1]           # (E,) segment right ends, m
+    ends: cython.double[::1]           # (E,) segment right ends, m (segment sg flows out at end sg, in at sg - 1)
     segment_start: cython.double[::1]  # (S,)
     segment_stop: cython.double[::1]
     row_first: cython.int[:, ::1]      # (2, S) the first moment row of each direction and segment (powers 0, 1, .. follow)
@@ -783,35 +686,31 @@ class ExactKernel(LumpedKernel):
     output_weights: cython.double[:, ::1]   # (K + 2E, 6) see MomentLayout.state_output_weights
     source_output: cython.double[::1]       # (3,)
     viscous: cython.double[::1]             # (3,)
-    coupling_rate: cython.double
     quadrature: cython.double[:, ::1]       # (K, Q) M = quadrature . z(xi_q)
     quadrature_xi: cython.double[::1]       # (Q,)
     gauss_nodes: cython.double[::1]         # (FINE_NODES + COARSE_NODES,) on [-1, 1]: the fine rule, then the coarse
     gauss_weights: cython.double[::1]
     since: cython.double[::1]               # (n,) steps since the last re-derivation
+    resync_damping: cython.double           # C0 L / |omega r| at and below which the moments are re-derived
     resyncs: cython.long
     history: History
-    nodes: cython.double[:, :, ::1]         # (3, 2, E) z at a sub-step's nodes t, t + h/2, t + h
-    bases: cython.double[:, :, ::1]         # (3, 2, E) split: the held part of nodes (_node_values); else nodes
-    rests: cython.double[:, :, ::1]         # (3, 2, E) split: the rest, times exp(C0 (t_node - t_s))
+    boundary: cython.double[:, :, ::1]      # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): held, decaying, ramp, inflow
+    inflow_decay: cython.double[:, ::1]     # (2, E) the inflow part's rate times the piece's span
     inverse_factorial: cython.double[::1]   # (P + 1,) 1 / m!, P the largest power
-    start_decay: cython.double[::1]         # (2,) exp(-C0 offset) of the sub-step's start (a running product)
-    split: cython.bint                      # this step's sub-steps split the moments (_integrate)
-    kinks: cython.double[::1]               # (MAX_KINKS + 2,) a step's kinks of z(t, b), s from its start
+    horner: cython.double[::1]              # (K,) _propagate's sum
+    kinks: cython.double[::1]               # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
     scratch: cython.double[::1]             # (K,) moments of a re-derivation
     steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
     band: cython.double[::1]                # (3,) a band of a re-derivation: young end, span, layer width
 
-    def __init__(self, n, period, radius, length, history_steps, direction, segment, power, outflow_end,
-                 inflow_end, shift, source, ends, segment_start, segment_stop, output_weights, source_output,
-                 viscous, coupling_rate, quadrature, quadrature_xi, gauss_nodes, gauss_weights):
+    def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
+                 segment_start, segment_stop, output_weights, source_output, viscous, quadrature, quadrature_xi,
+                 gauss_nodes, gauss_weights):
         LumpedKernel.__init__(self, n, period, radius, length)
         self.direction, self.segment, self.power = direction, segment, power
-        self.outflow_end, self.inflow_end = outflow_end, inflow_end
         self.shift, self.source, self.ends = shift, source, ends
         self.segment_start, self.segment_stop = segment_start, segment_stop
         self.output_weights, self.source_output, self.viscous = output_weights, source_output, viscous
-        self.coupling_rate = coupling_rate
         self.quadrature, self.quadrature_xi = quadrature, quadrature_xi
         self.gauss_nodes, self.gauss_weights = gauss_nodes, gauss_weights
         self.moments, self.ends_count = len(direction), len(ends)
@@ -824,19 +723,18 @@ class ExactKernel(LumpedKernel):
         self.state = np.zeros((n, self.size))
         self.since = np.full(n, INF)
         self.resyncs = 0
+        # a round-off delta in M_0 reaches M_P as delta (n L / l)^P / P! exp(-D n) after n transits, D = C0 L / |omega r|:
+        # at most (P (L / l) / (e D))^P / P!, which stays below RESYNC_GROWTH for D above this
+        top = max(int(np.max(power)), 1)
+        self.resync_damping = (top * length / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
+                               / (math.e * (RESYNC_GROWTH * math.factorial(top)) ** (1.0 / top)))
         self.history = History(n, length, period, history_steps)
-        self.stage = np.zeros((8, self.moments))          # RK4 of the moments, or of V (split; the moments in row 7)
-        self.class_rows = np.array([0, int(np.sum(np.asarray(direction) == 0)), len(direction), len(direction)],
-                                   dtype=np.intc)              # x, y, and a linear rate of 0 (V, split)
-        self.linear, self.weights, self.weights_of = np.zeros((n, 3)), np.zeros((3, 6)), np.full((3, 2), -1.0)
-        self.nodes = np.zeros((3, 2, self.ends_count))
-        self.bases, self.rests = np.zeros((3, 2, self.ends_count)), np.zeros((3, 2, self.ends_count))
+        self.boundary, self.inflow_decay = np.zeros((4, 2, self.ends_count)), np.zeros((2, self.ends_count))
         top = int(np.max(power)) + 1
         self.inverse_factorial = np.array([1.0 / math.factorial(m) for m in range(top)])
-        self.entry_moments, self.relax_moments = np.zeros(top), np.zeros(top)
-        self.start_decay = np.ones(2)
-        self.split = False
-        self.kinks = np.zeros(MAX_KINKS + 2)
+        self.entry_moments, self.relax_moments = np.zeros((2 + 2 * self.ends_count, top)), np.zeros(top)
+        self.horner = np.zeros(self.moments)
+        self.kinks = np.zeros(self.ends_count * (self.history.capacity + 2 + PARTICLE_KINKS) + 2)
         self.scratch = np.zeros(self.moments)
         self.steady, self.band = np.zeros((n, 2)), np.zeros(3)
 
@@ -850,7 +748,6 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     def _held(self, i: cython.Py_ssize_t):
         for d in range(2):
-            self.linear[i, d] = self.c0[i, d]
             self.steady[i, d] = self.vr[i, d] / self.c0[i, d] if self.c0[i, d] > 0.0 else 0.0
 
     @cython.cfunc
@@ -900,223 +797,162 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     @cython.exceptval(-1)
     def _step_tire(self, i: cython.Py_ssize_t) -> cython.int:
-        """Advance tire i one period: sub-steps for the transport |omega r| max p/l (the rate the RK4
-        does not take exactly) and for the steepest inflow met,
-        RK4 on the moments, the step's record, and a re-derivation when due."""
-        h: cython.double = self.period
-        w: cython.double = self.w[i]
-        count: cython.int = substeps(h, w * self.coupling_rate)
-        cap: cython.double = MAX_INFLOW_SUBSTEPS * STEP_RATE_LIMIT / h
-        self.split = max(self.c0[i, 0], self.c0[i, 1]) * (h / count) > SPLIT_DECAY
-        while True:
-            inflow = self._inflow(i, count)
-            if inflow > cap:
-                inflow = cap
-            if inflow * (h / STEP_RATE_LIMIT) <= count:
-                break
-            count = max(count, substeps(h, inflow))
-        self._integrate(i, count)
-        self.history.append(i, w, self.vr, self.c0, self.decay)
+        """Advance tire i one period (_integrate), record the step, and re-derive the moments when due.
+        Returns the pieces the step was integrated in."""
+        pieces: cython.int = self._integrate(i)
+        self.history.append(i, self.w[i], self.vr, self.c0, self.decay)
         self.since[i] += 1.0
         self._maybe_resync(i)
-        return count
+        return pieces
 
     @cython.cfunc
-    @cython.exceptval(check=False)
-    def _inflow(self, i: cython.Py_ssize_t, count: cython.int) -> cython.double:
-        """Largest rate (1/s) at which the sampled inflow varies at the RK4 nodes of `count` sub-steps,
-        over the records j met whose inflow term q_j exp(alpha_j reach) is not negligible (its weight
-        exp(alpha_j reach + lam_j - lam_now) in closed_form above exp(-INFLOW_NEGLIGIBLE)): split, the
-        rest X varies at alpha_j |omega r|; else z(t, b) = base + exp(-C0 t) X at |alpha_j |omega r| - C0|."""
-        hist: History = self.history
-        stop: cython.Py_ssize_t = hist.hi[i]
-        now: cython.double = hist.s[i, stop - 1]
-        spacing: cython.double = 0.5 * self.period / count
-        w: cython.double = self.w[i]
-        rate: cython.double = 0.0
-        reach: cython.double
-        candidate: cython.double
-        for q in range(2 * count + 1):
-            travel = w * (spacing * q)
-            for e in range(self.ends_count):
-                if travel >= self.ends[e]:
-                    continue                           # entering in this step: z(t, b) held
-                j = hist.entry(i, (now + travel) - self.ends[e], stop)
-                if not hist.w[i, j] > 0.0:
-                    continue
-                reach = min((now + travel) - self.ends[e] - hist.s[i, j], 0.0)
-                for d in range(2):
-                    candidate = hist.alpha[i, j, d] * w
-                    if not self.split:
-                        candidate = abs(candidate - self.c0[i, d])
-                    if candidate > rate and (hist.alpha[i, j, d] * reach + hist.lam[i, j, d] - hist.lam[i, stop - 1, d]
-                                             > -INFLOW_NEGLIGIBLE):
-                        rate = candidate
-        return rate
+    @cython.exceptval(-1)
+    def _integrate(self, i: cython.Py_ssize_t) -> cython.int:
+        """Tire i's moments and z at the ends over one step, exactly (to rounding). Per direction eqs. 11-12
+        are M' = A M + f(t), A = -C0 + |omega r| S held over the step (S the p / l couplings), and the
+        forcing f holds the boundary values z(t, b), which the closure gives in closed form between the
+        step's kinks (_kinks): each piece is propagated by the variation of constants (_propagate). Without
+        transport (a locked wheel) the state relaxes in place. Returns the pieces."""
+        K: cython.Py_ssize_t = self.moments
+        E: cython.Py_ssize_t = self.ends_count
+        pieces: cython.Py_ssize_t
+        start: cython.double
+        if self.w[i] == 0.0:
+            self._relax_in_place(i)
+            return 1
+        pieces = self._kinks(i)
+        for piece in range(pieces):
+            start = self.kinks[piece]
+            self._boundary_terms(i, start, self.kinks[piece + 1] - start)
+            self._propagate(i, self.kinks[piece + 1] - start)
+        for d in range(2):                       # z(t + h, b): the last piece's terms at its end
+            for e in range(E):
+                self.state[i, K + d * E + e] = self.boundary[0, d, e] + self.boundary[1, d, e] + self.boundary[3, d, e]
+        return cython.cast(cython.int, pieces)
 
     @cython.cfunc
-    def _node_values(self, i: cython.Py_ssize_t, offset: cython.double, slot: cython.Py_ssize_t):
-        """z_d(t_n + offset, b_e) into nodes[slot, d, e] (slot 1: a sub-step's middle, 2: its end; its
-        exp(-C0 offset) from start_decay and the sub-step's weights), t_n the step's start: the closure along
-        the characteristic that reaches b_e then (sec. 3.1), from z = 0 if it entered in this step.
-        Each is base + exp(-C0 offset) X, base held over the step: v_r / C0, or relax(v_r, C0, b / |omega r|)
-        once entering (X = 0). Split: base into bases[slot], X start_decay into rests[slot]; else z into bases."""
+    def _boundary_terms(self, i: cython.Py_ssize_t, start: cython.double, span: cython.double):
+        """z_d(t_n + start + sigma, b_e), 0 <= sigma <= span, t_n the step's start, on a piece within which
+        each characteristic reaching b_e keeps its origin, as
+
+            held + exp(C0 u) (decaying - ramp u / span) + exp(-beta u) inflow,   u = span - sigma,
+
+        into boundary[0 .. 3, d, e] (values at the piece's end) and beta span into inflow_decay[d, e]
+        (sec. 3.1, eq. 19; y(t) = steady + exp(-C0 t) (y_n - steady) in the step):
+        - entered in this step: held = relax(v_r, C0, b / |omega r|);
+        - entered in record j: z = y + exp(lam_j - lam) (q_j - y_j - q_j exp(alpha_j reach)) (History.closed_form),
+          reach = |omega r| sigma + const: held = steady, beta = alpha_j |omega r|;
+        - held by the anchor: z = y + exp(anchor_lam - lam) (anchor profile - anchor_y), the profile linear
+          between its particles (kinks): the ramp."""
         hist: History = self.history
         stop: cython.Py_ssize_t = hist.hi[i]
         last: cython.Py_ssize_t = stop - 1
+        now: cython.double = hist.s[i, last]
         w: cython.double = self.w[i]
-        travel: cython.double = w * offset
-        relaxed0: cython.double = self.start_decay[0] * self.weights[0, 0 if slot == 1 else 2]
-        relaxed1: cython.double = self.start_decay[1] * self.weights[1, 0 if slot == 1 else 2]
+        end: cython.double = start + span
+        decay_end: cython.double
         rest: cython.double
+        s_query: cython.double
+        carry: cython.double
+        anchored: cython.bint
+        j: cython.Py_ssize_t = 0
         for e in range(self.ends_count):
-            if travel < self.ends[e]:
-                s_query = (hist.s[i, last] + travel) - self.ends[e]
-                if hist.anchor_count[i] > 0 and s_query < hist.anchor_s[i]:
-                    for d in range(2):
-                        hist.pair[d] = (exp(hist.anchor_lam[i, d] - hist.lam[i, last, d])
-                                        * (hist.anchor_value(i, hist.anchor_s[i] - s_query, d) - hist.anchor_y[i, d]))
-                else:
-                    hist.closed_form(i, hist.entry(i, s_query, stop), last, s_query)
             for d in range(2):
-                if travel >= self.ends[e]:
-                    self.nodes[slot, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
-                    self.bases[slot, d, e] = self.nodes[slot, d, e]
-                    self.rests[slot, d, e] = 0.0
-                    continue
-                rest = hist.pair[d] + hist.y[i, last, d] - self.steady[i, d]
-                self.nodes[slot, d, e] = rest * (relaxed0 if d == 0 else relaxed1) + self.steady[i, d]
-                if self.split:
-                    self.bases[slot, d, e] = self.steady[i, d]
-                    self.rests[slot, d, e] = rest * self.start_decay[d]
-                else:
-                    self.bases[slot, d, e] = self.nodes[slot, d, e]
-
-    @cython.cfunc
-    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, slot: cython.Py_ssize_t, out: cython.Py_ssize_t):
-        """dM/dt + C0 M (eqs. 11-12) at the moments stage[at] with the closure values bases[slot], into
-        stage[out]; split: dV/dt at V = stage[at] with rests[slot] (_integrate). Segment by segment: the
-        outflow z(t, b) enters each power, the inflow z(t, a) the power 0 past the first segment."""
-        w: cython.double = self.w[i]
-        forcing: cython.double
-        outflow: cython.double
-        inflow: cython.double
-        first: cython.Py_ssize_t
-        for d in range(2):
-            forcing = 0.0 if self.split else self.vr[i, d]
-            for sg in range(self.segment_start.shape[0]):
-                first = self.row_first[d, sg]
-                if self.split:
-                    outflow = w * self.rests[slot, d, sg]
-                    inflow = w * self.rests[slot, d, sg - 1] if sg > 0 else 0.0
-                else:
-                    outflow = w * self.bases[slot, d, sg]
-                    inflow = w * self.bases[slot, d, sg - 1] if sg > 0 else 0.0
-                self.stage[out, first] = self.source[first] * forcing - outflow + inflow
-                for r in range(first + 1, first + self.row_count[d, sg]):
-                    self.stage[out, r] = self.source[r] * forcing + w * self.shift[r] * self.stage[at, r - 1] - outflow
-
-    @cython.cfunc
-    def _propagate(self, i: cython.Py_ssize_t, hs: cython.double):
-        """Split: the moments stage[7] over hs exactly with the held boundary values bases[1], plus
-        exp(-C0 hs) V (stage[5]). Per direction M' = A M + f, A = -C0 + |omega r| S (S the p / l
-        couplings), f = l / (p + 1) v_r - |omega r| base_b (+ |omega r| base_a): M <- exp(hs A) M +
-        hs phi1(hs A) f, with N = hs |omega r| S nilpotent, exp(hs A) = exp(-x) sum_m N^m / m! and
-        hs phi1(hs A) = hs sum_m E_m(x) N^m / m!, x = C0 hs, E_m = int_0^1 u^m exp(-x u) du (Horner in N)."""
-        top: cython.Py_ssize_t = self.inverse_factorial.shape[0] - 1
-        coupling: cython.double = hs * self.w[i]
-        decay: cython.double
-        x: cython.double
-        first: cython.Py_ssize_t
-        stop: cython.Py_ssize_t
-        for d in range(2):
-            first, stop = self.class_rows[d], self.class_rows[d + 1]
-            x = self.c0[i, d] * hs
-            if d == 0 or x != self.c0[i, 0] * hs:
-                self._exponential_moments(x, False)
-            decay = self.weights[d, 2]                         # exp(-C0 hs), prepared for this sub-step
-            for r in range(first, stop):
-                self.stage[2, r] = self.source[r] * self.vr[i, d] - self.w[i] * self.bases[1, d, self.outflow_end[r]]
-                if self.inflow_end[r] >= 0:
-                    self.stage[2, r] += self.w[i] * self.bases[1, d, self.inflow_end[r]]
-                self.stage[0, r] = self.inverse_factorial[top] * self.stage[7, r]
-                self.stage[1, r] = self.entry_moments[top] * self.inverse_factorial[top] * self.stage[2, r]
-            for m in range(top - 1, -1, -1):
-                for r in range(stop - 1, first - 1, -1):     # descending: N reads row r - 1 before it changes
-                    if self.power[r] > 0:
-                        self.stage[0, r] = (coupling * self.shift[r] * self.stage[0, r - 1]
-                                            + self.inverse_factorial[m] * self.stage[7, r])
-                        self.stage[1, r] = (coupling * self.shift[r] * self.stage[1, r - 1]
-                                            + self.entry_moments[m] * self.inverse_factorial[m] * self.stage[2, r])
-                    else:
-                        self.stage[0, r] = self.inverse_factorial[m] * self.stage[7, r]
-                        self.stage[1, r] = self.entry_moments[m] * self.inverse_factorial[m] * self.stage[2, r]
-            for r in range(first, stop):
-                self.stage[7, r] = decay * (self.stage[0, r] + self.stage[5, r]) + hs * self.stage[1, r]
-
-    @cython.cfunc
-    def _integrate(self, i: cython.Py_ssize_t, count: cython.int):
-        """RK4 of the moments over one step, nodes t, t + h/2, t + h of each sub-step: `count` sub-steps,
-        spread over the pieces between the kinks of the inflow z(t, b) (_kinks) so that no sub-step
-        straddles one (RK4 keeps its order only where the inflow is smooth), unless they are denser than
-        the sub-steps.
-
-        The exponential RK4 takes the decay -C0 M exactly and samples the rest, the transport included,
-        which where C0 h is large carries the moments' own decay through the couplings and the inflow
-        z(t, b) = base + exp(-C0 t) X. There (split: above SPLIT_DECAY) a sub-step from t_s takes
-        M = P + exp(-C0 (t - t_s)) V, V(t_s) = 0 (eqs. 11-12 are linear): P with the held base exactly
-        (_propagate), V with the rest exp(-C0 (t_s - t_n)) X, smooth, by classical RK4."""
-        K: cython.Py_ssize_t = self.moments
-        pieces: cython.Py_ssize_t
-        if self.w[i] == 0.0:                     # no transport (a locked wheel): the moments relax in place
-            self._relax_in_place(i)
-            return
-        pieces = self._kinks(i)
-        if pieces > count + 2 * self.ends_count:     # more kinks than sub-steps and the usual one per end and
-            pieces = 1                               # step (records shorter than the step's travel, as after a
-            self.kinks[1] = self.period              # lock): aligning with them restores nothing
-        start: cython.double
-        span: cython.double
-        hs: cython.double
-        share: cython.int
-        held: cython.Py_ssize_t = 7 if self.split else 5      # the stage row holding the moments
-        self.start_decay[0] = self.start_decay[1] = 1.0
-        for r in range(K):
-            self.stage[held, r] = self.state[i, r]
-        for d in range(2):                       # z(t_n, b): the state's (the last step's node at h)
-            for e in range(self.ends_count):
-                self.nodes[0, d, e] = self.state[i, K + d * self.ends_count + e]
-        for piece in range(pieces):
-            start = self.kinks[piece]
-            span = self.kinks[piece + 1] - start
-            share = cython.cast(cython.int, ceil(count * (span / self.period) - 1e-9))
-            if share < 1:
-                share = 1
-            hs = span / share
-            for m in range(share):
-                self._prepare_weights(i, hs)
-                self._node_values(i, start + (m + 0.5) * hs, 1)
-                self._node_values(i, start + (m + 1.0) * hs, 2)
-                for d in range(2):               # the start's base is the sub-step's (held within a regime)
-                    for e in range(self.ends_count):
-                        self.bases[0, d, e] = self.bases[1, d, e] if self.split else self.nodes[0, d, e]
-                        self.rests[0, d, e] = self.nodes[0, d, e] - self.bases[0, d, e]
-                if self.split:
-                    for r in range(K):
-                        self.stage[5, r] = 0.0
-                    self._rk4(i, hs, K, False)
-                    self._propagate(i, hs)
-                else:
-                    self._rk4(i, hs, K)
+                for k in range(4):
+                    self.boundary[k, d, e] = 0.0
+                self.inflow_decay[d, e] = 0.0
+            if w * (start + 0.5 * span) >= self.ends[e]:
                 for d in range(2):
-                    self.start_decay[d] *= self.weights[d, 2]
-                    for e in range(self.ends_count):
-                        self.nodes[0, d, e] = self.nodes[2, d, e]
-        for r in range(K):
-            self.state[i, r] = self.stage[held, r]
+                    self.boundary[0, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
+                continue
+            s_query = (now + w * end) - self.ends[e]          # the characteristic at b_e at the piece's end
+            anchored = hist.anchor_count[i] > 0 and s_query - 0.5 * w * span < hist.anchor_s[i]
+            if not anchored:
+                j = hist.entry(i, s_query - 0.5 * w * span, stop)
+                hist.closed_form(i, j, last, s_query)
+            for d in range(2):
+                decay_end = exp(-self.c0[i, d] * end) if d == 0 or self.c0[i, 1] != self.c0[i, 0] else decay_end
+                rest = hist.y[i, last, d] - self.steady[i, d]
+                self.boundary[0, d, e] = self.steady[i, d]
+                if anchored:
+                    carry = exp(hist.anchor_lam[i, d] - hist.lam[i, last, d])
+                    rest += carry * (hist.anchor_value(i, hist.anchor_s[i] - s_query, d) - hist.anchor_y[i, d])
+                    self.boundary[2, d, e] = decay_end * carry * (hist.anchor_value(i, hist.anchor_s[i] - s_query, d)
+                                                                  - hist.anchor_value(i, hist.anchor_s[i] - s_query + w * span, d))
+                else:
+                    rest += hist.parts[d, 0]
+                    self.boundary[3, d, e] = decay_end * hist.parts[d, 1]
+                    self.inflow_decay[d, e] = hist.alpha[i, j, d] * (w * span)
+                self.boundary[1, d, e] = decay_end * rest
+
+    @cython.cfunc
+    def _propagate(self, i: cython.Py_ssize_t, span: cython.double):
+        """The moments over a piece of length span, exactly, with the boundary values of _boundary_terms:
+
+            M(span) = exp(span A) M + int_0^span exp(u A) f(span - u) du,  exp(u A) = exp(-C0 u) sum_m (u |omega r| S)^m / m!
+
+        and, with N = span |omega r| S (nilpotent) and x = C0 span, the integral is span sum_m N^m / m! times
+        E_m(x) f_held + f_decaying / (m + 1) - f_ramp / (m + 2) + E_m(beta span) f_inflow (E_m of
+        _exponential_moments, f_k the forcing of term k), summed by Horner in N; a row of power p needs
+        the terms m <= P - p only."""
+        E: cython.Py_ssize_t = self.ends_count
+        w: cython.double = self.w[i]
+        coupling: cython.double = span * w
+        decay: cython.double
+        decay_row: cython.Py_ssize_t
+        outflow_row: cython.Py_ssize_t
+        inflow_row: cython.Py_ssize_t = 0
+        first: cython.Py_ssize_t
+        count: cython.Py_ssize_t
+        forced: cython.double
+        common: cython.double
+        entering: cython.double
+        kept: cython.double
+        gain: cython.double
+        value: cython.double
         for d in range(2):
-            for e in range(self.ends_count):
-                self.state[i, K + d * self.ends_count + e] = self.nodes[0, d, e]
+            decay_row = 0 if d == 1 and self.c0[i, 1] == self.c0[i, 0] else d
+            if decay_row == d:
+                self._exponential_moments(self.c0[i, d] * span, d, False)
+            decay = exp(-self.c0[i, d] * span)
+            for e in range(E):
+                if self.boundary[3, d, e] != 0.0 and self._inflow_row(d, e) == 2 + d * E + e:
+                    self._exponential_moments(self.inflow_decay[d, e], 2 + d * E + e, False)
+            for sg in range(self.segment_start.shape[0]):
+                first, count = self.row_first[d, sg], self.row_count[d, sg]
+                outflow_row = self._inflow_row(d, sg)
+                if sg > 0:
+                    inflow_row = self._inflow_row(d, sg - 1)
+                for m in range(count - 1, -1, -1):
+                    # the forcing: -|omega r| z(t, b) into every power, + |omega r| z(t, a) into power 0 past the first segment
+                    forced = self.entry_moments[decay_row, m] * self.vr[i, d]
+                    common = -w * (self.entry_moments[decay_row, m] * self.boundary[0, d, sg]
+                                   + self.reciprocals[m + 1] * self.boundary[1, d, sg]
+                                   - self.reciprocals[m + 2] * self.boundary[2, d, sg]
+                                   + self.entry_moments[outflow_row, m] * self.boundary[3, d, sg])
+                    entering = 0.0
+                    if sg > 0:
+                        entering = w * (self.entry_moments[decay_row, m] * self.boundary[0, d, sg - 1]
+                                        + self.reciprocals[m + 1] * self.boundary[1, d, sg - 1]
+                                        - self.reciprocals[m + 2] * self.boundary[2, d, sg - 1]
+                                        + self.entry_moments[inflow_row, m] * self.boundary[3, d, sg - 1])
+                    kept, gain = self.inverse_factorial[m] * decay, self.inverse_factorial[m] * span
+                    for r in range(first + count - 1 - m, first, -1):     # descending: N reads row r - 1 first
+                        self.horner[r] = (kept * self.state[i, r] + gain * (forced * self.source[r] + common)
+                                          + coupling * self.shift[r] * self.horner[r - 1])
+                    self.horner[first] = kept * self.state[i, first] + gain * (forced * self.source[first] + common
+                                                                               + entering)
+                for r in range(first, first + count):
+                    self.state[i, r] = self.horner[r]
+
+    @cython.cfunc
+    @cython.inline
+    @cython.exceptval(check=False)
+    def _inflow_row(self, d: cython.Py_ssize_t, e: cython.Py_ssize_t) -> cython.Py_ssize_t:
+        """The entry_moments row of E_m(beta span) of direction d's inflow at end e (_propagate; y shares x's)."""
+        if d == 1 and self.inflow_decay[1, e] == self.inflow_decay[0, e] and self.boundary[3, 0, e] != 0.0:
+            return 2 + e
+        return 2 + d * self.ends_count + e
 
     @cython.cfunc
     def _relax_in_place(self, i: cython.Py_ssize_t):
@@ -1138,8 +974,8 @@ class ExactKernel(LumpedKernel):
     def _kinks(self, i: cython.Py_ssize_t) -> cython.Py_ssize_t:
         """The step's pieces: kinks[0] = 0 < ... < kinks[count] = period, the times (s from the step's
         start) at which a characteristic reaching a segment end b changes record (the input history's
-        steps, the anchor's end) or starts entering in this step; returns count. More than MAX_KINKS:
-        the rest are not aligned with."""
+        steps, the anchor's end, up to PARTICLE_KINKS of its particles) or starts entering in this step;
+        returns count."""
         hist: History = self.history
         stop: cython.Py_ssize_t = hist.hi[i]
         now: cython.double = hist.s[i, stop - 1]
@@ -1148,20 +984,31 @@ class ExactKernel(LumpedKernel):
         found: cython.Py_ssize_t = 1
         lowest: cython.double
         offset: cython.double
+        reach: cython.double
         j: cython.Py_ssize_t
         p: cython.Py_ssize_t
+        last: cython.Py_ssize_t
         self.kinks[0] = 0.0
         if w > 0.0:
             for e in range(self.ends_count):
                 lowest = now - self.ends[e]                    # s of the characteristic at b now
-                if self.ends[e] < w * h and found <= MAX_KINKS:
+                if self.ends[e] < w * h:
                     self.kinks[found] = self.ends[e] / w
                     found += 1
-                if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i] < lowest + w * h and found <= MAX_KINKS:
+                if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i] < lowest + w * h:
                     self.kinks[found] = (hist.anchor_s[i] - lowest) / w
                     found += 1
+                if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i]:    # the anchor's particles met
+                    reach = hist.anchor_s[i] - lowest                          # their position at the step's start
+                    p = hist.particle_at(i, reach - w * h)
+                    last = min(hist.anchor_count[i], p + PARTICLE_KINKS)
+                    while p < last and hist.anchor_pos[i, p] < reach:
+                        if hist.anchor_pos[i, p] > reach - w * h:
+                            self.kinks[found] = (reach - hist.anchor_pos[i, p]) / w
+                            found += 1
+                        p += 1
                 j = hist.entry(i, lowest, stop)
-                while j < stop - 1 and hist.s[i, j] < lowest + w * h and found <= MAX_KINKS:
+                while j < stop - 1 and hist.s[i, j] < lowest + w * h:
                     if hist.s[i, j] > lowest:
                         self.kinks[found] = (hist.s[i, j] - lowest) / w
                         found += 1
@@ -1184,17 +1031,17 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     def _maybe_resync(self, i: cython.Py_ssize_t):
         """Re-derive tire i's moments from the closure's closed-form profile every RESYNC_PER_TRANSIT
-        transits while the patch is weakly damped (C0 L / |omega r| <= RESYNC_DAMPING).
+        transits while the patch is weakly damped (C0 L / |omega r| <= resync_damping).
 
         Near free rolling the moment ODEs are a Jordan chain M_(p-1) -> M_p with almost no
-        damping: integration and round-off errors, which the exact z(t, b) inflow never removes,
-        grow like (|omega r| t / l)^p. The moments are linear functionals of the profile that
+        damping: round-off errors, which the exact z(t, b) inflow never removes, grow like
+        (|omega r| t / l)^p. The moments are linear functionals of the profile that
         the closure holds exactly, so integrating it (Gauss-Legendre on the history's bands,
         converged to rounding) resets that error. Not while an anchor holds part of the profile.
         """
         w: cython.double = self.w[i]
         c0: cython.double = self.c0[i, 0] if self.c0[i, 0] < self.c0[i, 1] else self.c0[i, 1]
-        if not (c0 * self.length <= RESYNC_DAMPING * w and w > 0.0):
+        if not (c0 * self.length <= self.resync_damping * w and w > 0.0):
             self.since[i] = INF
             return
         if self.since[i] < RESYNC_PER_TRANSIT * self.length / (w * self.period):
@@ -1333,6 +1180,11 @@ class ApproximateKernel(LumpedKernel):
     moment_terms: cython.double[:, ::1]     # (S, TERMS) the same of xi fn (dimensionless)
     force_rate: cython.double[:, ::1]       # (n, 2) kappa_i |omega r| / L, 1/s
     torque_rate: cython.double[::1]         # (n,) kappa~ |omega r| / L
+    stage: cython.double[:, ::1]            # (7, 3) RK4 rates N_u, N_a, N_b, N_c, trial state, state, stage a
+    linear: cython.double[:, ::1]           # (n, 3) the rates taken exactly by the exponential RK4 (decays of eqs. 29, 32), 1/s
+    weights: cython.double[:, ::1]          # (3, 6) _set_weights of each state for a sub-step
+    weights_of: cython.double[:, ::1]       # (3, 2) the rate and sub-step the weights are of
+    series: cython.double[:, ::1]           # PHI_SERIES
 
     def __init__(self, n, period, radius, length, kappa, first_moment, segment_start, segment_length,
                  load_terms, moment_terms):
@@ -1340,10 +1192,10 @@ class ApproximateKernel(LumpedKernel):
         self.kappa, self.first_moment = kappa, first_moment
         self.segment_start, self.segment_length = segment_start, segment_length
         self.load_terms, self.moment_terms = load_terms, moment_terms
-        self.entry_moments, self.relax_moments = np.zeros(load_terms.shape[1]), np.zeros(load_terms.shape[1])
+        self.entry_moments, self.relax_moments = np.zeros((1, load_terms.shape[1])), np.zeros(load_terms.shape[1])
+        self.series = PHI_SERIES
         self.state, self.force_rate, self.torque_rate = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros(n)
         self.stage = np.zeros((7, 3))
-        self.class_rows = np.arange(4, dtype=np.intc)
         self.linear, self.weights, self.weights_of = np.zeros((n, 3)), np.zeros((3, 6)), np.full((3, 2), -1.0)
 
     def set_kappa(self, kappa: cython.double):
@@ -1386,11 +1238,11 @@ class ApproximateKernel(LumpedKernel):
             for sg in range(self.segment_start.shape[0]):
                 a = self.segment_start[sg]
                 span = self.segment_length[sg]
-                self._exponential_moments(c0 * (span / w))
+                self._exponential_moments(c0 * (span / w), 0, True)
                 shift = exp(-c0 * (a / w))
                 start_rho = relax(1.0, c0, a / w)
-                for k in range(self.entry_moments.shape[0]):
-                    entry = shift * span * self.entry_moments[k]
+                for k in range(self.entry_moments.shape[1]):
+                    entry = shift * span * self.entry_moments[0, k]
                     rho = span * (start_rho / (k + 1) + shift * (span / w) * self.relax_moments[k])
                     mean_entry += self.load_terms[sg, k] * entry
                     mean_rho += self.load_terms[sg, k] * rho
@@ -1401,9 +1253,8 @@ class ApproximateKernel(LumpedKernel):
                 self.torque_rate[i] = (w * mean_rho + moment_entry) / moment_rho if moment_rho > 0.0 else 0.0
 
     @cython.cfunc
-    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, slot: cython.Py_ssize_t, out: cython.Py_ssize_t):
-        """dz/dt of eqs. 29 and 32 but for the decay (linear) at stage[at] into stage[out] (the inputs are
-        held: slot unused)."""
+    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
+        """dz/dt of eqs. 29 and 32 but for the decay (linear) at stage[at] into stage[out]."""
         L: cython.double = self.length
         self.stage[out, 0] = self.vr[i, 0]
         self.stage[out, 1] = self.vr[i, 1]
@@ -1426,10 +1277,92 @@ class ApproximateKernel(LumpedKernel):
         for c in range(3):
             self.stage[5, c] = self.state[i, c]
         for m in range(count):
-            self._rk4(i, self.period / count, 3)
+            self._rk4(i, self.period / count)
         for c in range(3):
             self.state[i, c] = self.stage[5, c]
         return count
+
+    @cython.cfunc
+    @cython.exceptval(check=False)
+    def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
+        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
+        of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
+        exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
+        phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by their series (PHI_SERIES, Horner)
+        below x = 1 (the last term < 1e-17), else by phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the
+        step is classical RK4."""
+        x: cython.double = rate * hs
+        half: cython.double
+        phi1: cython.double
+        phi2: cython.double
+        phi3: cython.double
+        n: cython.int
+        if x == 0.0:                                   # classical RK4
+            self.weights[c, 0] = self.weights[c, 2] = 1.0
+            self.weights[c, 1] = 0.5 * hs
+            self.weights[c, 3] = self.weights[c, 4] = self.weights[c, 5] = hs / 6.0
+            return
+        half = expm1(-0.5 * x)                         # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
+        self.weights[c, 0] = half + 1.0
+        self.weights[c, 1] = 0.5 * hs * (-half / (0.5 * x) if x > TINY else 1.0)
+        self.weights[c, 2] = self.weights[c, 0] * self.weights[c, 0]
+        if x < 1.0:
+            phi1 = self.series[0, PHI_TERMS - 1]
+            phi2 = self.series[1, PHI_TERMS - 1]
+            phi3 = self.series[2, PHI_TERMS - 1]
+            for n in range(PHI_TERMS - 2, -1, -1):
+                phi1 = phi1 * -x + self.series[0, n]
+                phi2 = phi2 * -x + self.series[1, n]
+                phi3 = phi3 * -x + self.series[2, n]
+        else:
+            phi1 = -(half * (half + 2.0)) / x
+            phi2 = (1.0 - phi1) / x
+            phi3 = (0.5 - phi2) / x
+        self.weights[c, 3] = hs * (phi1 - 3.0 * phi2 + 4.0 * phi3)
+        self.weights[c, 4] = hs * (phi2 - 2.0 * phi3)
+        self.weights[c, 5] = hs * (4.0 * phi3 - phi2)
+
+    @cython.cfunc
+    def _rk4(self, i: cython.Py_ssize_t, hs: cython.double):
+        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's state stage[5]: state c
+        decays at linear[i, c], taken exactly, and the rest N of its rate (_rate) is sampled at the
+        sub-step's start, middle and end, as in classical RK4."""
+        self._prepare_weights(i, hs)
+        self._rate(i, 5, 0)
+        self._stage(6, 5, 0)                 # a = E2 u + P N_u
+        self._rate(i, 6, 1)
+        self._stage(4, 5, 1)                 # b = E2 u + P N_a
+        self._rate(i, 4, 2)
+        for c in range(3):
+            self.stage[4, c] = 2.0 * self.stage[2, c] - self.stage[0, c]
+        self._stage(4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
+        self._rate(i, 4, 3)
+        self._stage(5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
+
+    @cython.cfunc
+    def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
+        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
+        for c in range(self.weights.shape[0]):
+            if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
+                continue
+            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # x and y alike (isotropic sigma0)
+                for m in range(6):
+                    self.weights[c, m] = self.weights[c - 1, m]
+            else:
+                self._set_weights(c, self.linear[i, c], hs)
+            self.weights_of[c, 0], self.weights_of[c, 1] = self.linear[i, c], hs
+
+    @cython.cfunc
+    def _stage(self, out: cython.Py_ssize_t, base: cython.Py_ssize_t, rate: cython.Py_ssize_t):
+        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights[c]), or (rate < 0) the
+        sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
+        for c in range(3):
+            if rate < 0:
+                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c] + self.weights[c, 3] * self.stage[0, c]
+                                      + 2.0 * self.weights[c, 4] * (self.stage[1, c] + self.stage[2, c])
+                                      + self.weights[c, 5] * self.stage[3, c])
+            else:
+                self.stage[out, c] = self.weights[c, 0] * self.stage[base, c] + self.weights[c, 1] * self.stage[rate, c]
 
     @cython.cfunc
     def _output_tire(self, i: cython.Py_ssize_t):
@@ -1437,7 +1370,7 @@ class ApproximateKernel(LumpedKernel):
         L: cython.double = self.length
         for d in range(3):
             self.stage[4, d] = self.state[i, d]
-        self._rate(i, 4, 0, 0)
+        self._rate(i, 4, 0)
         for c in range(3):
             self.stage[0, c] -= self.linear[i, c] * self.state[i, c]
         for d in range(2):

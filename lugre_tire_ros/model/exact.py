@@ -65,21 +65,6 @@ class MomentLayout:
     def size(self) -> int:
         return len(self.direction) + 2 * len(self.ends)
 
-    @functools.cached_property
-    def coupling_rate(self) -> float:
-        """max p / l over the moments: the transport part of the stiffness, per m/s."""
-        return float(np.max(np.diag(self.shift, -1), initial=0.0))
-
-    def boundary_ends(self) -> tuple[np.ndarray, np.ndarray]:
-        """(K,) each: the end index of z(t, b) leaving each moment's segment, and of z(t, a) entering
-        it (p = 0 past the first segment; else -1)."""
-        E = len(self.ends)
-        outflow, inflow = np.full(len(self.direction), -1, np.intc), np.full(len(self.direction), -1, np.intc)
-        for r, row in enumerate(self.boundary):
-            for column in np.flatnonzero(row):
-                (outflow if row[column] < 0 else inflow)[r] = column % E
-        return outflow, inflow
-
     @classmethod
     def of(cls, load: PiecewisePolynomialLoad) -> "MomentLayout":
         segments = load.segments
@@ -117,23 +102,22 @@ class MomentLayout:
 
 
 class ExactLumpedModel(KernelModel):
-    """Exact aggregate LuGre model for n tires, stepped by RK4 at a fixed period."""
+    """Exact aggregate LuGre model for n tires, stepped at a fixed period (exactly: model/_kernel.py)."""
 
     def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
                  period: float, n: int = 1, history_s: float = 2.0):
-        self.layout = lay = MomentLayout.of(load)
-        outflow, inflow = lay.boundary_ends()
+        self.layout = layout = MomentLayout.of(load)
         rules = [np.polynomial.legendre.leggauss(count) for count in _kernel.RESYNC_RULES]
         nodes, node_weights = (np.concatenate([rule[k] for rule in rules]) for k in (0, 1))
-        shift = np.concatenate([[0.0], np.diag(lay.shift, -1)]) * (lay.power > 0)
+        shift = np.concatenate([[0.0], np.diag(layout.shift, -1)]) * (layout.power > 0)
         breakpoints = np.asarray(load.breakpoints, float)
         kernel = _kernel.ExactKernel(
             n, float(period), float(wheel_radius), float(load.patch_length), int(round(history_s / period)),
-            lay.direction.astype(np.intc), lay.segment.astype(np.intc), lay.power.astype(np.intc), outflow, inflow,
-            np.ascontiguousarray(shift), np.ascontiguousarray(lay.source, float), lay.ends.astype(float),
-            breakpoints[:-1].copy(), breakpoints[1:].copy(), np.ascontiguousarray(lay.state_output_weights),
-            np.ascontiguousarray(lay.source_output), np.array([1.0, 1.0, lay.torque_viscous]), lay.coupling_rate,
-            np.ascontiguousarray(lay.quadrature), np.ascontiguousarray(lay.quadrature_xi), nodes, node_weights)
+            layout.direction.astype(np.intc), layout.segment.astype(np.intc), layout.power.astype(np.intc),
+            np.ascontiguousarray(shift), np.ascontiguousarray(layout.source, float), layout.ends.astype(float),
+            breakpoints[:-1].copy(), breakpoints[1:].copy(), np.ascontiguousarray(layout.state_output_weights),
+            np.ascontiguousarray(layout.source_output), np.array([1.0, 1.0, layout.torque_viscous]),
+            np.ascontiguousarray(layout.quadrature), np.ascontiguousarray(layout.quadrature_xi), nodes, node_weights)
         super().__init__(law, load, wheel_radius, period, n, kernel)
         self.history = kernel.closure_history()     # records, size, anchored, fields_of(i)
 

@@ -92,7 +92,8 @@ class KernelModel(TireModel):
         return out
 
     def step(self, inputs: TireInputs) -> int:
-        """Advance one period with the inputs held; returns the largest number of RK4 sub-steps."""
+        """Advance one period with the inputs held; returns the largest sub-step count (the exact model's
+        pieces between the kinks of its inflow, the approximate models' RK4 sub-steps)."""
         self._hold(inputs)
         self.last_substeps = self.kernel.step()
         return self.last_substeps
