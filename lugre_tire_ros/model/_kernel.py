@@ -24,7 +24,7 @@ import math
 
 import cython
 import numpy as np
-from cython.cimports.libc.math import ceil, exp, expm1, hypot, log
+from cython.cimports.libc.math import ceil, exp, expm1, hypot
 
 COMPILED = cython.compiled
 
@@ -44,16 +44,6 @@ INF = cython.declare(cython.double, float("inf"))
 #: Particles of the history's anchor when it is first made, and the most it may hold.
 ANCHOR_POINTS = cython.declare(cython.int, 256)
 ANCHOR_CAPACITY = cython.declare(cython.int, 8192)
-#: Panel edges per band of a re-derivation's quadrature, at most.
-MAX_PANELS = cython.declare(cython.int, 14)
-#: Gauss-Legendre nodes of a re-derivation's panels (model/exact.py passes both rules, fine first), and
-#: the largest C0 / |omega r| times width of a panel integrated by the coarse rule: exact for its
-#: polynomial part (degree <= 7), errors ~(decay)^3 / 3! times 4-point Gauss's constant, below rounding.
-FINE_NODES = cython.declare(cython.int, 8)
-COARSE_NODES = cython.declare(cython.int, 4)
-COARSE_PANEL_DECAY = cython.declare(cython.double, 0.1)
-#: The rules' node counts, for model/exact.py (fine, coarse).
-RESYNC_RULES = (FINE_NODES, COARSE_NODES)
 #: Most anchor particles a step's pieces are aligned with, per segment end (beyond, the anchor's profile
 #: is taken linear across them). Every record's end met is aligned with (ExactKernel.kinks).
 PARTICLE_KINKS = cython.declare(cython.int, 64)
@@ -686,10 +676,6 @@ class ExactKernel(LumpedKernel):
     output_weights: cython.double[:, ::1]   # (K + 2E, 6) see MomentLayout.state_output_weights
     source_output: cython.double[::1]       # (3,)
     viscous: cython.double[::1]             # (3,)
-    quadrature: cython.double[:, ::1]       # (K, Q) M = quadrature . z(xi_q)
-    quadrature_xi: cython.double[::1]       # (Q,)
-    gauss_nodes: cython.double[::1]         # (FINE_NODES + COARSE_NODES,) on [-1, 1]: the fine rule, then the coarse
-    gauss_weights: cython.double[::1]
     since: cython.double[::1]               # (n,) steps since the last re-derivation
     resync_damping: cython.double           # C0 L / |omega r| at and below which the moments are re-derived
     resyncs: cython.long
@@ -697,22 +683,19 @@ class ExactKernel(LumpedKernel):
     boundary: cython.double[:, :, ::1]      # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): held, decaying, ramp, inflow
     inflow_decay: cython.double[:, ::1]     # (2, E) the inflow part's rate times the piece's span
     inverse_factorial: cython.double[::1]   # (P + 1,) 1 / m!, P the largest power
-    horner: cython.double[::1]              # (K,) _propagate's sum
+    horner: cython.double[::1]              # (K,) _propagate's sum; _moments_from_profile's terms
+    binomial: cython.double[:, ::1]         # (P + 1, P + 1) C(p, k)
     kinks: cython.double[::1]               # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
     scratch: cython.double[::1]             # (K,) moments of a re-derivation
     steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
-    band: cython.double[::1]                # (3,) a band of a re-derivation: young end, span, layer width
 
     def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
-                 segment_start, segment_stop, output_weights, source_output, viscous, quadrature, quadrature_xi,
-                 gauss_nodes, gauss_weights):
+                 segment_start, segment_stop, output_weights, source_output, viscous):
         LumpedKernel.__init__(self, n, period, radius, length)
         self.direction, self.segment, self.power = direction, segment, power
         self.shift, self.source, self.ends = shift, source, ends
         self.segment_start, self.segment_stop = segment_start, segment_stop
         self.output_weights, self.source_output, self.viscous = output_weights, source_output, viscous
-        self.quadrature, self.quadrature_xi = quadrature, quadrature_xi
-        self.gauss_nodes, self.gauss_weights = gauss_nodes, gauss_weights
         self.moments, self.ends_count = len(direction), len(ends)
         self.row_first = np.zeros((2, len(segment_start)), dtype=np.intc)
         self.row_count = np.zeros((2, len(segment_start)), dtype=np.intc)
@@ -734,9 +717,10 @@ class ExactKernel(LumpedKernel):
         self.inverse_factorial = np.array([1.0 / math.factorial(m) for m in range(top)])
         self.entry_moments, self.relax_moments = np.zeros((2 + 2 * self.ends_count, top)), np.zeros(top)
         self.horner = np.zeros(self.moments)
+        self.binomial = np.array([[math.comb(p, k) for k in range(top)] for p in range(top)], dtype=float)
         self.kinks = np.zeros(self.ends_count * (self.history.capacity + 2 + PARTICLE_KINKS) + 2)
         self.scratch = np.zeros(self.moments)
-        self.steady, self.band = np.zeros((n, 2)), np.zeros(3)
+        self.steady = np.zeros((n, 2))
 
     def resync_count(self) -> cython.long:
         """Re-derivations of the moments so far, all tires."""
@@ -752,21 +736,17 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _initialize_tire(self, i: cython.Py_ssize_t):
-        """Steady profile z_ss of the held inputs (eq. 28), its moments by quadrature."""
-        total: cython.double
+        """Steady profile z_ss of the held inputs (eq. 28): one virtual record since ever, its moments in
+        closed form (_moments_from_profile)."""
         w: cython.double = self.w[i]
+        self.history.reset(i, w, self.vr, self.c0)
+        self._moments_from_profile(i)
         for r in range(self.moments):
-            d = self.direction[r]
-            total = 0.0
-            for q in range(self.quadrature_xi.shape[0]):
-                if self.quadrature[r, q] != 0.0:
-                    total += self.quadrature[r, q] * relax(self.vr[i, d], self.c0[i, d], self._transit(self.quadrature_xi[q], w))
-            self.state[i, r] = total
+            self.state[i, r] = self.scratch[r]
         for d in range(2):
             for e in range(self.ends_count):
                 self.state[i, self.moments + d * self.ends_count + e] = relax(self.vr[i, d], self.c0[i, d],
                                                                              self._transit(self.ends[e], w))
-        self.history.reset(i, w, self.vr, self.c0)
         self.since[i] = INF
 
     @cython.cfunc
@@ -1036,8 +1016,8 @@ class ExactKernel(LumpedKernel):
         Near free rolling the moment ODEs are a Jordan chain M_(p-1) -> M_p with almost no
         damping: round-off errors, which the exact z(t, b) inflow never removes, grow like
         (|omega r| t / l)^p. The moments are linear functionals of the profile that
-        the closure holds exactly, so integrating it (Gauss-Legendre on the history's bands,
-        converged to rounding) resets that error. Not while an anchor holds part of the profile.
+        the closure holds exactly, so integrating it (in closed form on the history's bands,
+        _moments_from_profile) resets that error. Not while an anchor holds part of the profile.
         """
         w: cython.double = self.w[i]
         c0: cython.double = self.c0[i, 0] if self.c0[i, 0] < self.c0[i, 1] else self.c0[i, 1]
@@ -1056,98 +1036,55 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _moments_from_profile(self, i: cython.Py_ssize_t):
-        """Tire i's moments (into scratch) of the closed-form profile of its records (bands): each
-        band's z = a relax(v_r, C0, tau) + b, tau the time since entry, integrated by Gauss-
-        Legendre on panels graded by 4 from the band's young end (its boundary layer of width
-        |omega r| / max C0), split at the segment ends."""
+        """Tire i's moments (into scratch) of the closed-form profile of its records, exactly. Record j's
+        band on the patch (the material that entered during it: from the young end now - s_j to the old
+        end now - s_(j-1), clipped to [0, L]; L for the first record) holds
+            z_d = y_now + exp(lam_j - lam_now) (q_j - y_j - q_j exp(-alpha_j (xi - young)))
+        (History.closed_form), P + Q exp(-alpha_j xi'), so on [x0, x1] of a segment (u = u0 + delta v,
+        v in [0, 1]) int z u^p dxi = (x1 - x0) sum_k C(p, k) u0^(p-k) delta^k (P / (k + 1) + Q' E_k(alpha_j (x1 - x0)))."""
         hist: History = self.history
-        lo: cython.Py_ssize_t = hist.lo[i]
         last: cython.Py_ssize_t = hist.hi[i] - 1
         now: cython.double = hist.s[i, last]
-        L: cython.double = self.length
+        held: cython.double
+        fading: cython.double
+        young: cython.double
+        old: cython.double
+        x0: cython.double
+        x1: cython.double
+        start: cython.double
+        span: cython.double
+        total: cython.double
+        power: cython.double
         for r in range(self.moments):
             self.scratch[r] = 0.0
-        # one panel count for the profile, from its largest span / layer ratio
-        ratio: cython.double = 1.0
-        for j in range(lo, last + 1):
-            self._band(i, j, now)
-            if self.band[2] > 0.0 and self.band[2] < INF and self.band[1] / self.band[2] > ratio:
-                ratio = self.band[1] / self.band[2]
-        panels: cython.int = cython.cast(cython.int, ceil(log(ratio) / log(4.0))) + 2
-        if panels > MAX_PANELS:
-            panels = MAX_PANELS
-        for j in range(lo, last + 1):
-            self._band(i, j, now)
-            lower = self.band[0]
-            for m in range(1, panels if self.band[1] > 0.0 else 1):
-                upper = self.band[0] + self._graded_width(m, panels, self.band[1], self.band[2])
-                self._integrate_panel(i, j, now, last, lower, upper)
-                lower = upper
-
-    @cython.cfunc
-    def _band(self, i: cython.Py_ssize_t, j: cython.Py_ssize_t, now: cython.double):
-        """Record j's band into self.band: its young end on the patch (m, the material that entered
-        at the record's end, clipped to [0, L]), its span to the old end (the previous record's
-        end; L for the first record), and |omega r| / max C0 (m, inf without relaxation in space)."""
-        hist: History = self.history
-        young: cython.double = min(max(now - hist.s[i, j], 0.0), self.length)
-        old: cython.double = self.length
-        if j > hist.lo[i]:
-            old = min(max(now - hist.s[i, j - 1], 0.0), self.length)
-        c0: cython.double = hist.c0[i, j, 0] if hist.c0[i, j, 0] > hist.c0[i, j, 1] else hist.c0[i, j, 1]
-        self.band[0], self.band[1] = young, old - young
-        self.band[2] = hist.w[i, j] / c0 if hist.w[i, j] > 0.0 and c0 > 0.0 else INF
-
-    @cython.cfunc
-    @cython.exceptval(check=False)
-    def _graded_width(self, m: cython.int, panels: cython.int, span: cython.double, scale: cython.double) -> cython.double:
-        """Edge m of `panels` edges from a band's young end: 0, scale 4^(m-1) capped at the span,
-        the span at the last (evenly by the same grades where scale is inf)."""
-        grade: cython.double = 4.0 ** (m - 1)
-        if m == panels - 1:
-            return span
-        if scale < INF:
-            return min(scale * grade, span)
-        return span * grade / 4.0 ** (panels - 2)
-
-    @cython.cfunc
-    def _integrate_panel(self, i: cython.Py_ssize_t, j: cython.Py_ssize_t, now: cython.double,
-                         last: cython.Py_ssize_t, lower: cython.double, upper: cython.double):
-        """Add int z_d u^p dxi over [lower, upper] (split at segment ends) of band j to scratch."""
-        hist: History = self.history
-        power: cython.double = 1.0
-        first: cython.int
-        entry: cython.double = now - hist.s[i, j]
-        a0: cython.double = exp(hist.lam[i, j, 0] - hist.lam[i, last, 0])
-        a1: cython.double = exp(hist.lam[i, j, 1] - hist.lam[i, last, 1])
-        b0: cython.double = hist.y[i, last, 0] - a0 * hist.y[i, j, 0]
-        b1: cython.double = hist.y[i, last, 1] - a1 * hist.y[i, j, 1]
-        for sg in range(self.segment_start.shape[0]):
-            x0 = min(max(lower, self.segment_start[sg]), self.segment_stop[sg])
-            x1 = min(max(upper, self.segment_start[sg]), self.segment_stop[sg])
-            if not x1 > x0:
+        for j in range(hist.lo[i], last + 1):
+            young = min(max(now - hist.s[i, j], 0.0), self.length)
+            old = min(max(now - hist.s[i, j - 1], 0.0), self.length) if j > hist.lo[i] else self.length
+            if not old > young:
                 continue
-            half = 0.5 * (x1 - x0)
-            length = self.segment_stop[sg] - self.segment_start[sg]
-            first = 0
-            if max(hist.alpha[i, j, 0], hist.alpha[i, j, 1]) * (x1 - x0) <= COARSE_PANEL_DECAY:
-                first = FINE_NODES
-            for g in range(first, first + (FINE_NODES if first == 0 else COARSE_NODES)):
-                xi = 0.5 * (x0 + x1) + half * self.gauss_nodes[g]
-                weight = half * self.gauss_weights[g]
-                tau = (xi - entry) / hist.w[i, j] if hist.w[i, j] > 0.0 else INF
-                relaxed = relax(1.0, hist.c0[i, j, 0], tau)
-                z0 = weight * (a0 * (hist.vr[i, j, 0] * relaxed) + b0)
-                if hist.c0[i, j, 1] != hist.c0[i, j, 0]:
-                    relaxed = relax(1.0, hist.c0[i, j, 1], tau)
-                z1 = weight * (a1 * (hist.vr[i, j, 1] * relaxed) + b1)
-                u = (xi - self.segment_start[sg]) / length
-                power = 1.0
-                for p in range(self.row_count[1, sg]):      # y has one power more than x
-                    if p < self.row_count[0, sg]:
-                        self.scratch[self.row_first[0, sg] + p] += z0 * power
-                    self.scratch[self.row_first[1, sg] + p] += z1 * power
-                    power *= u
+            hist.closed_form(i, j, last, hist.s[i, j])
+            for sg in range(self.segment_start.shape[0]):
+                start, span = self.segment_start[sg], self.segment_stop[sg] - self.segment_start[sg]
+                x0, x1 = max(young, start), min(old, self.segment_stop[sg])
+                if not x1 > x0:
+                    continue
+                for d in range(2):
+                    held = hist.y[i, last, d] + hist.parts[d, 0]
+                    fading = 0.0
+                    if hist.parts[d, 1] != 0.0 and hist.alpha[i, j, d] < INF:   # (alpha inf: a band of width 0)
+                        fading = hist.parts[d, 1] * exp(-hist.alpha[i, j, d] * (x0 - young))
+                        self._exponential_moments(hist.alpha[i, j, d] * (x1 - x0), 0, False)
+                    power = 1.0                                  # delta^k
+                    for k in range(self.row_count[d, sg]):       # G_k delta^k into the rows' scratch of horner
+                        self.horner[self.row_first[d, sg] + k] = (held * self.reciprocals[k + 1]
+                                                                  + fading * self.entry_moments[0, k]) * power
+                        power *= (x1 - x0) / span
+                    for p in range(self.row_count[d, sg]):
+                        total, power = 0.0, 1.0                  # power: u0^(p-k), k from p down
+                        for k in range(p, -1, -1):
+                            total += self.binomial[p, k] * power * self.horner[self.row_first[d, sg] + k]
+                            power *= (x0 - start) / span
+                        self.scratch[self.row_first[d, sg] + p] += (x1 - x0) * total
 
 
 @cython.final

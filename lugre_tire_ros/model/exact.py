@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .friction import FrictionLaw
-from .loads import PiecewisePolynomialLoad, segment_quadrature
+from .loads import PiecewisePolynomialLoad
 from .lumped import KernelModel, _kernel
 
 
@@ -38,8 +38,6 @@ class MomentLayout:
     force_weights: np.ndarray   # (2, K) int z_i fn = force_weights[i] . M
     torque_weights: np.ndarray  # (K,) int z_y fn (L/2 - xi) = torque_weights . M
     torque_viscous: float       # int fn (L/2 - xi) dxi, m (the sigma2 term's weight; int fn = 1)
-    quadrature: np.ndarray      # (K, Q) weights: M = quadrature . z(xi_q) per row
-    quadrature_xi: np.ndarray   # (Q,) nodes, m
 
     @functools.cached_property
     def output_weights(self) -> np.ndarray:
@@ -94,11 +92,9 @@ class MomentLayout:
                 a = segments[j][0]
                 # (L/2 - xi) fn = (L/2 - a) sum c_k u^k - l sum c_k u^(k+1)
                 torque_weights[r] = (half - a) * (c[p] if p < len(c) else 0.0) - lengths[j] * (c[p - 1] if p >= 1 else 0.0)
-        xi, weights, seg_of, u = segment_quadrature(load)
-        quadrature = np.where(seg_of[None, :] == segment[:, None], weights[None, :] * u[None, :] ** power[:, None], 0.0)
         torque_viscous = half - load.integral_of_power(1)
         return cls(np.array(load.breakpoints[1:]), direction, segment, power, shift, lengths[segment] / (power + 1),
-                   boundary.reshape(size, 2 * n_seg), force_weights, torque_weights, torque_viscous, quadrature, xi)
+                   boundary.reshape(size, 2 * n_seg), force_weights, torque_weights, torque_viscous)
 
 
 class ExactLumpedModel(KernelModel):
@@ -107,8 +103,6 @@ class ExactLumpedModel(KernelModel):
     def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
                  period: float, n: int = 1, history_s: float = 2.0):
         self.layout = layout = MomentLayout.of(load)
-        rules = [np.polynomial.legendre.leggauss(count) for count in _kernel.RESYNC_RULES]
-        nodes, node_weights = (np.concatenate([rule[k] for rule in rules]) for k in (0, 1))
         shift = np.concatenate([[0.0], np.diag(layout.shift, -1)]) * (layout.power > 0)
         breakpoints = np.asarray(load.breakpoints, float)
         kernel = _kernel.ExactKernel(
@@ -116,8 +110,7 @@ class ExactLumpedModel(KernelModel):
             layout.direction.astype(np.intc), layout.segment.astype(np.intc), layout.power.astype(np.intc),
             np.ascontiguousarray(shift), np.ascontiguousarray(layout.source, float), layout.ends.astype(float),
             breakpoints[:-1].copy(), breakpoints[1:].copy(), np.ascontiguousarray(layout.state_output_weights),
-            np.ascontiguousarray(layout.source_output), np.array([1.0, 1.0, layout.torque_viscous]),
-            np.ascontiguousarray(layout.quadrature), np.ascontiguousarray(layout.quadrature_xi), nodes, node_weights)
+            np.ascontiguousarray(layout.source_output), np.array([1.0, 1.0, layout.torque_viscous]))
         super().__init__(law, load, wheel_radius, period, n, kernel)
         self.history = kernel.closure_history()     # records, size, anchored, fields_of(i)
 

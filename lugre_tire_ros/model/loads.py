@@ -191,22 +191,3 @@ def from_params(p: dict) -> PiecewisePolynomialLoad:
         return piecewise(length, p["load_breakpoints"], p["load_coefficients"], p["load_degree"],
                          p["load_continuous"])
     raise ValueError(f"unknown distribution {kind!r}")
-
-
-def segment_quadrature(load: PiecewisePolynomialLoad, order: int = 48):
-    """Gauss-Legendre nodes and weights on each segment, clustered toward its leading end.
-
-    The map xi = a + (b - a) v^3 resolves the boundary layer of width |omega r| / C0 of the
-    steady profile near xi = 0. Returns (xi, dxi_weights, segment_index, u) with
-    u = (xi - a) / (b - a) the segment-local coordinate.
-    """
-    v, w = np.polynomial.legendre.leggauss(order)
-    v, w = 0.5 * (v + 1.0), 0.5 * w
-    xs, ws, js, us = [], [], [], []
-    for j, (a, b, _) in enumerate(load.segments):
-        u = v ** 3
-        xs.append(a + (b - a) * u)
-        ws.append((b - a) * 3.0 * v ** 2 * w)
-        js.append(np.full(order, j))
-        us.append(u)
-    return np.concatenate(xs), np.concatenate(ws), np.concatenate(js), np.concatenate(us)
