@@ -70,21 +70,36 @@ def test_a_jump_from_nearly_locked_to_free_rolling_stays_exact(distribution):
     assert error.max() <= 1e-9, error
 
 
-def test_reference_is_converged():
-    p = params.validate({"model": "distributed"})
-    excitation = scenarios.lock_and_release(wheel_radius=0.3)
-    coarse, _ = run(p, excitation)
-    m = model.build(p)
-    fine_nodes = np.polynomial.legendre.leggauss(16)
+def fine_reference(p, excitation):
+    """The distributed reference's outputs with 16-point Gauss-Legendre panels instead of 8."""
+    m = model.build(dict(p, model="distributed"))
     out = []
     for k in range(len(excitation.t)):
         u = TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], 4000.0)
         if k == 0:
             m.initialize(u)
-            m.nodes, m.node_weights = fine_nodes
+            m.nodes, m.node_weights = np.polynomial.legendre.leggauss(16)
         out.append(m.output(u)[0])
         m.step(u)
-    assert peak_relative_error(coarse, np.array(out)).max() < 1e-9
+    return np.array(out)
+
+
+def test_reference_is_converged():
+    p = params.validate({"model": "distributed"})
+    excitation = scenarios.lock_and_release(wheel_radius=0.3)
+    coarse, _ = run(p, excitation)
+    assert peak_relative_error(coarse, fine_reference(p, excitation)).max() < 1e-9
+
+
+@pytest.mark.parametrize("name, distribution, sigma0", [("oscillating_5hz", "quartic", 500.0),
+                                                         ("braking_ramp_15deg", "uniform", 1000.0)])
+def test_exact_equals_a_finer_reference_to_rounding(name, distribution, sigma0):
+    """The two acceptance cases farthest from the reference (1e-7 of peak Mz) are the reference's own
+    error: against 16-point panels the exact model is within 1e-12 (measured 8e-13)."""
+    p = params.validate({"distribution": distribution, "sigma0": [sigma0, sigma0]})
+    excitation = scenarios.ACCEPTANCE[name](p["wheel_radius"])
+    exact, _ = run(p, excitation)
+    assert peak_relative_error(exact, fine_reference(p, excitation)).max() <= 1e-11
 
 
 def closed_form_steady(p, omega, vx, vy):
