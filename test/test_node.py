@@ -5,6 +5,7 @@ tire_force and /diagnostics. Each session runs on its own ROS domain, localhost 
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import signal
@@ -177,6 +178,28 @@ def bench(ros_env):
 def write_params(path, values) -> str:
     path.write_text(yaml.safe_dump({"lugre_tire": {"ros__parameters": values}}))
     return str(path)
+
+
+@contextlib.contextmanager
+def beside_the_node(context, node, feed, period_s: float, params_file: str, env: dict):
+    """The test's node (its subscriptions made) spun in a thread, feed() published every period_s,
+    and the node under test started on params_file; yields its process. Everything is stopped and
+    shut down when the block ends (the node by stop())."""
+    node.create_timer(period_s, feed)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    process = start_process([*NODE_COMMAND, "--ros-args", "--params-file", params_file], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        yield process
+    finally:
+        stop(process)
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        thread.join(timeout=5.0)
 
 
 def stop(process: subprocess.Popen, sig=signal.SIGINT) -> None:

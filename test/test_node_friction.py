@@ -1,8 +1,6 @@
 """The node with estimate_friction: wheel_torque in, friction_level (Vector3Stamped) out, the model at the estimate."""
 from __future__ import annotations
 
-import subprocess
-import threading
 import time
 
 import numpy as np
@@ -12,15 +10,13 @@ rclpy = pytest.importorskip("rclpy")
 
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from lugre_tire_ros.benchmarks.node import start_process  # noqa: E402
 from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
 from lugre_tire_ros.ros.node import STATUS_NAME  # noqa: E402
-from test_node import NODE_COMMAND, TIMEOUT, ros_env, stop, write_params  # noqa: E402,F401
+from test_node import TIMEOUT, beside_the_node, ros_env, write_params  # noqa: E402,F401
 
 # 200 Hz as test_node: on a loaded machine a node that cannot keep up with its step timer (always overdue)
 # starves its 1 Hz diagnostics timer (seen at 500 Hz with load 9 on 2 cores: no diagnostics for 25 s).
@@ -58,17 +54,10 @@ def test_the_node_tracks_the_road_friction_level_from_the_wheel_torque(ros_env, 
         twist.publish(message)
         torque.publish(Float64(data=0.3 * fx))
 
-    node.create_timer(0.005, feed)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    process = start_process([*NODE_COMMAND, "--ros-args", "--params-file", write_params(tmp_path / "f.yaml", PARAMS)],
-                            env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     def updating() -> bool:     # a diagnostics message from after the first estimate
         return bool(statuses) and {kv.key: kv.value for kv in statuses[-1].values}.get("friction level updating") == "True"
 
-    try:
+    with beside_the_node(context, node, feed, 0.005, write_params(tmp_path / "f.yaml", PARAMS), ros_env):
         deadline = time.monotonic() + 3 * TIMEOUT
         while not (levels and abs(levels[-1].vector.x - ROAD) < 0.01 * ROAD and updating()):
             assert time.monotonic() < deadline, (levels[-1].vector if levels else "no friction_level", len(statuses),
@@ -83,9 +72,3 @@ def test_the_node_tracks_the_road_friction_level_from_the_wheel_torque(ros_env, 
         values = {kv.key: kv.value for kv in statuses[-1].values}
         assert float(values["friction excitation (N per unit theta)"]) > 100.0
         assert 0.0 < float(values["friction level std"]) < 0.3
-    finally:
-        stop(process)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        thread.join(timeout=5.0)

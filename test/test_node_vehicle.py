@@ -1,8 +1,6 @@
 """The node in vehicle mode: four wheel speeds, body twist and steering in; four tires and the body out."""
 from __future__ import annotations
 
-import subprocess
-import threading
 import time
 
 import numpy as np
@@ -11,14 +9,12 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from lugre_tire_ros.benchmarks.node import start_process  # noqa: E402
 from lugre_tire_ros.inputs import make_estimator, output_values  # noqa: E402
-from test_node import NODE_COMMAND, TIMEOUT, ros_env, stop, wrench_forces, write_params  # noqa: E402,F401
+from test_node import TIMEOUT, beside_the_node, ros_env, wrench_forces, write_params  # noqa: E402,F401
 
 PARAMS = {"mode": "vehicle", "rate_hz": 200.0, "input_timeout": 0.3, "wheel_speed_unit": "m/s",
           "wheel_radius": [0.3, 0.3, 0.32, 0.32], "steering_offset": 0.01}   # a list for a float-or-list parameter
@@ -53,14 +49,7 @@ def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
         twist.publish(message)
         steering.publish(Float64(data=STEER))
 
-    node.create_timer(0.01, feed)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    process = start_process([*NODE_COMMAND, "--ros-args", "--params-file", write_params(tmp_path / "v.yaml", PARAMS)],
-                            env=ros_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+    with beside_the_node(context, node, feed, 0.01, write_params(tmp_path / "v.yaml", PARAMS), ros_env):
         deadline = time.monotonic() + 2 * TIMEOUT
         while min(len(v) for v in received.values()) < 20:
             assert time.monotonic() < deadline, {k: len(v) for k, v in received.items()}
@@ -72,9 +61,3 @@ def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
         assert received["fl"][-1].header.frame_id == "wheel_fl"
         assert received["body"][-1].header.frame_id == "base_link"
         assert want[0, 1] > 0.0 and want[4, 2] > 0.0          # steering left: push left, yaw left
-    finally:
-        stop(process)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        thread.join(timeout=5.0)

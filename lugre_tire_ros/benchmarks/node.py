@@ -27,6 +27,7 @@ The load average (the machine is shared) is reported with each window.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
 import math
 import os
@@ -324,19 +325,12 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
                                          stderr=stderr if name == "node" else subprocess.DEVNULL)
                      for name, command in commands.items()}
         feed = _Feed(domain_id, feed_hz, torque=torque, mode=mode)
-        try:
+        with _stopped_after(feed, processes, stderr):
             wait_until(lambda: feed.diagnostics, "the node's /diagnostics", processes)
             wait_until(lambda: all(Path(tmp, f"{qos}.ready").exists() for qos in PROBE_QOS),
                        f"both probes' first {topic}", processes)
             time.sleep(WARM_UP_S)
             result = _measure(feed, processes, duration_s, duration_s if delivery_s is None else delivery_s, rate_hz)
-        except RuntimeError as exc:
-            stderr.seek(0)
-            raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
-        finally:
-            feed.close()
-            stop_processes(processes.values())
-            stderr.close()
         records = {}
         for qos in PROBE_QOS:
             with np.load(Path(tmp, f"{qos}.npz")) as data:
@@ -428,6 +422,21 @@ def _received(records: dict, windows: dict, rate_hz: float) -> dict:
     return figures
 
 
+@contextlib.contextmanager
+def _stopped_after(feed, processes: dict, stderr):
+    """Close the feed, stop the processes and close the node's stderr file when the block ends; a
+    RuntimeError in it gets the tail of that stderr."""
+    try:
+        yield
+    except RuntimeError as exc:
+        stderr.seek(0)
+        raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
+    finally:
+        feed.close()
+        stop_processes(processes.values())
+        stderr.close()
+
+
 def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
     """The node (`lugre-tire node`, default parameters) in real time on the inputs of bag played
     again and again (`lugre-tire play --loop`), each a process on a private ROS domain: the node's
@@ -441,7 +450,7 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
         processes = {"node": start_process([*cli, "node"], env=env, stdout=subprocess.DEVNULL, stderr=stderr)}
         node = processes["node"]
         feed = _Feed(domain_id, None)
-        try:
+        with _stopped_after(feed, processes, stderr):
             wait_until(lambda: feed.diagnostics, "the node's /diagnostics", processes)
             # The player waits (up to the same deadline) for the node's subscriptions before playing.
             processes["player"] = start_process(
@@ -455,13 +464,6 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
             end, diagnostics1 = memory_status(node.pid), dict(feed.diagnostics)
             if any(process.poll() is not None for process in processes.values()):
                 raise RuntimeError("the node or the player exited during the run")
-        except RuntimeError as exc:
-            stderr.seek(0)
-            raise RuntimeError(f"{exc}\n{stderr.read()[-2000:]}") from None
-        finally:
-            feed.close()
-            stop_processes(processes.values())
-            stderr.close()
     counts = {key: int(float(diagnostics1.get(key, 0)) - float(diagnostics0.get(key, 0)))
               for key in ("steps", "restarts", "overruns")}
     return {"start": start, "end": end, "seconds": time.perf_counter() - began,
