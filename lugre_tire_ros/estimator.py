@@ -193,7 +193,7 @@ class TireForceEstimator:
             self.hold_normal_force(np.asarray(normal_force)[row])
 
     def held_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, end_ns: int | None = None,
-                    inclusive: bool = True, sampled=None):
+                    inclusive: bool = True, sampled=None, low_pass: bool = True):
         """The sample-and-hold part of run_series and feed, for run_held(): returns (stamps_ns of
         the steps (T,), the sample held at each step (T,), -1 for the inputs held before, the
         step inputs (T, n)). Not running, it starts at stamps_ns[0] (steady state of the first
@@ -207,7 +207,8 @@ class TireForceEstimator:
         samples (LinearHold.settled_ns, the samples up to end_ns in), as the next sample of an input
         decides the steps after its latest: a series fed in parts, the last inclusive, then gives
         the steps of one call. With
-        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs)."""
+        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs); unless low_pass,
+        the caller does that by low_passed_steps(), the series returned being the held samples'."""
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         if not self.running:
             if not len(stamps_ns):
@@ -246,15 +247,23 @@ class TireForceEstimator:
             return np.vstack([current[None, :], columns[column]])[rows + 1]
 
         series = models.TireInputs(*(held(column, current) for column, current in enumerate(before)))
-        decay = self.lowpass_decay
-        if decay is not None and len(steps):
-            series = models.TireInputs(*(low_passed(getattr(series, name), decay, getattr(self._smoothed, name))
-                                         for name in models.TireInputs._fields))
-            self._smoothed = models.TireInputs(*(getattr(series, name)[-1].copy() for name in models.TireInputs._fields))
+        if low_pass:
+            series = self.low_passed_steps(series)
         if len(stamps_ns):
             self._hold_sample(len(stamps_ns) - 1, omega, vx, vy, normal_force)
         self._k += len(steps)
         return steps, rows, series
+
+    def low_passed_steps(self, series: models.TireInputs) -> models.TireInputs:
+        """Held inputs (T, n) of the next steps as the model gets them: with input_lowpass_hz low-passed
+        from the last step's (continuing across calls, as tick() does), else themselves."""
+        decay = self.lowpass_decay
+        if decay is None or not len(series.omega):
+            return series
+        series = models.TireInputs(*(low_passed(getattr(series, name), decay, getattr(self._smoothed, name))
+                                     for name in models.TireInputs._fields))
+        self._smoothed = models.TireInputs(*(getattr(series, name)[-1].copy() for name in models.TireInputs._fields))
+        return series
 
     def run_held(self, series: models.TireInputs) -> tuple[np.ndarray, np.ndarray]:
         """Forces (T, n, 3) and sub-step counts (T,) of held inputs (T, n), by the model from its

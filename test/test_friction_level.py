@@ -152,15 +152,19 @@ def write_wheel_bag(path, table) -> None:
             writer.write("/wheel_torque", "std_msgs/msg/Float64", serialize_message(Float64(data=torque)), stamp)
 
 
-def test_replay_and_simulate_give_the_same_estimate_and_replay_writes_friction_level(tmp_path):
+@pytest.mark.parametrize("lowpass_hz", [0.0, 50.0])
+def test_replay_and_simulate_give_the_same_estimate_and_replay_writes_friction_level(tmp_path, lowpass_hz):
+    """Also with input_lowpass_hz: the model's inputs are low-passed, the wheel's momentum J omega / r is
+    the measured spin's in both (as in the node's feed)."""
     from lugre_tire_ros import cli
     from lugre_tire_ros.bag import open_bag
 
-    p = schema.validate({"estimate_friction": True})
+    p = schema.validate({"estimate_friction": True, "input_lowpass_hz": lowpass_hz})
     t, omega, vx = plant.braking(duration=0.6, slip=0.08)
     table, _ = plant.wheel_log(dict(p, friction_level=0.8), t, omega, vx, seed=3)
     write_wheel_bag(tmp_path / "in.mcap", table)
-    (tmp_path / "p.yaml").write_text("lugre_tire:\n  ros__parameters:\n    estimate_friction: true\n")
+    (tmp_path / "p.yaml").write_text("lugre_tire:\n  ros__parameters:\n    estimate_friction: true\n"
+                                     f"    input_lowpass_hz: {lowpass_hz!r}\n")
     assert cli.main(["replay", str(tmp_path / "in.mcap"), "-o", str(tmp_path / "out.mcap"), "--params",
                      str(tmp_path / "p.yaml"), "--csv", str(tmp_path / "out.csv")]) == 0
     replayed = np.genfromtxt(tmp_path / "out.csv", delimiter=",", names=True)

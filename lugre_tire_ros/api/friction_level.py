@@ -41,9 +41,11 @@ class OfflineLevel:
     def hold_signal(self, log_ns: int, value) -> None:
         self._signal.append((int(log_ns), value))
 
-    def run(self, steps_ns: np.ndarray, series: TireInputs, steer: np.ndarray | None = None):
+    def run(self, steps_ns: np.ndarray, held_inputs: TireInputs, steer: np.ndarray | None = None):
         """Forces (T, n, 3), theta and its standard deviation applied at each step ((T,) each) and
-        the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation)."""
+        the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation), of the steps' held
+        inputs (held_series(.., low_pass=False)): the wheel's momentum from the held spin, the model's
+        inputs low-passed (input_lowpass_hz), as the node's feed does."""
         p = self.estimator.params
         log_ns, values = zip(*self._signal) if self._signal else ((), ())
         held = held_signal(log_ns, values, steps_ns, self.width)
@@ -51,9 +53,10 @@ class OfflineLevel:
             latest = int(np.searchsorted(np.asarray(log_ns, np.int64), steps_ns[-1], side="right")) - 1
             del self._signal[:max(latest, 0)]
         if self.vehicle is None:
-            applied, momentum = wheel_signals(p, held[:, 0], series.omega[:, 0])
+            applied, momentum = wheel_signals(p, held[:, 0], held_inputs.omega[:, 0])
         else:
             applied, momentum = vehicle_signals(p, held)
+        series = self.estimator.low_passed_steps(held_inputs)
         first = self.tracker.steps
         forces, theta, std, estimates = run_tracked(self.estimator, self.tracker, series, applied, momentum, steer)
         stamps = np.array([steps_ns[e.step - first] for e in estimates], np.int64)

@@ -376,7 +376,8 @@ class _Samples:
             if extras_ns is not None and not inclusive:
                 end_ns = min(end_ns, extras_ns)
             steps, rows, held = self.estimator.held_series(stamps, omega, vx, vy, normal_force, end_ns=end_ns,
-                                                           inclusive=inclusive, sampled=sampled)
+                                                           inclusive=inclusive, sampled=sampled,
+                                                           low_pass=self.level is None)
             steering = self.steering(steps, rows, stamps, extras)
             with phases.timed("model"):
                 if self.level is not None:
