@@ -389,17 +389,21 @@ def node_table(quick: bool = False) -> Table:
     return table
 
 
-def replay_loop(bag: str, seconds: float) -> dict:
-    """Replay bag repeatedly for `seconds` (at least once) after a first replay; memory after
-    the first and at the end."""
+def replay_loop(bag: str, warm_up_s: float, seconds: float) -> dict:
+    """Replay bag repeatedly for `seconds` (at least once) after warm_up_s of replays (at least one,
+    as the node's run has its first pass of input: glibc's heap settles over the first ~100 replays,
+    +5 MB of peak RSS, then holds); memory after the warm-up and at the end."""
     with tempfile.TemporaryDirectory() as tmp:
-        replay_once(Path(bag), Path(tmp, "out.mcap"))
-        start, began, loops = memory_status(), time.perf_counter(), 1
-        while loops == 1 or time.perf_counter() - began < seconds:
+        began, warm_ups = time.perf_counter(), 0
+        while warm_ups == 0 or time.perf_counter() - began < warm_up_s:
+            replay_once(Path(bag), Path(tmp, "out.mcap"))
+            warm_ups += 1
+        start, began, loops = memory_status(), time.perf_counter(), 0
+        while loops == 0 or time.perf_counter() - began < seconds:
             replay_once(Path(bag), Path(tmp, "out.mcap"))
             loops += 1
-    return {"start": start, "end": memory_status(), "runs": f"{loops} replays (1st = baseline)", "records": "-",
-            "seconds": time.perf_counter() - began}
+    return {"start": start, "end": memory_status(), "runs": f"{loops} replays after {warm_ups} warming up",
+            "records": "-", "seconds": time.perf_counter() - began}
 
 
 def model_loop(seconds: float) -> dict:
@@ -424,7 +428,7 @@ def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
     table = Table("memory", "Memory growth (fresh process each; after the first run -> end)",
                   ["workload", "seconds", "runs", "rss_start_mb", "rss_end_mb", "rss_growth_mb",
                    "hwm_start_mb", "hwm_end_mb", "hwm_growth_mb", "history_records"])
-    jobs = {"looping replay": (replay_loop, str(bag), seconds), "exact model, looping input": (model_loop, seconds),
+    jobs = {"looping replay": (replay_loop, str(bag), bag_s, seconds), "exact model, looping input": (model_loop, seconds),
             "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds)}
     spawn = multiprocessing.get_context("spawn")
     with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:   # one a job
@@ -433,7 +437,9 @@ def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
             s, e = r["start"], r["end"]
             table.rows.append([workload, r["seconds"], r["runs"], s["VmRSS"], e["VmRSS"], e["VmRSS"] - s["VmRSS"],
                                s["VmHWM"], e["VmHWM"], e["VmHWM"] - s["VmHWM"], r["records"]])
-    table.notes += [f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
+    table.notes += [f"looping replay: its memory after {bag_s:g} s of replays (glibc's heap settles over the first "
+                    f"~100 replays) and {seconds:g} s later.",
+                    f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
                     "history_records: model.history.records of the exact model at the end.",
                     f"node: `lugre-tire node` (defaults: exact, step_batch 1) on `lugre-tire play --loop` of the bag "
                     f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
