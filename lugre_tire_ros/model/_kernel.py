@@ -317,13 +317,15 @@ class LumpedKernel:
         return top
 
     @cython.cfunc
-    def _exponential_moments(self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint):
+    @cython.exceptval(check=False)
+    def _exponential_moments(self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint) -> cython.double:
         """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[row, k] and (with_f) F_k(x) = int_0^1 u^k
         (1 - exp(-x u)) / x du = (1 / (k + 1) - E_k) / x into relax_moments[k], x >= 0. To x = 2: E_top by
         its series sum_n (-x)^n / n! / (n + top + 1) (terms at most 2, sums at least 0.02: rounding of a
         few ulp), then E_(k-1) = (x E_k + exp(-x)) / k, which damps errors by x / k, and F_k by its series
         sum_n (-x)^n / (n + 1)! / (n + k + 2) (its closed form cancels); beyond, E_0 = -expm1(-x) / x and
-        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term). Divisions by RECIPROCALS."""
+        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term). Divisions by RECIPROCALS.
+        Returns exp(-x)."""
         count: cython.Py_ssize_t = self.entry_moments.shape[1]
         top: cython.Py_ssize_t = count - 1
         term: cython.double = 1.0                 # (-x)^n / n!
@@ -341,7 +343,7 @@ class LumpedKernel:
             for k in range(top, 0, -1):
                 self.entry_moments[row, k - 1] = (x * self.entry_moments[row, k] + tail) * self.reciprocals[k]
             if not with_f:
-                return
+                return tail
             for k in range(count):
                 self.relax_moments[k] = 0.0
             term, n = 1.0, 0
@@ -350,7 +352,7 @@ class LumpedKernel:
                     self.relax_moments[k] += term * (self.reciprocals[n + 1] * self.reciprocals[n + k + 2])
                 n += 1
                 term *= -x * self.reciprocals[n]
-            return
+            return tail
         inverse = 1.0 / x
         self.entry_moments[row, 0] = -expm1(-x) * inverse
         for k in range(1, count):
@@ -358,6 +360,7 @@ class LumpedKernel:
         if with_f:
             for k in range(count):
                 self.relax_moments[k] = (self.reciprocals[k + 1] - self.entry_moments[row, k]) * inverse
+        return tail
 
     @cython.cfunc
     def _held(self, i: cython.Py_ssize_t):
@@ -664,8 +667,6 @@ class ExactKernel(LumpedKernel):
     moments: cython.Py_ssize_t
     ends_count: cython.Py_ssize_t
     direction: cython.int[::1]
-    segment: cython.int[::1]
-    power: cython.int[::1]
     shift: cython.double[::1]          # (K,) p / l, 1/m
     source: cython.double[::1]         # (K,) l / (p + 1), m
     ends: cython.double[::1]           # (E,) segment right ends, m (segment sg flows out at end sg, in at sg - 1)
@@ -692,7 +693,7 @@ class ExactKernel(LumpedKernel):
     def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
                  segment_start, segment_stop, output_weights, source_output, viscous):
         LumpedKernel.__init__(self, n, period, radius, length)
-        self.direction, self.segment, self.power = direction, segment, power
+        self.direction = direction
         self.shift, self.source, self.ends = shift, source, ends
         self.segment_start, self.segment_stop = segment_start, segment_stop
         self.output_weights, self.source_output, self.viscous = output_weights, source_output, viscous
@@ -830,7 +831,10 @@ class ExactKernel(LumpedKernel):
         now: cython.double = hist.s[i, last]
         w: cython.double = self.w[i]
         end: cython.double = start + span
+        decay_x: cython.double = exp(-self.c0[i, 0] * end)       # exp(-C0 (start + span)), x and y
+        decay_y: cython.double = decay_x if self.c0[i, 1] == self.c0[i, 0] else exp(-self.c0[i, 1] * end)
         decay_end: cython.double
+        profile_end: cython.double
         rest: cython.double
         s_query: cython.double
         carry: cython.double
@@ -851,14 +855,15 @@ class ExactKernel(LumpedKernel):
                 j = hist.entry(i, s_query - 0.5 * w * span, stop)
                 hist.closed_form(i, j, last, s_query)
             for d in range(2):
-                decay_end = exp(-self.c0[i, d] * end) if d == 0 or self.c0[i, 1] != self.c0[i, 0] else decay_end
+                decay_end = decay_x if d == 0 else decay_y
                 rest = hist.y[i, last, d] - self.steady[i, d]
                 self.boundary[0, d, e] = self.steady[i, d]
                 if anchored:
                     carry = exp(hist.anchor_lam[i, d] - hist.lam[i, last, d])
-                    rest += carry * (hist.anchor_value(i, hist.anchor_s[i] - s_query, d) - hist.anchor_y[i, d])
-                    self.boundary[2, d, e] = decay_end * carry * (hist.anchor_value(i, hist.anchor_s[i] - s_query, d)
-                                                                  - hist.anchor_value(i, hist.anchor_s[i] - s_query + w * span, d))
+                    profile_end = hist.anchor_value(i, hist.anchor_s[i] - s_query, d)
+                    rest += carry * (profile_end - hist.anchor_y[i, d])
+                    self.boundary[2, d, e] = decay_end * carry * (profile_end - hist.anchor_value(
+                        i, hist.anchor_s[i] - s_query + w * span, d))
                 else:
                     rest += hist.parts[d, 0]
                     self.boundary[3, d, e] = decay_end * hist.parts[d, 1]
@@ -892,9 +897,8 @@ class ExactKernel(LumpedKernel):
         value: cython.double
         for d in range(2):
             decay_row = 0 if d == 1 and self.c0[i, 1] == self.c0[i, 0] else d
-            if decay_row == d:
-                self._exponential_moments(self.c0[i, d] * span, d, False)
-            decay = exp(-self.c0[i, d] * span)
+            if decay_row == d:                           # else y decays as x: decay and E_m as x's
+                decay = self._exponential_moments(self.c0[i, d] * span, d, False)
             for e in range(E):
                 if self.boundary[3, d, e] != 0.0 and self._inflow_row(d, e) == 2 + d * E + e:
                     self._exponential_moments(self.inflow_decay[d, e], 2 + d * E + e, False)
