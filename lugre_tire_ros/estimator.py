@@ -260,9 +260,8 @@ class TireForceEstimator:
         decay = self.lowpass_decay
         if decay is None or not len(series.omega):
             return series
-        series = models.TireInputs(*(low_passed(getattr(series, name), decay, getattr(self._smoothed, name))
-                                     for name in models.TireInputs._fields))
-        self._smoothed = models.TireInputs(*(getattr(series, name)[-1].copy() for name in models.TireInputs._fields))
+        series = low_passed_inputs(series, decay, self._smoothed)
+        self._smoothed = models.TireInputs(*(values[-1].copy() for values in series))
         return series
 
     def run_held(self, series: models.TireInputs) -> tuple[np.ndarray, np.ndarray]:
@@ -316,6 +315,11 @@ def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None)
         out[start:end] = u + (last - u) * decay ** np.arange(1, end - start + 1)[:, None]
         last = out[end - 1]
     return out
+
+
+def low_passed_inputs(series: models.TireInputs, decay: float, last: models.TireInputs) -> models.TireInputs:
+    """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the step before (n,)."""
+    return models.TireInputs(*(low_passed(values, decay, previous) for values, previous in zip(series, last)))
 
 
 class LinearHold:

@@ -394,16 +394,19 @@ def replay_loop(bag: str, warm_up_s: float, seconds: float) -> dict:
     as the node's run has its first pass of input: glibc's heap settles over the first ~100 replays,
     +5 MB of peak RSS, then holds); memory after the warm-up and at the end."""
     with tempfile.TemporaryDirectory() as tmp:
-        began, warm_ups = time.perf_counter(), 0
-        while warm_ups == 0 or time.perf_counter() - began < warm_up_s:
-            replay_once(Path(bag), Path(tmp, "out.mcap"))
-            warm_ups += 1
-        start, began, loops = memory_status(), time.perf_counter(), 0
-        while loops == 0 or time.perf_counter() - began < seconds:
-            replay_once(Path(bag), Path(tmp, "out.mcap"))
-            loops += 1
+        def replays_for(duration: float) -> tuple[int, float]:
+            """(replays, s): replays of bag, at least one, until duration s have passed."""
+            began, count = time.perf_counter(), 0
+            while count == 0 or time.perf_counter() - began < duration:
+                replay_once(Path(bag), Path(tmp, "out.mcap"))
+                count += 1
+            return count, time.perf_counter() - began
+
+        warm_ups, _ = replays_for(warm_up_s)
+        start = memory_status()
+        loops, elapsed = replays_for(seconds)
     return {"start": start, "end": memory_status(), "runs": f"{loops} replays after {warm_ups} warming up",
-            "records": "-", "seconds": time.perf_counter() - began}
+            "records": "-", "seconds": elapsed}
 
 
 def model_loop(seconds: float) -> dict:

@@ -36,7 +36,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..estimator import TireForceEstimator, low_passed
+from ..estimator import TireForceEstimator, low_passed_inputs
 from ..model import TireInputs
 from ..params import SPECS, validate
 
@@ -409,7 +409,7 @@ class FrictionLevelFeed:
             applied, momentum = vehicle_signals(p, np.array(signal))
         decay = self.estimator.lowpass_decay
         if decay is not None:
-            series = TireInputs(*(low_passed(values, decay, last) for values, last in zip(series, self._smoothed)))
+            series = low_passed_inputs(series, decay, self._smoothed)
         self._smoothed = _row(series, -1)
         first = self.tracker.steps
         estimates = self.tracker.add(series, applied, momentum, steer)
