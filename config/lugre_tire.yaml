@@ -115,6 +115,40 @@ lugre_tire:
     # Type: float. Unit: s. Range: [0.01, 60]. On change: re-initialise.
     closure_history: 2.0
 
+    # --- vehicle mode, per axle: the front and rear tires' own tire parameters (unset: the shared ones; types, units and ranges as theirs)
+    # front.sigma0: [500.0, 500.0]
+    # front.sigma1: [4.9487, 4.9487]
+    # front.sigma2: [0.0018, 0.0018]
+    # front.mu_k: 0.5
+    # front.mu_s: 0.9
+    # front.stribeck_velocity: 12.5
+    # front.stribeck_exponent: 0.5
+    # front.patch_length: 0.25
+    # front.distribution: quartic
+    # front.trapezoid_a: 0.05
+    # front.trapezoid_b: 0.15
+    # front.quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
+    # front.load_breakpoints: [0.0, 0.05, 0.15, 0.25]
+    # front.load_degree: 1
+    # front.load_coefficients: [0.0, 1.0, 1.0, 0.0, 1.0, -1.0]
+    # front.load_continuous: true
+    # rear.sigma0: [500.0, 500.0]
+    # rear.sigma1: [4.9487, 4.9487]
+    # rear.sigma2: [0.0018, 0.0018]
+    # rear.mu_k: 0.5
+    # rear.mu_s: 0.9
+    # rear.stribeck_velocity: 12.5
+    # rear.stribeck_exponent: 0.5
+    # rear.patch_length: 0.25
+    # rear.distribution: quartic
+    # rear.trapezoid_a: 0.05
+    # rear.trapezoid_b: 0.15
+    # rear.quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
+    # rear.load_breakpoints: [0.0, 0.05, 0.15, 0.25]
+    # rear.load_degree: 1
+    # rear.load_coefficients: [0.0, 1.0, 1.0, 0.0, 1.0, -1.0]
+    # rear.load_continuous: true
+
     # --- vehicle mode: four tires from car signals
     # wheel: one tire from joint_states + wheel_velocity; vehicle: four tires from wheel speeds,
     # body twist, steering and (optionally) an IMU.

@@ -13,7 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import model as models
-from .params import REINITIALISES, SPECS, model_wheel_radius, validate
+from .model.groups import TireGroups
+from .params import REINITIALISES, SPECS, model_wheel_radius, tire_groups, validate
 
 NS = 1_000_000_000
 
@@ -43,13 +44,17 @@ class TireForceEstimator:
         self._k = 0
 
     def _build(self, params: dict):
-        """The model, with params friction_bound its outputs bounded by the kernel (the bristle force
-        within theta mu_s Fn: no weight-sized damping spikes from held-input jumps or reversals at
-        rest); the reference models have no bound."""
-        model = models.build(params, self.n)
-        if hasattr(model, "bounded"):
-            model.bounded = params["friction_bound"]
-        return model
+        """The model: one for the n tires, or with per-axle tire parameters a TireGroups of one per
+        axle (params.tire_groups)."""
+        groups = tire_groups(params, self.n)
+        if len(groups) == 1:
+            return _bounded(models.build(params, self.n), params)
+        return TireGroups([(group.tires, _bounded(models.build(group.params, group.tires.stop - group.tires.start),
+                                                  group.params)) for group in groups])
+
+    def _group_models(self) -> list:
+        """The model of each of tire_groups(params), in order."""
+        return self.model.models if isinstance(self.model, TireGroups) else [self.model]
 
     @property
     def params(self) -> dict[str, Any]:
@@ -282,7 +287,8 @@ class TireForceEstimator:
         changed = [name for name in changes if new[name] != self.params[name]]
         if not changed:
             return "unchanged"
-        reinitialise = any(SPECS[name].on_change == REINITIALISES for name in changed)
+        regrouped = len(tire_groups(new, self.n)) != len(tire_groups(self.params, self.n))
+        reinitialise = regrouped or any(SPECS[name].on_change == REINITIALISES for name in changed)
         if reinitialise:
             fresh = self._build(new)
             if self.running:
@@ -291,16 +297,30 @@ class TireForceEstimator:
                     self._t0_ns, self._k = self.step_time_ns(self._k), 0
             self.model = fresh
         else:
-            self.model.law = models.FrictionLaw.from_params(new)
-            self.model.wheel_radius = model_wheel_radius(new)
-            if hasattr(self.model, "bounded"):
-                self.model.bounded = new["friction_bound"]
-            if hasattr(self.model, "kappa") and self.model.kappa is not None:
-                self.model.kappa = new["kappa"]
+            for model, group in zip(self._group_models(), tire_groups(new, self.n)):
+                _retuned(model, group.params)
         if "normal_force" in changed:
             self.hold_normal_force(new["normal_force"])
         self.params = new
         return REINITIALISES if reinitialise else "next step"
+
+
+def _bounded(model, params: dict):
+    """The model, with params friction_bound its outputs bounded by the kernel (the bristle force
+    within theta mu_s Fn: no weight-sized damping spikes from held-input jumps or reversals at
+    rest); the reference models have no bound."""
+    if hasattr(model, "bounded"):
+        model.bounded = params["friction_bound"]
+    return model
+
+
+def _retuned(model, params: dict) -> None:
+    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa."""
+    model.law = models.FrictionLaw.from_params(params)
+    model.wheel_radius = model_wheel_radius(params)
+    _bounded(model, params)
+    if getattr(model, "kappa", None) is not None:
+        model.kappa = params["kappa"]
 
 
 def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None) -> np.ndarray:

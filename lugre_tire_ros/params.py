@@ -13,11 +13,12 @@ mu_k = 0.5, mu_s = 0.9, v_s = 12.5 m/s, gamma = 1/2, L = 0.25 m; except sigma0, 
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -52,10 +53,13 @@ class ParamSpec:
     choices: tuple[str, ...] = ()
     length: int | None = None      # fixed length of an array parameter
     on_change: str = TAKES_EFFECT_NEXT_STEP
-    group: str = "model"           # "model" | "vehicle" | "friction" | "node"
+    group: str = "model"           # "model" | "axles" | "vehicle" | "friction" | "node"
+    fallback: str | None = None    # a per-axle override: unset (None), the shared parameter of this name
 
     def check(self, value: Any) -> Any:
         """Return the value as stored (tuples for arrays), or raise ParameterError."""
+        if value is None and self.fallback is not None:
+            return None
         kind = self.kind
         if kind == "float or float[]":
             if not isinstance(value, (list, tuple, np.ndarray)):
@@ -99,6 +103,14 @@ class ParamSpec:
             raise ParameterError(self.name, f"must be {'>' if self.exclusive_minimum else '>='} {lo:g}, got {value!r}")
         if hi is not None and value > hi:
             raise ParameterError(self.name, f"must be <= {hi:g}, got {value!r}")
+
+    @property
+    def default_text(self) -> str:
+        """The default as the parameter table shows it."""
+        if self.fallback is not None:
+            return f"unset: `{self.fallback}`"
+        default = list(self.default) if isinstance(self.default, tuple) else self.default
+        return str(default).lower() if isinstance(default, bool) else f"`{default}`"
 
     @property
     def range_text(self) -> str:
@@ -300,6 +312,28 @@ SCHEMA: tuple[ParamSpec, ...] = (
           group="node"),
 )
 
+#: Vehicle mode's axles: front (fl, fr) and rear (rl, rr) tires may differ.
+AXLES = ("front", "rear")
+#: The tire parameters an axle may set for itself, as front.NAME and rear.NAME (ROS's nested names:
+#: `front: {sigma0: [..]}` in a parameter file); unset, the axle's tires take the shared NAME.
+AXLE_PARAMETERS = ("sigma0", "sigma1", "sigma2", "mu_k", "mu_s", "stribeck_velocity", "stribeck_exponent",
+                   "patch_length", "distribution", "trapezoid_a", "trapezoid_b", "quartic_coefficients",
+                   "load_breakpoints", "load_degree", "load_coefficients", "load_continuous")
+
+
+def _axle_spec(axle: str, shared: ParamSpec) -> ParamSpec:
+    return dataclasses.replace(shared, name=f"{axle}.{shared.name}", default=None, group="axles",
+                               fallback=shared.name,
+                               description=f"Vehicle mode, the {axle} tires' own {shared.name} (unset: the shared "
+                                           f"one). {shared.description}")
+
+
+_SHARED = {spec.name: spec for spec in SCHEMA}
+_FIRST_VEHICLE = next(k for k, spec in enumerate(SCHEMA) if spec.group == "vehicle")
+SCHEMA = (SCHEMA[:_FIRST_VEHICLE]
+          + tuple(_axle_spec(axle, _SHARED[name]) for axle in AXLES for name in AXLE_PARAMETERS)
+          + SCHEMA[_FIRST_VEHICLE:])
+
 SPECS: dict[str, ParamSpec] = {spec.name: spec for spec in SCHEMA}
 
 #: The parameters that make the load shape together: the node applies a request that sets any of
@@ -335,14 +369,63 @@ def model_wheel_radius(p: dict[str, Any]) -> float:
     return float(np.mean(p["wheel_radius"]))
 
 
+class TireGroup(NamedTuple):
+    """Tires that share one tire parameter set: their indices (a slice of the n tires) and the set."""
+
+    tires: slice
+    params: dict[str, Any]
+
+
+def axle_params(p: dict[str, Any], axle: str) -> dict[str, Any]:
+    """The parameters of an axle's tires: p with each set axle.NAME as NAME."""
+    own = {name: p[f"{axle}.{name}"] for name in AXLE_PARAMETERS if p.get(f"{axle}.{name}") is not None}
+    return dict(p, **own) if own else p
+
+
+def has_axle_tires(p: dict[str, Any]) -> bool:
+    """Whether any axle sets a tire parameter of its own."""
+    return any(p.get(f"{axle}.{name}") is not None for axle in AXLES for name in AXLE_PARAMETERS)
+
+
+def tire_groups(p: dict[str, Any], n: int) -> list[TireGroup]:
+    """The n tires in groups of one parameter set each: all of them, or in vehicle mode with per-axle
+    tires the front (fl, fr) and the rear (rl, rr) axle."""
+    if not has_axle_tires(p):
+        return [TireGroup(slice(0, n), p)]
+    return [TireGroup(slice(2 * k, 2 * k + 2), axle_params(p, axle)) for k, axle in enumerate(AXLES)]
+
+
 def _check_combinations(p: dict[str, Any]) -> None:
     if isinstance(p["wheel_radius"], tuple) and p["mode"] != "vehicle":
         raise ParameterError("wheel_radius", "four values need mode: vehicle")
-    if p["mu_s"] < p["mu_k"]:
-        raise ParameterError("mu_s", f"must be >= mu_k ({p['mu_k']}), got {p['mu_s']}")
     if p["estimate_friction"] and p["mode"] == "vehicle" and p["acceleration_source"] == "none":
         raise ParameterError("estimate_friction", "vehicle mode measures the tire forces by the body acceleration: "
                              "set acceleration_source (imu, topics or twist)")
+    _check_tire(p)
+    if has_axle_tires(p):
+        if p["mode"] != "vehicle":
+            name = next(f"{axle}.{n}" for axle in AXLES for n in AXLE_PARAMETERS if p[f"{axle}.{n}"] is not None)
+            raise ParameterError(name, "per-axle tire parameters need mode: vehicle")
+        for axle in AXLES:
+            _check_tire(axle_params(p, axle), f"{axle}.")
+
+
+def _check_tire(p: dict[str, Any], axle: str = "") -> None:
+    """The tire parameters' combinations (friction law, load shape); axle: 'front.' or 'rear.' naming
+    an axle's set in the error."""
+    try:
+        _check_tire_set(p)
+    except ParameterError as exc:
+        if not axle:
+            raise
+        own = p.get(axle + exc.name) is not None
+        raise ParameterError(axle + exc.name if own else exc.name,
+                             str(exc).split(": ", 1)[1] + ("" if own else f" (the {axle[:-1]} tires')")) from None
+
+
+def _check_tire_set(p: dict[str, Any]) -> None:
+    if p["mu_s"] < p["mu_k"]:
+        raise ParameterError("mu_s", f"must be >= mu_k ({p['mu_k']}), got {p['mu_s']}")
     length = p["patch_length"]
     if p["distribution"] == "trapezoidal":
         a, b = p["trapezoid_a"], p["trapezoid_b"]
@@ -397,10 +480,21 @@ def load_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
             continue
         if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
             raise ValueError(f"{path}: '{key}' has no 'ros__parameters' mapping")
-        values.update(section["ros__parameters"])
+        values.update(flattened(section["ros__parameters"]))
     if not values and document:
         raise ValueError(f"{path}: no '{node_name}' (or '/**') section with ros__parameters")
     return validate(values)
+
+
+def flattened(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested parameter mappings as ROS names them: {front: {sigma0: v}} -> {front.sigma0: v}."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if isinstance(value, dict):
+            out.update(flattened(value, f"{prefix}{name}."))
+        else:
+            out[f"{prefix}{name}"] = value
+    return out
 
 
 def markdown_table() -> str:
@@ -408,14 +502,14 @@ def markdown_table() -> str:
     rows = ["| name | type | default | unit | range | on change | description |",
             "| --- | --- | --- | --- | --- | --- | --- |"]
     for s in SCHEMA:
-        default = list(s.default) if isinstance(s.default, tuple) else s.default
-        default_text = str(default).lower() if isinstance(default, bool) else f"`{default}`"
-        rows.append(f"| `{s.name}` | {s.kind} | {default_text} | {s.unit} | {s.range_text} | {s.on_change} | "
+        rows.append(f"| `{s.name}` | {s.kind} | {s.default_text} | {s.unit} | {s.range_text} | {s.on_change} | "
                     f"{s.description} |")
     return "\n".join(rows)
 
 
 GROUP_TITLES = {"model": "model: selection, stepping, load and friction law",
+                "axles": "vehicle mode, per axle: the front and rear tires' own values (unset: the shared "
+                         "ones; types, units and ranges as theirs)",
                 "vehicle": "vehicle mode: four tires from car signals",
                 "friction": "road-friction estimation",
                 "node": "node wiring"}
@@ -447,6 +541,9 @@ def parameter_file_text() -> str:
         if spec.group != group:
             group = spec.group
             lines += ["", f"    # --- {GROUP_TITLES[group]}"]
+        if spec.fallback:      # an unset override has no value a parameter file can hold: commented out
+            lines.append(f"    # {spec.name}: {_yaml_value(SPECS[spec.fallback].default)}")
+            continue
         lines += textwrap.wrap(spec.description, 96, initial_indent="    # ", subsequent_indent="    # ")
         facts = [f"Type: {spec.kind}."]
         if spec.unit:

@@ -53,7 +53,7 @@ def test_ramp_and_sweep_recover_sigma0_mu_k_mu_s_v_s_within_3_percent(logs, tmp_
     for name, truth in plant.TRUE_FIT.items():
         for value, expected in zip(np.atleast_1d(p[name]), np.atleast_1d(truth)):
             assert value == pytest.approx(expected, rel=0.03), name
-    assert "not identifiable from this input" not in result.stdout
+    assert "not determined" not in result.stdout
     rms = [line.split(":")[1].split("->") for line in result.stdout.splitlines() if line.startswith("residual RMS")]
     assert len(rms) == 3 and all(float(after) < 0.5 * float(before) for before, after in rms)
     assert (tmp_path / "f.png").stat().st_size > 10_000
@@ -93,20 +93,24 @@ def test_a_start_fitted_on_windows_of_the_log_gives_the_fit_of_the_whole_log(log
     assert np.all(np.abs(started.values / truth - 1.0) < 0.03)
 
 
-def test_free_rolling_reports_the_parameters_not_identifiable(logs, tmp_path):
-    result = cli("fit", str(logs / "rolling.csv"), "--free", FREE + ",friction_level", "-o",
-                 str(tmp_path / "FITTED.yaml"))
-    assert result.returncode == 0, result.stderr
+def test_free_rolling_reports_the_parameters_not_determined_exits_1_and_writes_nothing(logs, tmp_path):
+    out = tmp_path / "FITTED.yaml"
+    result = cli("fit", str(logs / "rolling.csv"), "--free", FREE + ",friction_level", "-o", str(out))
+    assert result.returncode == 1, result.stderr
     print(result.stdout)
     rows = {line.split()[0]: line for line in result.stdout.splitlines()[1:7]}
     for name in ("sigma0[0]", "mu_k", "mu_s", "stribeck_velocity", "friction_level"):
-        assert "not identifiable" in rows[name], rows[name]
+        assert "not determined by this log" in rows[name] or "at a bound" in rows[name], rows[name]
+    assert "not written" in result.stderr and not out.exists()
+    forced = cli("fit", str(logs / "rolling.csv"), "--free", FREE + ",friction_level", "-o", str(out), "--force")
+    assert forced.returncode == 0 and "written anyway" in forced.stderr
+    assert "not determined" in out.read_text().split("lugre_tire:")[0]     # the header says which
 
 
 def test_theta_and_the_friction_coefficients_together_are_flagged_as_correlated(logs, tmp_path):
     result = cli("fit", str(logs / "theta.csv"), "--free", "mu_k,mu_s,friction_level", "-o",
                  str(tmp_path / "FITTED.yaml"))
-    assert result.returncode == 0, result.stderr
+    assert result.returncode in (0, 1), result.stderr
     assert "warning: mu_k and friction_level are correlated" in result.stdout or \
         "warning: mu_s and friction_level are correlated" in result.stdout
 

@@ -5,15 +5,22 @@ Inputs:
   tire, REP 103 signs), one tire;
 - a bag with the replay's inputs plus a measured geometry_msgs/WrenchStamped topic (--measured:
   force.x, force.y, torque.z); wheel mode;
-- a bag in vehicle mode with an IMU (acceleration_source: imu): the summed tire forces in the body frame against
-  mass * the IMU's linear acceleration x, y.
-The model's forces are compared at each measured sample's time with the step at or after it.
-A CSV log longer than COARSE_MIN_DURATION is first fitted on COARSE_WINDOWS windows of it, all in
-one model run (a tire per window), and then from there on the whole log (identification.fit).
+- a bag in vehicle mode with an acceleration_source (imu, topics or twist): the summed tire forces
+  in the body frame against mass times the body acceleration, on the axes measured (imu_axes; both
+  for twist, whose derived acceleration is low-passed: the model's summed force gets the same
+  low-pass at the twist's samples).
+A bag's inputs are held once as the replay holds them (api.replay.held_log, with its remaps and
+window); each parameter set then runs the model over them. The model's forces are compared at each
+measured sample's time with the step at or after it. A CSV log longer than COARSE_MIN_DURATION is
+first fitted on COARSE_WINDOWS windows of it, all in one model run (a tire per window), and then
+from there on the whole log (identification.fit). With a holdout, interleaved blocks of the log are
+left out of the fit and the fitted and the start parameters are scored on them.
 """
 from __future__ import annotations
 
 import functools
+import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,9 +28,10 @@ import numpy as np
 
 from ..errors import UserError
 from ..estimator import NS, TireForceEstimator
-from ..identification.fit import FitResult, FreeParameter, Problem, fit, table_text
+from ..identification.fit import DETERMINED, FitResult, FreeParameter, Problem, Verdict, fit, table_text
+from ..identification.level import measured_axes
 from ..model import TireInputs
-from ..params import NODE_NAME
+from ..params import NODE_NAME, SPECS, tire_groups
 from .tables import read_inputs, write_atomically
 
 CHANNELS = ("fx", "fy", "mz")
@@ -39,22 +47,48 @@ COARSE_WINDOW_S = 0.5
 COARSE_SETTLE_S = 0.1
 #: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with a periodic manoeuvre.
 GOLDEN = (5.0 ** 0.5 - 1.0) / 2.0
+#: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted and
+#: tested (a tail held out would test on another manoeuvre), and a block is long against the tire's
+#: memory (relaxation length over speed, 0.01-0.1 s) and the body-acceleration filter's, so that a
+#: held-out sample is not a near copy of its fitted neighbours.
+HOLDOUT_BLOCK_S = 2.0
+#: The holdout's fraction of the log lies in (0, MAX_HOLDOUT].
+MAX_HOLDOUT = 0.5
+#: Friction acts as a clamp when on more than CLAMP_SHARE of the samples a tire sits at CLAMP_UTILISATION
+#: of its friction limit (theta mu_s Fn) while the measured force is below CLAMP_MEASURED of the limit
+#: (theta mu_k g per unit mass): the limit caps noise, it is not what the log measured.
+CLAMP_SHARE = 0.5
+CLAMP_UTILISATION = 0.9
+CLAMP_MEASURED = 0.5
+#: The friction parameters a clamp makes not determined (and their axles' overrides).
+FRICTION = ("mu_k", "mu_s", "friction_level")
+
+
+@dataclass(frozen=True)
+class ModelRun:
+    """A parameter set's model at a log's measured samples: values (R, C) in the log's channels, and
+    per sample the highest utilisation of a tire's friction limit, |(fx, fy)| / (theta mu_s Fn)."""
+
+    values: np.ndarray
+    utilisation: np.ndarray
 
 
 @dataclass(frozen=True)
 class FitLog:
-    """Measured samples: times (R,) s, values (R, C) in channels, and the model's values of a
-    parameter set at the steps (T,) with their times."""
+    """Measured samples: times t (R,) s from the log's start, values (R, C) in channels (NaN: no sample
+    of that channel at the row), what the measured values are per unit of friction limit's scale
+    (limit_scale (R,): theta mu_k times it is the friction limit of the measured force's magnitude),
+    and run(params) -> ModelRun at the samples."""
 
     t: np.ndarray
     measured: np.ndarray
     channels: tuple[str, ...]
-    run: object                    # params -> (step t (T,), model values (T, C))
-    coarse: object = None          # params -> Problem on windows of the log (None: none)
+    run: Callable[[dict], ModelRun]
+    limit_scale: np.ndarray
+    coarse: Callable[[dict], Problem] | None = None   # params -> Problem on windows of the log (None: none)
 
     def model_forces(self, params: dict) -> np.ndarray:
-        steps, values = self.run(params)
-        return values[step_of(steps, self.t)]
+        return self.run(params).values
 
 
 def step_of(steps: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -62,7 +96,16 @@ def step_of(steps: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.minimum(np.searchsorted(steps, t - 0.5e-9), len(steps) - 1)
 
 
-def csv_log(path: str | Path) -> FitLog:
+def _utilisation(params: dict, forces: np.ndarray, normal_force: np.ndarray) -> np.ndarray:
+    """(R,) the highest |(fx, fy)| / (theta mu_s Fn) over the tires (R, n, 3), each with its own mu_s."""
+    limit = np.empty(forces.shape[1])
+    for group in tire_groups(params, forces.shape[1]):
+        limit[group.tires] = group.params["friction_level"] * group.params["mu_s"]
+    return np.max(np.hypot(forces[..., 0], forces[..., 1]) / (limit * normal_force), axis=1)
+
+
+def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
+    """A CSV's FitLog (the file's normal_force column, else params' normal_force: its friction limit)."""
     from .simulate import simulate
 
     table = read_inputs(path, extra=CHANNELS)
@@ -74,14 +117,20 @@ def csv_log(path: str | Path) -> FitLog:
 
     columns = [CHANNELS.index(name) for name in channels]
 
-    def run(params):
-        t, forces, _ = simulate(params, table)
-        return t, forces[:, columns]
+    def run(p):
+        t, forces, _ = simulate(p, table)
+        at = step_of(t, table.t)
+        load = p["normal_force"] if table.normal_force is None else table.normal_force
+        return ModelRun(forces[at][:, columns], _utilisation(p, forces[at][:, None, :],
+                                                             np.reshape(np.broadcast_to(load, table.t.shape), (-1, 1))))
 
     measured = np.column_stack([table.extra[name] for name in channels])
     coarse = None if table.t[-1] - table.t[0] < COARSE_MIN_DURATION else functools.partial(
         windows_problem, table, measured, columns)
-    return FitLog(table.t, measured, channels, run, coarse)
+    load = (params or {}).get("normal_force", SPECS["normal_force"].default) if table.normal_force is None \
+        else table.normal_force
+    limit_scale = np.broadcast_to(np.asarray(load, float), table.t.shape)
+    return FitLog(table.t - table.t[0], measured, channels, run, limit_scale, coarse)
 
 
 def held_steps(params: dict, table) -> tuple[np.ndarray, TireInputs]:
@@ -121,96 +170,278 @@ def windows_problem(table, measured: np.ndarray, columns: list[int], params: dic
     return Problem(model_forces, measured[sample])
 
 
-def bag_log(path: str | Path, params: dict, measured_topic: str | None) -> FitLog:
-    from ..bag import BagError, open_bag
-    from .replay import replay
+def _run_held(params: dict, log) -> np.ndarray:
+    """The forces (T, n, 3) of params' model over a HeldLog's held inputs, from the steady state of the
+    first (as the replay starts)."""
+    estimator = TireForceEstimator(params, n=log.inputs.omega.shape[1])
+    first = TireInputs(*(values[0] for values in log.inputs))
+    estimator.hold_spin(first.omega)
+    estimator.hold_velocity(first.vx, first.vy)
+    estimator.hold_normal_force(first.normal_force)
+    estimator.start(int(log.stamps_ns[0]))
+    forces, _ = estimator.run_held(log.inputs)
+    return forces
 
-    reader = open_bag(path)
-    vehicle = params["mode"] == "vehicle"
-    if vehicle:
-        if params["acceleration_source"] != "imu":
-            raise UserError("fit in vehicle mode needs acceleration_source: imu (the IMU's accelerations are the measurement)")
-        topic, channels = measured_topic or "/imu", BODY_CHANNELS
-    else:
-        if measured_topic is None:
-            raise UserError("fit from a wheel-mode bag needs --measured TOPIC (geometry_msgs/msg/WrenchStamped)")
-        topic, channels = measured_topic, CHANNELS
-    names = {info.name: info.type_name for info in reader.topics()}
-    expected = "sensor_msgs/msg/Imu" if vehicle else "geometry_msgs/msg/WrenchStamped"
-    if names.get(topic) != expected:
-        raise UserError(f"{path}: no {expected} topic {topic} (the bag has: {', '.join(sorted(names)) or 'none'})")
-    times, values = [], []
+
+def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: dict[str, str] | None = None,
+            start_offset: float = 0.0, duration: float | None = None) -> FitLog:
+    """A bag's FitLog: wheel mode against a measured WrenchStamped topic, vehicle mode against mass
+    times the body acceleration of the acceleration_source."""
+    from ..bag import BagError, open_bag
+    from .replay import held_log
+
     try:
-        for message in reader.messages([topic]):
-            msg = reader.deserialize(message)
-            if vehicle:
-                a = msg.linear_acceleration
-                values.append((params["mass"] * a.x, params["mass"] * a.y))
-            else:
-                values.append((msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z))
-            times.append(message.log_time_ns / NS)
+        held = held_log(open_bag(path), params, remaps, start_offset, duration)
+        if params["mode"] == "vehicle":
+            return _vehicle_log(path, params, held)
+        return _wheel_bag_log(path, params, held, measured_topic)
     except BagError as exc:
         raise UserError(str(exc)) from None
-    measured = np.array(values, float).reshape(-1, len(channels))
+
+
+def _wheel_bag_log(path, params: dict, held, measured_topic: str | None) -> FitLog:
+    from ..bag import open_bag
+
+    if measured_topic is None:
+        raise UserError("fit from a wheel-mode bag needs --measured TOPIC (geometry_msgs/msg/WrenchStamped)")
+    reader = open_bag(path)
+    expected = "geometry_msgs/msg/WrenchStamped"
+    names = {info.name: info.type_name for info in reader.topics()}
+    if names.get(measured_topic) != expected:
+        raise UserError(f"{path}: no {expected} topic {measured_topic} (the bag has: "
+                        f"{', '.join(sorted(names)) or 'none'})")
+    stamps, values = [], []
+    for message in reader.messages([measured_topic]):
+        if held.stamps_ns[0] <= message.log_time_ns <= held.stamps_ns[-1]:
+            msg = reader.deserialize(message)
+            values.append((msg.wrench.force.x, msg.wrench.force.y, msg.wrench.torque.z))
+            stamps.append(message.log_time_ns)
+    at = step_of(held.stamps_ns / NS, np.array(stamps, dtype=np.int64) / NS)
 
     def run(p):
-        result = replay(open_bag(path), p)
-        return result.t, result.forces[:, -1, :2] if vehicle else result.forces
+        forces = _run_held(p, held)[at]
+        return ModelRun(forces[:, 0], _utilisation(p, forces, held.inputs.normal_force[at]))
 
-    return FitLog(np.array(times), measured, channels, run)
+    return FitLog((np.array(stamps, dtype=np.int64) - held.first_ns) / NS, np.array(values, float).reshape(-1, 3),
+                  CHANNELS, run, held.inputs.normal_force[at, 0])
 
 
-def check_log(path, log: FitLog, free: list[FreeParameter]) -> None:
+def _vehicle_log(path, params: dict, held) -> FitLog:
+    """Vehicle mode: mass times the acceleration samples on the measured axes (NaN where a sample does
+    not measure an axis) against the tires' summed body force; for acceleration_source twist both
+    low-passed alike (the adapter's first-order filter at accel_filter_hz, sample to sample)."""
+    from ..vehicle.adapter import VehicleInputs
+
+    source = params["acceleration_source"]
+    if source == "none":
+        raise UserError("fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
+                        "(imu, topics or twist) in the parameters")
+    axes = measured_axes(params)
+    sampled = held.acceleration_axes[:, axes]
+    keep = np.any(sampled, axis=1) & (held.acceleration_ns >= held.stamps_ns[0])
+    stamps, sampled = held.acceleration_ns[keep], sampled[keep]
+    if not len(stamps):
+        raise UserError(f"{path}: no {source} acceleration samples in the window (the measurement of fit in "
+                        "vehicle mode)")
+    measured = np.where(sampled, params["mass"] * held.acceleration[keep][:, axes], np.nan)
+    steps = held.stamps_ns / NS
+    twist = source == "twist"
+    # twist: the derived acceleration is the interval's mean, so the model's force mid-interval
+    times = np.r_[stamps[:1], 0.5 * (stamps[1:] + stamps[:-1])] if twist else stamps
+    at = step_of(steps, times / NS)
+    gains = -np.expm1(-2.0 * math.pi * params["accel_filter_hz"] * np.diff(stamps, prepend=stamps[0]) / NS)
+
+    def run(p):
+        forces = _run_held(p, held)[at]
+        vehicle = VehicleInputs(TireForceEstimator(p, n=4))
+        body = np.array([vehicle.body_wrench(f, steer, airspeed)[:2] for f, steer, airspeed in
+                         zip(forces, held.steer[at], held.airspeed[at])])[:, axes]
+        if twist:
+            body = _low_passed_samples(body, gains)
+        return ModelRun(body, _utilisation(p, forces, held.inputs.normal_force[at]))
+
+    channels = tuple(BODY_CHANNELS[axis] for axis in axes)
+    return FitLog((stamps - held.first_ns) / NS, measured, channels, run,
+                  held.inputs.normal_force[at].sum(axis=1))
+
+
+def _low_passed_samples(values: np.ndarray, gains: np.ndarray) -> np.ndarray:
+    """y_k = y_(k-1) + gains_k (u_k - y_(k-1)) over the rows of values (R, C), from y_0 = u_0."""
+    out = np.empty_like(values)
+    out[0] = values[0]
+    for k in range(1, len(values)):
+        out[k] = out[k - 1] + gains[k] * (values[k] - out[k - 1])
+    return out
+
+
+def check_log(path, log: FitLog, free: list[FreeParameter], fitted_rows: np.ndarray | None = None) -> None:
     """UserError for a log that cannot be fitted: non-finite values, too few samples, too short."""
-    if not np.all(np.isfinite(log.measured)):
-        row = int(np.flatnonzero(~np.all(np.isfinite(log.measured), axis=1))[0])
+    if not np.all(np.isfinite(log.measured) | np.isnan(log.measured)) or np.all(np.isnan(log.measured)):
+        raise UserError(f"{path}: no finite measured sample")
+    if not np.any(np.isfinite(log.measured), axis=1).all():
+        row = int(np.flatnonzero(~np.any(np.isfinite(log.measured), axis=1))[0])
         raise UserError(f"{path}: measured sample {row + 1} is not finite")
-    needed = SAMPLES_PER_PARAMETER * len(free)
-    duration = float(log.t[-1] - log.t[0]) if len(log.t) else 0.0
-    if len(log.t) < needed or duration < MIN_DURATION:
-        raise UserError(f"{path}: too short to fit {len(free)} parameter(s): {len(log.t)} measured samples over "
-                        f"{duration:.3g} s (need {needed} over {MIN_DURATION} s)")
+    rows = np.ones(len(log.t), bool) if fitted_rows is None else fitted_rows
+    needed, count = SAMPLES_PER_PARAMETER * len(free), int(rows.sum())
+    duration = float(np.ptp(log.t[rows])) if count else 0.0
+    if count < needed or duration < MIN_DURATION:
+        held_out = "" if fitted_rows is None else " outside the holdout"
+        raise UserError(f"{path}: too short to fit {len(free)} parameter(s): {count} measured samples{held_out} "
+                        f"over {duration:.3g} s (need {needed} over {MIN_DURATION} s)")
 
 
-def fitted_file_text(params: dict, result: FitResult, source: str) -> str:
+def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
+    """(R,) bool: the samples (times t, s from the log's start) in the held-out blocks, every
+    HOLDOUT_BLOCK_S block b with floor((b + 1) f) > floor(b f), i.e. a share f of the blocks, evenly spread."""
+    block = np.floor(t / HOLDOUT_BLOCK_S)
+    return np.floor((block + 1.0) * fraction) > np.floor(block * fraction)
+
+
+def clamped(log: FitLog, params: dict, free: list[FreeParameter]) -> dict[str, str]:
+    """{free friction parameter: reason} when friction acts as a clamp on the log (CLAMP_SHARE)."""
+    names = [p.name for p in free if (SPECS[p.parameter].fallback or p.parameter) in FRICTION]
+    if not names:
+        return {}
+    run = log.run(params)
+    limit = params["friction_level"] * params["mu_k"] * log.limit_scale
+    measured = np.sqrt(np.nansum(log.measured[:, [c for c, n in enumerate(log.channels) if n != "mz"]] ** 2, axis=1))
+    capped = (run.utilisation >= CLAMP_UTILISATION) & (measured < CLAMP_MEASURED * limit)
+    if capped.mean() <= CLAMP_SHARE:
+        return {}
+    reason = (f"friction acts as a clamp: on {100 * capped.mean():.0f} % of the samples a tire sits at its friction "
+              f"limit while the measured force is below {CLAMP_MEASURED:.0%} of it")
+    return dict.fromkeys(names, reason)
+
+
+@dataclass(frozen=True)
+class Score:
+    """A predictor's errors on samples, per channel: RMS (measured units), correlation with the
+    measured signal (NaN for a constant predictor) and bias (mean of predicted minus measured)."""
+
+    rms: np.ndarray
+    correlation: np.ndarray
+    bias: np.ndarray
+
+    @classmethod
+    def of(cls, predicted: np.ndarray, measured: np.ndarray) -> "Score":
+        error = predicted - measured
+        rms = np.sqrt(np.nanmean(error ** 2, axis=0))
+        correlation = np.array([np.corrcoef(p[np.isfinite(m)], m[np.isfinite(m)])[0, 1]
+                                if np.ptp(p[np.isfinite(m)]) > 0 else np.nan
+                                for p, m in zip(predicted.T, measured.T)])
+        return cls(rms, correlation, np.nanmean(error, axis=0))
+
+
+@dataclass(frozen=True)
+class Holdout:
+    """The held-out samples' scores of the start, the fitted parameters and the zero-force predictor."""
+
+    samples: int
+    fraction: float
+    start: Score
+    fitted: Score
+    zero: Score
+
+
+@dataclass(frozen=True)
+class FitOutcome:
+    """A fit: the log, the result, each free parameter's verdict and, with a holdout, its scores."""
+
+    log: FitLog
+    result: FitResult
+    verdicts: list[Verdict]
+    holdout: Holdout | None = None
+
+    @property
+    def determined(self) -> bool:
+        return all(verdict.status == DETERMINED for verdict in self.verdicts)
+
+
+def fitted_file_text(params: dict, outcome: FitOutcome, source: str) -> str:
     """FITTED.yaml: the input parameters with the fitted values, as a node parameter file."""
     import yaml
 
+    result = outcome.result
     header = [f"# lugre-tire fit of {source}: {', '.join(p.name for p in result.free)}",
               "# residual RMS " + ", ".join(f"{b:.6g} -> {a:.6g}" for b, a in zip(result.rms_before, result.rms_after))]
-    values = {name: list(value) if isinstance(value, tuple) else value for name, value in params.items()}
+    header += [f"# {p.name}: {v.status}: {v.reason}" for p, v in zip(result.free, outcome.verdicts) if v.reason]
+    values = {name: list(value) if isinstance(value, tuple) else value for name, value in params.items()
+              if value is not None}
     body = yaml.safe_dump({NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None)
     return "\n".join(header) + "\n" + body
 
 
-def report_text(log: FitLog, result: FitResult) -> str:
-    rms = "\n".join(f"residual RMS {name}: {before:.6g} -> {after:.6g}"
-                    for name, before, after in zip(log.channels, result.rms_before, result.rms_after))
-    return f"{table_text(result)}\n{rms}\nmodel runs: {result.evaluations}"
+def report_text(outcome: FitOutcome) -> str:
+    log, result = outcome.log, outcome.result
+    lines = [table_text(result, outcome.verdicts)]
+    lines += [f"residual RMS {name}: {before:.6g} -> {after:.6g}"
+              for name, before, after in zip(log.channels, result.rms_before, result.rms_after)]
+    lines += [f"explained {name} (1 - SS_residual / SS_measured, vs the zero-force predictor): {before:.3f} -> "
+              f"{after:.3f}" for name, before, after in zip(log.channels, result.explained_before,
+                                                              result.explained_after)]
+    if outcome.holdout is not None:
+        held = outcome.holdout
+        lines.append(f"holdout: {held.samples} samples in interleaved {HOLDOUT_BLOCK_S:g} s blocks "
+                     f"({held.fraction:.0%} of the log), not fitted:")
+        for k, name in enumerate(log.channels):
+            for label, score in (("start", held.start), ("fitted", held.fitted), ("zero", held.zero)):
+                rho = "n/a" if math.isnan(score.correlation[k]) else f"{score.correlation[k]:.3f}"
+                lines.append(f"  {name:<8} {label:<7} RMS {score.rms[k]:<12.6g} correlation {rho:<7} "
+                             f"bias {score.bias[k]:+.6g}")
+    lines.append(f"model runs: {result.evaluations}")
+    return "\n".join(lines)
 
 
 def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: str, measured_topic: str | None = None,
-            plot: str | None = None) -> tuple[FitLog, FitResult]:
-    """Fit, then write FITTED.yaml (and the plot): nothing is written if the input is bad."""
+            plot: str | None = None, *, remaps: dict[str, str] | None = None, start_offset: float = 0.0,
+            duration: float | None = None, holdout: float | None = None, force: bool = False) -> FitOutcome:
+    """Fit, then write FITTED.yaml (and the plot) if every free parameter is determined (or force):
+    nothing is written if the input is bad."""
     for path in filter(None, (output, plot)):
         if not Path(path).resolve().parent.is_dir():
             raise UserError(f"{path}: directory {Path(path).parent} does not exist")
     if not Path(input_path).exists():
         raise UserError(f"{input_path}: no such file")
+    if holdout is not None and not 0.0 < holdout <= MAX_HOLDOUT:
+        raise UserError(f"--holdout must be in (0, {MAX_HOLDOUT:g}], got {holdout:g}")
+    vehicle = params["mode"] == "vehicle"
+    fixed = [p.name for p in free if vehicle and p.parameter in ("normal_force", "wheel_radius")]
+    if fixed:
+        raise UserError(f"--free: {fixed[0]} is set by the car in vehicle mode (loads from mass and geometry, "
+                        "wheel speeds through the radius); free the tire's parameters")
     is_csv = Path(input_path).suffix.lower() == ".csv"
-    if is_csv and params["mode"] == "vehicle":
-        raise UserError("fit in vehicle mode reads a bag (joint_states, body_twist, imu), not a CSV")
-    log = csv_log(input_path) if is_csv else bag_log(input_path, params, measured_topic)
-    check_log(input_path, log, free)
-    result = fit(params, free, log.model_forces, log.measured, coarse=None if log.coarse is None else log.coarse(params))
+    if is_csv and (vehicle or remaps or start_offset or duration is not None):
+        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap and the window take a bag)")
+    log = csv_log(input_path, params) if is_csv else bag_log(input_path, params, measured_topic, remaps, start_offset,
+                                                     duration)
+    held_out = None if holdout is None else holdout_rows(log.t, holdout)
+    check_log(input_path, log, free, None if held_out is None else ~held_out)
+    if held_out is not None and int(held_out.sum()) < SAMPLES_PER_PARAMETER:
+        raise UserError(f"{input_path}: --holdout {holdout:g} leaves {int(held_out.sum())} samples to test (need "
+                        f"{SAMPLES_PER_PARAMETER}): the log is {float(np.ptp(log.t)):.3g} s, in {HOLDOUT_BLOCK_S:g} s "
+                        "blocks")
+    if held_out is None:
+        result = fit(params, free, log.model_forces, log.measured,
+                     coarse=None if log.coarse is None else log.coarse(params))
+        scores = None
+    else:
+        rows = ~held_out
+        result = fit(params, free, lambda p: log.model_forces(p)[rows], log.measured[rows])
+        measured = log.measured[held_out]
+        scores = Holdout(int(held_out.sum()), holdout, Score.of(log.model_forces(params)[held_out], measured),
+                         Score.of(log.model_forces(result.params)[held_out], measured),
+                         Score.of(np.zeros_like(measured), measured))
+    outcome = FitOutcome(log, result, result.verdicts(clamped(log, result.params, free)), scores)
     if plot:
         plot_fit(plot, log, params, result)
-    write_atomically(output, lambda handle: handle.write(fitted_file_text(result.params, result, input_path)))
-    return log, result
+    if outcome.determined or force:
+        write_atomically(output, lambda handle: handle.write(fitted_file_text(result.params, outcome, input_path)))
+    return outcome
 
 
 def plot_fit(path: str, log: FitLog, initial: dict, result: FitResult) -> None:
-    """Measured against the start's and the fitted model's forces, one panel per channel."""
+    """Measured against the start's and the fitted model's forces, one panel per channel, on time from
+    the log's start."""
     try:
         import matplotlib
     except ImportError:
@@ -227,7 +458,8 @@ def plot_fit(path: str, log: FitLog, initial: dict, result: FitResult) -> None:
         axis.plot(log.t, after[:, k], lw=1.2, label="fitted")
         axis.set_ylabel(f"{name} ({'N m' if name == 'mz' else 'N'})")
     axes[0, 0].legend(loc="best", fontsize=8)
-    axes[-1, 0].set_xlabel("t (s)")
+    axes[-1, 0].set_xlabel("t from the log's start (s)")
+    axes[-1, 0].ticklabel_format(axis="x", useOffset=False)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)

@@ -16,11 +16,13 @@ those steps go to the output bag in log-time order, and the steps to the CSV.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +32,7 @@ from ..core import MAX_SPEED, MAX_SPIN, within
 from ..errors import UserError
 from ..estimator import NS
 from ..estimator import LinearHold, sample_rows
+from ..model import TireInputs
 from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_topics, output_values
 from ..inputs import FLOAT64, friction_routes, required_topics
 from .tables import ForcesCsv
@@ -240,6 +243,60 @@ def replay(
                         friction_level=sink.kept_level() if keep_forces else {})
 
 
+@dataclass(frozen=True)
+class HeldLog:
+    """A log's inputs as the replay holds them, not yet run through a model: the steps (stamps (T,)
+    ns, held inputs (T, n), vehicle mode's road-wheel angles (T, 4) and airspeeds (T,)), the log's
+    first message time (ns), and in vehicle mode the body acceleration the adapter held after each
+    acceleration sample (imu, acceleration_x / _y, or the body twist for acceleration_source twist):
+    its stamps (S,) ns, values (S, 2) m/s^2 and which axes (S, 2) that sample measured."""
+
+    stamps_ns: np.ndarray
+    inputs: TireInputs
+    steer: np.ndarray | None
+    airspeed: np.ndarray | None
+    first_ns: int
+    acceleration_ns: np.ndarray | None = None
+    acceleration: np.ndarray | None = None
+    acceleration_axes: np.ndarray | None = None
+
+
+def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str, str] | None = None,
+             start_offset: float = 0.0, duration: float | None = None) -> HeldLog:
+    """The held inputs of every step a replay of the bag (window, remaps) would run, for fitting: a
+    model is then run over them as often as wanted (TireForceEstimator.run_held from the first row's
+    steady state gives the replay's forces)."""
+    reader = bag if isinstance(bag, BagReader) else open_bag(bag)
+    blocks = reader.blocks()
+    check_remaps(reader, remaps or {})
+    estimator, routes, vehicle = make_estimator(params)
+    roles = input_topics(reader, remaps or {}, routes)
+    samples = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
+    if vehicle is not None:
+        samples.record_accelerations()
+    parts, window, first_ns = [], None, None
+    for block in blocks:
+        block, beyond, window = _in_window(block, window, start_offset, duration)
+        if len(block) and first_ns is None:
+            first_ns = int(block.log_time_ns[0])
+        samples.add(block)
+        parts.append(samples.held_steps(inclusive=False))
+        if beyond:
+            break
+    parts = [part for part in parts + [samples.held_steps(inclusive=True)] if part is not None and len(part.stamps_ns)]
+    if not parts:
+        raise BagError(reader.path, "no complete inputs in the window (wheel speeds and velocity)")
+    inputs = TireInputs(*(np.concatenate(values) for values in zip(*(part.inputs for part in parts))))
+    steer = airspeed = None
+    if vehicle is not None:
+        steer, airspeed = (np.concatenate(values) for values in zip(*(part.steering for part in parts)))
+    log = HeldLog(np.concatenate([part.stamps_ns for part in parts]), inputs, steer, airspeed, first_ns)
+    if vehicle is None:
+        return log
+    stamps, values, axes = samples.accelerations()
+    return dataclasses.replace(log, acceleration_ns=stamps, acceleration=values, acceleration_axes=axes)
+
+
 def _in_window(block: MessageBlock, window, start_offset: float, duration: float | None):
     """(the block's messages in the window, whether the window ends in it, the window (start, end
     or None) ns, set from the first message)."""
@@ -329,6 +386,15 @@ def _output_values(forces: np.ndarray, steering, vehicle) -> np.ndarray:
                      for tire_forces, steer, airspeed in zip(forces, *steering)])
 
 
+class HeldSteps(NamedTuple):
+    """Steps settled by the samples: stamps (T,) ns, the held inputs (T, n) the model steps with, and in
+    vehicle mode (road-wheel angles (T, 4), airspeeds (T,)) of the steps (else None)."""
+
+    stamps_ns: np.ndarray
+    inputs: TireInputs
+    steering: tuple[np.ndarray, np.ndarray] | None
+
+
 class _Samples:
     """The good input messages of a replay, block by block, as a time-ordered series of held
     inputs from the message that completes the inputs on; run() steps the estimator over it."""
@@ -368,17 +434,10 @@ class _Samples:
         steps the samples so far settle: before the latest sample's log time (through it if inclusive;
         with input_hold linear, before the earliest of the inputs' latest samples unless inclusive)."""
         with phases.timed("step"):
-            series, self._series = self._series, None
-            if not self.estimator.running and series is None:
+            held_steps = self.held_steps(inclusive, low_pass=self.level is None)
+            if held_steps is None:
                 return np.zeros(0, dtype=np.int64), np.zeros((0, self.estimator.n, 3)), None, None
-            stamps, omega, vx, vy, normal_force, extras, sampled = series or (np.zeros(0, dtype=np.int64),) + (None,) * 6
-            end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(stamps, extras, sampled)
-            if extras_ns is not None and not inclusive:
-                end_ns = min(end_ns, extras_ns)
-            steps, rows, held = self.estimator.held_series(stamps, omega, vx, vy, normal_force, end_ns=end_ns,
-                                                           inclusive=inclusive, sampled=sampled,
-                                                           low_pass=self.level is None)
-            steering = self.steering(steps, rows, stamps, extras)
+            steps, held, steering = held_steps
             with phases.timed("model"):
                 if self.level is not None:
                     forces, *level = self.level.run(steps, held, None if steering is None else steering[0])
@@ -386,6 +445,20 @@ class _Samples:
                 forces, _ = self.estimator.run_held(held) if len(steps) else (np.zeros((0, self.estimator.n, 3)),
                                                                                None)
             return steps, forces, steering, None
+
+    def held_steps(self, inclusive: bool, low_pass: bool = True) -> HeldSteps | None:
+        """The steps the samples so far settle (as run() says) with their held inputs, not yet run;
+        None before the estimator starts."""
+        series, self._series = self._series, None
+        if not self.estimator.running and series is None:
+            return None
+        stamps, omega, vx, vy, normal_force, extras, sampled = series or (np.zeros(0, dtype=np.int64),) + (None,) * 6
+        end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(stamps, extras, sampled)
+        if extras_ns is not None and not inclusive:
+            end_ns = min(end_ns, extras_ns)
+        steps, rows, held = self.estimator.held_series(stamps, omega, vx, vy, normal_force, end_ns=end_ns,
+                                                       inclusive=inclusive, sampled=sampled, low_pass=low_pass)
+        return HeldSteps(steps, held, self.steering(steps, rows, stamps, extras))
 
     def extras_settled_ns(self, stamps: np.ndarray, extras, sampled) -> int | None:
         """Vehicle mode with input_hold linear: the time before which the road-wheel angles' and
@@ -464,6 +537,26 @@ class _VehicleSamples(_Samples):
         self._extras = (np.zeros(4), np.zeros(1))  # the road-wheel angles and airspeed held before the block
         self._extra_holds: list[LinearHold] | None = None  # input_hold linear: theirs
         self._changing = [set() for _ in range(6)]       # sample_rows: the sources known to change each input
+        self._acceleration_axes: dict[str, tuple[bool, bool]] | None = None   # record_accelerations: by route
+        self._accelerations: list[tuple[int, tuple[float, float], tuple[bool, bool]]] = []
+
+    def record_accelerations(self) -> None:
+        """From now on record the body acceleration held after each acceleration sample (accelerations())."""
+        p = self.estimator.params
+        if p["acceleration_source"] == "twist":
+            self._acceleration_axes = {"body_twist": (True, True)}
+        else:
+            measured = tuple(axis in p["imu_axes"] for axis in "xy")
+            self._acceleration_axes = {"imu": measured, "acceleration_x": (True, False),
+                                       "acceleration_y": (False, True)}
+        self._accelerations = []
+
+    def accelerations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The recorded samples: stamps (S,) ns, the held acceleration (S, 2) m/s^2, the axes measured (S, 2)."""
+        if not self._accelerations:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 2), bool)
+        stamps, values, axes = zip(*self._accelerations)
+        return np.array(stamps, dtype=np.int64), np.array(values, float), np.array(axes, bool)
 
     def add(self, block: MessageBlock) -> None:
         before = self.estimator.inputs() if self.estimator.running else None
@@ -473,6 +566,9 @@ class _VehicleSamples(_Samples):
         for row, route, value in self.decoded(block, rows, [routes[topic] for topic in block.topic[rows].tolist()]):
             route.hold(value, int(block.log_time_ns[row]))
             self.count += 1
+            if self._acceleration_axes is not None and route.topic in self._acceleration_axes:
+                self._accelerations.append((int(block.log_time_ns[row]), self.vehicle.acceleration,
+                                            self._acceleration_axes[route.topic]))
             if self.level is not None:             # the body acceleration, whatever its source
                 self.level.hold_signal(block.log_time_ns[row], self.vehicle.acceleration)
             if self.estimator.ready:

@@ -55,7 +55,7 @@ def fit_figures(duration_s: float) -> dict:
         fit_log(log, duration_s)
         free = free_parameters(FREE)
         wall, cpu = time.perf_counter(), _cpu_with_children()
-        _, result = run_fit(str(log), schema.defaults(), free, str(Path(tmp, "FITTED.yaml")))
+        result = run_fit(str(log), schema.defaults(), free, str(Path(tmp, "FITTED.yaml")), force=True).result
         wall, cpu = time.perf_counter() - wall, _cpu_with_children() - cpu
     errors = {p.name: abs(value / (TRUTH[p.parameter][p.index] if p.index is not None else TRUTH[p.parameter]) - 1.0)
               for p, value in zip(free, result.values)}

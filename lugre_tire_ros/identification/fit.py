@@ -2,12 +2,12 @@
 
 The residual of a parameter vector x is the model's forces minus the measured ones at the log's
 rows, each channel (fx, fy, mz, or the summed body forces) divided by its measured peak, so that
-a 1 % error weighs the same in every channel. scipy.optimize.least_squares (trust-region
-reflective, bounds from the parameter schema) minimises it; the covariance of the estimate is
-s^2 (J^T J)^-1 at the optimum (J the residuals' Jacobian, s^2 = residual sum of squares / (m - p)),
-hence each parameter's 95 % interval and the correlations. A parameter whose interval is wider
-than its value, or that the Jacobian does not see at all, is reported as not identifiable from
-this input. scipy is imported here only: the node never loads this module. No rclpy here.
+a 1 % error weighs the same in every channel; a row without a sample of a channel (NaN) is no
+residual. scipy.optimize.least_squares (bounds from the parameter schema) minimises it; the
+covariance of the estimate is s^2 (J^T J)^-1 at the optimum (J the residuals' Jacobian, s^2 =
+residual sum of squares / (m - p)), hence each parameter's 95 % interval and the correlations.
+Each free parameter is then judged (verdicts): determined, at a bound, or not determined by this
+log, with the reason. scipy is imported here only: the node never loads this module. No rclpy here.
 """
 from __future__ import annotations
 
@@ -17,23 +17,36 @@ import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import UserError
-from ..params import SPECS, ParameterError, validate
+from ..params import AXLE_PARAMETERS, AXLES, SPECS, ParameterError, validate
 
-#: Pairs correlated above this are reported: this input cannot tell them apart.
+#: Pairs correlated above this are reported: this input hardly tells them apart. A parameter of such a
+#: pair whose interval is also wider than CORRELATED_HALF_WIDTH of its value is not determined (its
+#: interval, marginal, already holds its partner's uncertainty: a correlated pair both of whose
+#: intervals are tight is determined, with the warning).
 CORRELATION_WARNING = 0.95
+CORRELATED_HALF_WIDTH = 0.1
 #: 95 % two-sided normal quantile.
 Z95 = 1.959963984540054
-#: A parameter whose 95 % half-width exceeds this fraction of its value is not identifiable.
+#: A parameter whose 95 % interval is wider than its value (half-width above this fraction) is not determined.
 IDENTIFIABLE_HALF_WIDTH = 0.5
+#: A 95 % half-width below this fraction of the value is of zero width: no noise could make it so, only
+#: an active bound or a kink of the model (the friction bound, mu_s = mu_k) that the Jacobian sits on.
+ZERO_WIDTH = 1e-9
+#: A value within this fraction of a bound's distance scale (max(|bound|, 1)) is at the bound.
+AT_BOUND = 1e-6
+DETERMINED, AT_A_BOUND, NOT_DETERMINED = "determined", "at a bound", "not determined by this log"
 #: Residual of a parameter set the schema rejects (mu_s < mu_k on the way): a wall for the solver.
 REJECTED_RESIDUAL = 1.0e3
 #: The fit's parameters: the friction law and load (not the stepping, the wiring or the vehicle).
-FITTABLE = ("kappa", "normal_force", "patch_length", "wheel_radius", "sigma0", "sigma1", "sigma2", "mu_k", "mu_s",
-            "stribeck_velocity", "stribeck_exponent", "friction_level")
+TIRE = ("kappa", "patch_length", "sigma0", "sigma1", "sigma2", "mu_k", "mu_s", "stribeck_velocity",
+        "stribeck_exponent", "friction_level")
+FITTABLE = TIRE + ("normal_force", "wheel_radius") + tuple(
+    f"{axle}.{name}" for axle in AXLES for name in TIRE if name in AXLE_PARAMETERS)
 
 
 @dataclass(frozen=True)
@@ -45,7 +58,8 @@ class FreeParameter:
     index: int | None = None
 
     def value(self, params: dict) -> float:
-        value = params[self.parameter]
+        """Its value in params (an unset axle override: the shared parameter's)."""
+        value = current(params, self.parameter)
         return float(value if self.index is None else value[self.index])
 
     def bounds(self) -> tuple[float, float]:
@@ -56,12 +70,18 @@ class FreeParameter:
         return lower, np.inf if spec.maximum is None else float(spec.maximum)
 
 
+def current(params: dict, name: str):
+    """params[name], or for an unset axle override (front.NAME) the shared NAME it falls back to."""
+    value = params[name]
+    return params[SPECS[name].fallback] if value is None and SPECS[name].fallback else value
+
+
 def free_parameters(text: str) -> list[FreeParameter]:
     """Parse --free: comma-separated names; an array parameter alone frees all its components,
     name[i] one. UserError for anything else."""
     free: list[FreeParameter] = []
     for item in filter(None, (part.strip() for part in text.split(","))):
-        match = re.fullmatch(r"([a-z_0-9]+)(?:\[(\d+)\])?", item)
+        match = re.fullmatch(r"([a-z_0-9.]+)(?:\[(\d+)\])?", item)
         name = match.group(1) if match else item
         if name not in SPECS:
             raise UserError(f"--free: '{item}' is not a parameter (fittable: {', '.join(FITTABLE)})")
@@ -92,16 +112,25 @@ def with_values(params: dict, free: list[FreeParameter], x) -> dict:
         if parameter.index is None:
             changes[parameter.parameter] = value
         else:
-            current = list(changes.get(parameter.parameter, params[parameter.parameter]))
-            current[parameter.index] = value
-            changes[parameter.parameter] = current
+            components = list(changes.get(parameter.parameter, current(params, parameter.parameter)))
+            components[parameter.index] = value
+            changes[parameter.parameter] = components
     return validate(changes, base=params)
+
+
+class Verdict(NamedTuple):
+    """What a log says of one free parameter: status (DETERMINED, AT_A_BOUND or NOT_DETERMINED) and why."""
+
+    status: str
+    reason: str = ""
 
 
 @dataclass(frozen=True)
 class FitResult:
     """What the fit found: per free parameter its start, value, standard error and 95 % interval;
-    the correlation matrix; per channel the residual RMS before and after (measured units)."""
+    the correlation matrix; per channel the residual RMS before and after (measured units) and the
+    share of the measured signal's sum of squares the model explains, against the zero-force
+    predictor (1 - sum r^2 / sum y^2), before and after."""
 
     free: list[FreeParameter]
     initial: np.ndarray
@@ -110,6 +139,8 @@ class FitResult:
     correlation: np.ndarray
     rms_before: np.ndarray
     rms_after: np.ndarray
+    explained_before: np.ndarray
+    explained_after: np.ndarray
     evaluations: int              # model runs (the Jacobian's included)
     params: dict                  # the fitted parameter set
 
@@ -126,6 +157,37 @@ class FitResult:
         return [(self.free[i].name, self.free[j].name, float(self.correlation[i, j]))
                 for i in range(n) for j in range(i + 1, n)
                 if math.isfinite(self.correlation[i, j]) and abs(self.correlation[i, j]) > CORRELATION_WARNING]
+
+    def verdicts(self, clamped: dict[str, str] | None = None) -> list[Verdict]:
+        """Each free parameter's verdict, the first that applies of: at a bound of the schema; an
+        unbounded interval; an interval of zero width (a bound or a kink of the model reached); an
+        interval wider than the value; clamped[name] (a reason the caller found, e.g. friction acting
+        as a clamp); a correlation above CORRELATION_WARNING with another free parameter and an
+        interval wider than CORRELATED_HALF_WIDTH of the value."""
+        clamped = clamped or {}
+        partners = {}
+        for first, second, rho in self.correlated_pairs():
+            partners.setdefault(first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart")
+            partners.setdefault(second, f"correlated with {first} ({rho:+.3f}): this log hardly tells them apart")
+        out = []
+        for parameter, value, half in zip(self.free, self.values.tolist(), self.half_width.tolist()):
+            bound = next((b for b in parameter.bounds() if math.isfinite(b)
+                          and abs(value - b) <= AT_BOUND * max(abs(b), 1.0)), None)
+            if bound is not None:
+                out.append(Verdict(AT_A_BOUND, f"at the bound {bound:.6g} of its range"))
+            elif not math.isfinite(half):
+                out.append(Verdict(NOT_DETERMINED, "unbounded interval: the forces do not change with it"))
+            elif half <= ZERO_WIDTH * abs(value):
+                out.append(Verdict(NOT_DETERMINED, "interval of zero width: a bound or a kink of the model reached"))
+            elif half > IDENTIFIABLE_HALF_WIDTH * abs(value):
+                out.append(Verdict(NOT_DETERMINED, "interval wider than the value"))
+            elif parameter.name in clamped:
+                out.append(Verdict(NOT_DETERMINED, clamped[parameter.name]))
+            elif parameter.name in partners and half > CORRELATED_HALF_WIDTH * abs(value):
+                out.append(Verdict(NOT_DETERMINED, partners[parameter.name]))
+            else:
+                out.append(Verdict(DETERMINED))
+        return out
 
 
 @dataclass(frozen=True)
@@ -210,10 +272,13 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         improved = residual @ residual <= rough_residual @ rough_residual
         if not (improved and _below_noise(_gauss_newton_step(jac, residual, x, lower, upper), jac, residual)):
             x, residual, jac = solve(whole, *((x, [(x, residual)]) if improved else (rough, [(rough, rough_residual)])))
-    std, correlation = _covariance(jac, residual, len(free))
-    scale = _channel_scale(measured)
-    rms = lambda r: np.sqrt(np.mean(r.reshape(measured.shape) ** 2, axis=0)) * scale  # noqa: E731
-    return FitResult(free, initial, x, std, correlation, rms(start), rms(residual), runs[0],
+    std, correlation = _covariance(jac, residual, len(free), int(np.isfinite(measured).sum()))
+    scale, counts = _channel_scale(measured), np.maximum(np.isfinite(measured).sum(axis=0), 1)
+    signal = np.nansum((measured / scale) ** 2, axis=0)
+    squares = lambda r: np.sum(r.reshape(measured.shape) ** 2, axis=0)  # noqa: E731
+    explained = lambda r: 1.0 - squares(r) / np.where(signal > 0.0, signal, 1.0)  # noqa: E731
+    return FitResult(free, initial, x, std, correlation, np.sqrt(squares(start) / counts) * scale,
+                     np.sqrt(squares(residual) / counts) * scale, explained(start), explained(residual), runs[0],
                      with_values(params, free, x))
 
 
@@ -226,7 +291,7 @@ def _gauss_newton_step(jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray
 def _below_noise(step: np.ndarray, jacobian: np.ndarray, residual: np.ndarray) -> bool:
     """Whether the step moves every parameter by less than CONVERGED_STEP of its standard error
     (those the Jacobian does not see: any step)."""
-    std, _ = _covariance(jacobian, residual, len(step))
+    std, _ = _covariance(jacobian, residual, len(step), int(np.count_nonzero(residual)))   # masked rows: exactly 0
     return bool(np.all(np.abs(step) <= CONVERGED_STEP * std))
 
 
@@ -244,21 +309,22 @@ def _difference_jacobian(f0: np.ndarray, shifted: list[np.ndarray], steps: np.nd
 
 def _channel_scale(measured: np.ndarray) -> np.ndarray:
     """Each channel's measured peak (1 for an all-zero channel): the residuals' divisor."""
-    peak = np.abs(measured).max(axis=0)
+    peak = np.nanmax(np.where(np.isfinite(measured), np.abs(measured), 0.0), axis=0)
     return np.where(peak > 0.0, peak, 1.0)
 
 
 def _residuals(params: dict, free: list[FreeParameter], problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
-    """x -> the problem's residual vector, each channel divided by its measured peak."""
+    """x -> the problem's residual vector, each channel divided by its measured peak, 0 where a row has
+    no sample of a channel (NaN)."""
     measured = np.asarray(problem.measured, float)
-    scale = _channel_scale(measured)
+    scale, sampled = _channel_scale(measured), np.isfinite(measured)
 
     def residuals(x):
         try:
             candidate = with_values(params, free, x)
         except ParameterError:
-            return np.full(measured.size, REJECTED_RESIDUAL)
-        return ((problem.model_forces(candidate) - measured) / scale).ravel()
+            return np.where(sampled, REJECTED_RESIDUAL, 0.0).ravel()
+        return np.where(sampled, (problem.model_forces(candidate) - measured) / scale, 0.0).ravel()
 
     return residuals
 
@@ -301,11 +367,10 @@ class _Columns:
         _RESIDUALS = None
 
 
-def _covariance(jacobian: np.ndarray, residual: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
-    """(standard errors (p,), correlation (p, p)) from the Jacobian at the optimum, by its SVD:
-    directions it does not see (singular values below 1e-10 of the largest, or all zero) get an
-    infinite variance."""
-    m = len(residual)
+def _covariance(jacobian: np.ndarray, residual: np.ndarray, p: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(standard errors (p,), correlation (p, p)) from the Jacobian at the optimum (m residuals that
+    are samples), by its SVD: directions it does not see (singular values below 1e-10 of the largest,
+    or all zero) get an infinite variance."""
     variance = float(residual @ residual) / max(m - p, 1)
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     seen = singular > 1e-10 * singular.max() if singular.size and singular.max() > 0.0 else np.zeros(p, bool)
@@ -321,15 +386,16 @@ def _covariance(jacobian: np.ndarray, residual: np.ndarray, p: int) -> tuple[np.
     return std, correlation
 
 
-def table_text(result: FitResult) -> str:
-    """The printed table: parameter, start, value, 95 % interval; then the warnings and the RMS."""
-    lines = [f"{'parameter':<22}{'start':>12}{'fitted':>14}   95 % interval"]
-    for k, parameter in enumerate(result.free):
+def table_text(result: FitResult, verdicts: list[Verdict]) -> str:
+    """The printed table: parameter, start, value, 95 % interval and verdict, with its reason."""
+    lines = [f"{'parameter':<22}{'start':>12}{'fitted':>14}   {'95 % interval':<28}verdict"]
+    for k, (parameter, verdict) in enumerate(zip(result.free, verdicts)):
         value, half = result.values[k], result.half_width[k]
         interval = f"[{value - half:.6g}, {value + half:.6g}]" if math.isfinite(half) else "unbounded"
-        note = "" if result.identifiable[k] else "   not identifiable from this input"
-        lines.append(f"{parameter.name:<22}{result.initial[k]:>12.6g}{value:>14.6g}   {interval}{note}")
+        reason = f": {verdict.reason}" if verdict.reason else ""
+        lines.append(f"{parameter.name:<22}{result.initial[k]:>12.6g}{value:>14.6g}   {interval:<28}"
+                     f"{verdict.status}{reason}")
     for first, second, rho in result.correlated_pairs():
         lines.append(f"warning: {first} and {second} are correlated ({rho:+.3f}): this input hardly tells them apart "
-                     "(their intervals assume the other one right)")
+                     "(a model error moves both along their ridge)")
     return "\n".join(lines)

@@ -39,7 +39,8 @@ _INT64 = (-(2**63), 2**63 - 1)
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """The ParameterDescriptor of one schema entry: type, description with unit, range, read-only."""
-    kind = _TYPES.get(spec.kind)     # None: "float or float[]", typed by its value (dynamic typing)
+    # None: "float or float[]" or an axle's override (unset until given), typed by its value (dynamic typing)
+    kind = None if spec.fallback else _TYPES.get(spec.kind)
     described = ParameterDescriptor(
         type=(kind or Parameter.Type.NOT_SET).value, dynamic_typing=kind is None,
         description=f"{spec.description} [{spec.unit}]" if spec.unit else spec.description,
@@ -62,6 +63,8 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
         constraints.append(f"a float, or {spec.length} floats")
     elif spec.length is not None:
         constraints.append(f"exactly {spec.length} values")
+    if spec.fallback:
+        constraints.append(f"unset: the shared {spec.fallback}")
     if spec.on_change != READ_ONLY:
         constraints.append(f"a change takes effect: {spec.on_change}")
     described.additional_constraints = "; ".join(constraints)

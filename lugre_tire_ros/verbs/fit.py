@@ -1,30 +1,58 @@
-"""lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--plot fit.png]"""
+"""lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--remap ...]
+[--start-offset S] [--duration S] [--holdout F] [--force] [--plot fit.png]"""
 from __future__ import annotations
 
-HELP = "fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: IMU and mass)"
+import sys
+
+HELP = "fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: body acceleration and mass)"
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("input", metavar="INPUT", help="CSV (t, omega, vx, vy[, normal_force] and any of fx, fy, mz) "
-                                                       "or a bag (with --measured, or vehicle mode with acceleration_source imu)")
+                                                       "or a bag (with --measured, or vehicle mode with an "
+                                                       "acceleration_source)")
     parser.add_argument("--params", metavar="P.yaml", help="ROS 2 parameter file: the start and the fixed values")
     parser.add_argument("--free", required=True, metavar="NAMES",
-                        help="comma-separated parameters to fit, e.g. sigma0,mu_k,mu_s,stribeck_velocity "
-                             "(an array name frees all its components, sigma0[1] one)")
+                        help="comma-separated parameters to fit, e.g. sigma0,mu_k,mu_s,stribeck_velocity or "
+                             "front.sigma0,rear.sigma0,mu_k (an array name frees all its components, sigma0[1] one)")
     parser.add_argument("-o", "--output", required=True, metavar="FITTED.yaml",
                         help="the parameters with the fitted values (loadable by the node)")
-    parser.add_argument("--measured", metavar="TOPIC", help="bag topic of the measured geometry_msgs/msg/WrenchStamped "
-                                                            "(vehicle mode: the IMU topic, default /imu)")
+    parser.add_argument("--measured", metavar="TOPIC", help="wheel-mode bag: topic of the measured "
+                                                            "geometry_msgs/msg/WrenchStamped")
+    parser.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM_IN_BAG:=TO",
+                        help="read a bag topic as another, as replay does, e.g. /vehicle/imu:=/imu")
+    parser.add_argument("--start-offset", type=float, default=0.0, metavar="S", help="skip the first S seconds")
+    parser.add_argument("--duration", type=float, metavar="S", help="fit only S seconds of the log")
+    parser.add_argument("--holdout", type=float, metavar="FRACTION",
+                        help="leave this share of the log (interleaved 2 s blocks) out of the fit and score the "
+                             "start and the fitted parameters on it")
+    parser.add_argument("--force", action="store_true",
+                        help="write FITTED.yaml even when a free parameter is not determined by the log")
     parser.add_argument("--plot", metavar="fit.png", help="plot measured against fitted forces")
 
 
 def run(args) -> int:
     from ..api.fit import report_text, run_fit
     from ..api.params_file import load_params
+    from ..api.replay import parse_remaps
+    from ..errors import UserError
     from ..identification.fit import free_parameters
 
+    if args.start_offset < 0 or (args.duration is not None and args.duration <= 0):
+        raise UserError("--start-offset must be >= 0 and --duration > 0")
     params = load_params(args.params)
     free = free_parameters(args.free)
-    log, result = run_fit(args.input, params, free, args.output, args.measured, args.plot)
-    print(report_text(log, result))
-    return 0
+    outcome = run_fit(args.input, params, free, args.output, args.measured, args.plot,
+                      remaps=parse_remaps(args.remap), start_offset=args.start_offset, duration=args.duration,
+                      holdout=args.holdout, force=args.force)
+    print(report_text(outcome))
+    if outcome.determined:
+        return 0
+    undetermined = [p.name for p, v in zip(outcome.result.free, outcome.verdicts) if v.status != "determined"]
+    if args.force:
+        print(f"warning: {', '.join(undetermined)} not determined by this log; written anyway (--force)",
+              file=sys.stderr)
+        return 0
+    print(f"lugre-tire fit: {', '.join(undetermined)} not determined by this log: {args.output} not written "
+          "(--force writes it anyway)", file=sys.stderr)
+    return 1
