@@ -115,7 +115,7 @@ lugre_tire:
     # Type: float. Unit: s. Range: [0.01, 60]. On change: re-initialise.
     closure_history: 2.0
 
-    # --- vehicle mode, per axle: the front and rear tires' own tire parameters (unset: the shared ones; types, units and ranges as theirs)
+    # --- vehicle mode, per axle: the front and rear tires' own values (unset: the shared ones; types, units and ranges as theirs)
     # front.sigma0: [500.0, 500.0]
     # front.sigma1: [4.9487, 4.9487]
     # front.sigma2: [0.0018, 0.0018]
@@ -235,6 +235,12 @@ lugre_tire:
     # Vehicle mode: rear track width.
     # Type: float. Unit: m. Range: [0.1, 10]. On change: next step.
     track_rear: 1.55
+    # Vehicle mode: yaw moment of inertia about the CG. Given (> 0), fit adds the yaw balance
+    # (yaw_inertia times the yaw acceleration of the measured yaw rate equals the tires' yaw
+    # moment about the CG), which tells the front tires from the rear ones; 0: not used (m a b,
+    # a radius of gyration of sqrt(a b), is a first guess).
+    # Type: float. Unit: kg m^2. Range: [0, 1e+07]. On change: next step.
+    yaw_inertia: 0.0
     # Vehicle mode: CG height (load transfer).
     # Type: float. Unit: m. Range: [0, 10]. On change: next step.
     cg_height: 0.55

@@ -260,6 +260,10 @@ SCHEMA: tuple[ParamSpec, ...] = (
           group="vehicle"),
     _spec("track_rear", "float", 1.55, "m", "Vehicle mode: rear track width.", minimum=0.1, maximum=10.0,
           group="vehicle"),
+    _spec("yaw_inertia", "float", 0.0, "kg m^2", "Vehicle mode: yaw moment of inertia about the CG. Given (> 0), fit "
+          "adds the yaw balance (yaw_inertia times the yaw acceleration of the measured yaw rate equals the "
+          "tires' yaw moment about the CG), which tells the front tires from the rear ones; 0: not used "
+          "(m a b, a radius of gyration of sqrt(a b), is a first guess).", minimum=0.0, maximum=1.0e7, group="vehicle"),
     _spec("cg_height", "float", 0.55, "m", "Vehicle mode: CG height (load transfer).", minimum=0.0, maximum=10.0,
           group="vehicle"),
     _spec("reference_point", "float[]", (0.0, 0.0), "m", "Vehicle mode: [x, y] from the CG of the point whose "

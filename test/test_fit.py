@@ -202,6 +202,7 @@ def test_vehicle_mode_fits_the_summed_forces_to_mass_times_the_imu(tmp_path):
     out = tmp_path / "FITTED.yaml"
     result = cli("fit", str(tmp_path / "car.mcap"), "--params", str(start), "--free", "friction_level",
                  "-o", str(out))
+    print(result.stdout)
     assert result.returncode == 0, result.stderr
     assert "residual RMS fx_body" in result.stdout
     assert fitted(out)["friction_level"] == pytest.approx(0.8, rel=0.05)

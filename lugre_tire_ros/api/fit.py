@@ -36,6 +36,8 @@ from .tables import read_inputs, write_atomically
 
 CHANNELS = ("fx", "fy", "mz")
 BODY_CHANNELS = ("fx_body", "fy_body")
+#: Vehicle mode's yaw balance: yaw_inertia times the yaw acceleration against the tires' yaw moment about the CG.
+YAW_CHANNEL = "mz_body"
 #: A log must hold at least this many measured samples per free parameter, and span this long (s).
 SAMPLES_PER_PARAMETER = 20
 MIN_DURATION = 0.05
@@ -226,43 +228,107 @@ def _wheel_bag_log(path, params: dict, held, measured_topic: str | None) -> FitL
                   CHANNELS, run, held.inputs.normal_force[at, 0])
 
 
+@dataclass(frozen=True)
+class _Stream:
+    """One measured channel of a vehicle log: its samples' stamps (S,) ns and values (S,), the steps
+    (S,) the model is read at, and the first-order filter gains (S,) of the model's values over the
+    samples (a signal derived from the twist, low-passed at accel_filter_hz), or None."""
+
+    channel: int
+    stamps_ns: np.ndarray
+    values: np.ndarray
+    at: np.ndarray
+    gains: np.ndarray | None
+
+
+def _derived(stamps_ns: np.ndarray, steps_s: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """A signal derived over sample intervals (a difference quotient: the interval's mean) is compared
+    with the model mid-interval: (the steps at the midpoints (S,), the low-pass gains (S,) at cutoff_hz)."""
+    times = np.r_[stamps_ns[:1], 0.5 * (stamps_ns[1:] + stamps_ns[:-1])] / NS
+    return step_of(steps_s, times), -np.expm1(-2.0 * math.pi * cutoff_hz * np.diff(stamps_ns, prepend=stamps_ns[0]) / NS)
+
+
 def _vehicle_log(path, params: dict, held) -> FitLog:
-    """Vehicle mode: mass times the acceleration samples on the measured axes (NaN where a sample does
-    not measure an axis) against the tires' summed body force; for acceleration_source twist both
-    low-passed alike (the adapter's first-order filter at accel_filter_hz, sample to sample)."""
+    """Vehicle mode: mass times the acceleration samples on the measured axes against the tires' summed
+    body force, and (yaw_inertia given, the yaw rate measured) yaw_inertia times the yaw acceleration against their yaw
+    moment about the CG, the yaw balance that tells the front tires from the rear ones. Signals derived
+    from the twist (the acceleration with acceleration_source twist, the yaw acceleration) are
+    low-passed as the adapter does, the model's values alike; with input_lowpass_hz the measured
+    signals are low-passed as the model's inputs are."""
     from ..vehicle.adapter import VehicleInputs
 
     source = params["acceleration_source"]
     if source == "none":
         raise UserError("fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
                         "(imu, topics or twist) in the parameters")
-    axes = measured_axes(params)
-    sampled = held.acceleration_axes[:, axes]
-    keep = np.any(sampled, axis=1) & (held.acceleration_ns >= held.stamps_ns[0])
-    stamps, sampled = held.acceleration_ns[keep], sampled[keep]
-    if not len(stamps):
+    steps, cutoff = held.stamps_ns / NS, params["accel_filter_hz"]
+    streams = []
+    for channel, axis in enumerate(measured_axes(params)):
+        rows = held.acceleration_axes[:, axis] & (held.acceleration_ns >= held.stamps_ns[0])
+        stamps = held.acceleration_ns[rows]
+        at, gains = _derived(stamps, steps, cutoff) if source == "twist" else (step_of(steps, stamps / NS), None)
+        streams.append(_Stream(channel, stamps, params["mass"] * held.acceleration[rows, axis], at, gains))
+    channels = [BODY_CHANNELS[axis] for axis in measured_axes(params)]
+    if params["yaw_inertia"] > 0.0 and held.yaw_rate_ns is not None and len(held.yaw_rate_ns) > 2:
+        inertia = params["yaw_inertia"]
+        rows = held.yaw_rate_ns >= held.stamps_ns[0]
+        stamps, rate = held.yaw_rate_ns[rows], held.yaw_rate[rows]
+        quotient = np.diff(rate, prepend=rate[0]) / np.maximum(np.diff(stamps, prepend=stamps[0]) / NS, 1e-9)
+        at, gains = _derived(stamps, steps, cutoff)
+        streams.append(_Stream(len(channels), stamps, inertia * _low_passed_samples(quotient[:, None], gains)[:, 0],
+                               at, gains))
+        channels.append(YAW_CHANNEL)
+    if not sum(len(stream.stamps_ns) for stream in streams):
         raise UserError(f"{path}: no {source} acceleration samples in the window (the measurement of fit in "
                         "vehicle mode)")
-    measured = np.where(sampled, params["mass"] * held.acceleration[keep][:, axes], np.nan)
-    steps = held.stamps_ns / NS
-    twist = source == "twist"
-    # twist: the derived acceleration is the interval's mean, so the model's force mid-interval
-    times = np.r_[stamps[:1], 0.5 * (stamps[1:] + stamps[:-1])] if twist else stamps
-    at = step_of(steps, times / NS)
-    gains = -np.expm1(-2.0 * math.pi * params["accel_filter_hz"] * np.diff(stamps, prepend=stamps[0]) / NS)
+    order = np.argsort(np.concatenate([stream.stamps_ns for stream in streams]), kind="stable")
+    measured = np.full((len(order), len(channels)), np.nan)
+    offset = 0
+    for stream in streams:
+        values = stream.values
+        if params["input_lowpass_hz"] > 0.0:   # the model's inputs are low-passed: its forces lag as the signal would
+            values = _low_passed_columns(values[:, None], stream.stamps_ns, params["input_lowpass_hz"])[:, 0]
+        measured[offset:offset + len(values), stream.channel] = values
+        offset += len(values)
+    stamps = np.concatenate([stream.stamps_ns for stream in streams])[order]
+    at = np.concatenate([stream.at for stream in streams])[order]
+    needed = np.unique(at)
+    reference_x, reference_y = params["reference_point"]
+    yaw = len(channels) - 1 if channels[-1] == YAW_CHANNEL else None
 
     def run(p):
-        forces = _run_held(p, held)[at]
+        forces = _run_held(p, held)[needed]
         vehicle = VehicleInputs(TireForceEstimator(p, n=4))
-        body = np.array([vehicle.body_wrench(f, steer, airspeed)[:2] for f, steer, airspeed in
-                         zip(forces, held.steer[at], held.airspeed[at])])[:, axes]
-        if twist:
-            body = _low_passed_samples(body, gains)
-        return ModelRun(body, _utilisation(p, forces, held.inputs.normal_force[at]))
+        body = np.array([vehicle.body_wrench(f, steer, airspeed) for f, steer, airspeed in
+                         zip(forces, held.steer[needed], held.airspeed[needed])])
+        body[:, 2] += reference_x * body[:, 1] - reference_y * body[:, 0]     # the moment about the CG
+        values = np.full(measured.shape, np.nan)
+        offset = 0
+        for stream in streams:
+            component = body[np.searchsorted(needed, stream.at),
+                             2 if stream.channel == yaw else measured_axes(p)[stream.channel]]
+            if stream.gains is not None:
+                component = _low_passed_samples(component[:, None], stream.gains)[:, 0]
+            values[offset:offset + len(component), stream.channel] = component
+            offset += len(component)
+        return ModelRun(values[order], _utilisation(p, forces[np.searchsorted(needed, at)],
+                                                    held.inputs.normal_force[at]))
 
-    channels = tuple(BODY_CHANNELS[axis] for axis in axes)
-    return FitLog((stamps - held.first_ns) / NS, measured, channels, run,
+    return FitLog((stamps - held.first_ns) / NS, measured[order], tuple(channels), run,
                   held.inputs.normal_force[at].sum(axis=1))
+
+
+def _low_passed_columns(values: np.ndarray, stamps_ns: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """Each column of values (R, C) (NaN: no sample) low-passed first-order at cutoff_hz over its own
+    samples (stamps (R,) ns): the input low-pass (input_lowpass_hz) of the model, on the measured signal."""
+    out = np.full_like(values, np.nan)
+    for column in range(values.shape[1]):
+        rows = np.flatnonzero(np.isfinite(values[:, column]))
+        if len(rows):
+            dt = np.diff(stamps_ns[rows], prepend=stamps_ns[rows[0]]) / NS
+            out[rows, column] = _low_passed_samples(values[rows, column:column + 1],
+                                                    -np.expm1(-2.0 * math.pi * cutoff_hz * dt))[:, 0]
+    return out
 
 
 def _low_passed_samples(values: np.ndarray, gains: np.ndarray) -> np.ndarray:
@@ -453,10 +519,11 @@ def plot_fit(path: str, log: FitLog, initial: dict, result: FitResult) -> None:
     figure, axes = plt.subplots(len(log.channels), 1, sharex=True, figsize=(8, 2.6 * len(log.channels)),
                                 squeeze=False)
     for k, (axis, name) in enumerate(zip(axes[:, 0], log.channels)):
-        axis.plot(log.t, log.measured[:, k], ".", ms=1.5, color="0.6", label="measured")
-        axis.plot(log.t, before[:, k], "--", lw=1, label="start")
-        axis.plot(log.t, after[:, k], lw=1.2, label="fitted")
-        axis.set_ylabel(f"{name} ({'N m' if name == 'mz' else 'N'})")
+        rows = np.isfinite(log.measured[:, k])
+        axis.plot(log.t[rows], log.measured[rows, k], ".", ms=1.5, color="0.6", label="measured")
+        axis.plot(log.t[rows], before[rows, k], "--", lw=1, label="start")
+        axis.plot(log.t[rows], after[rows, k], lw=1.2, label="fitted")
+        axis.set_ylabel(f"{name} ({'N m' if name.startswith('mz') else 'N'})")
     axes[0, 0].legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("t from the log's start (s)")
     axes[-1, 0].ticklabel_format(axis="x", useOffset=False)

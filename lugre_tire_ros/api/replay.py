@@ -249,7 +249,8 @@ class HeldLog:
     ns, held inputs (T, n), vehicle mode's road-wheel angles (T, 4) and airspeeds (T,)), the log's
     first message time (ns), and in vehicle mode the body acceleration the adapter held after each
     acceleration sample (imu, acceleration_x / _y, or the body twist for acceleration_source twist):
-    its stamps (S,) ns, values (S, 2) m/s^2 and which axes (S, 2) that sample measured."""
+    its stamps (S,) ns, values (S, 2) m/s^2 and which axes (S, 2) that sample measured; and the yaw
+    rate of each body twist, stamps (Y,) ns and rad/s (None if not measured: kinematic_yaw_rate)."""
 
     stamps_ns: np.ndarray
     inputs: TireInputs
@@ -259,6 +260,8 @@ class HeldLog:
     acceleration_ns: np.ndarray | None = None
     acceleration: np.ndarray | None = None
     acceleration_axes: np.ndarray | None = None
+    yaw_rate_ns: np.ndarray | None = None
+    yaw_rate: np.ndarray | None = None
 
 
 def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str, str] | None = None,
@@ -294,7 +297,9 @@ def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str,
     if vehicle is None:
         return log
     stamps, values, axes = samples.accelerations()
-    return dataclasses.replace(log, acceleration_ns=stamps, acceleration=values, acceleration_axes=axes)
+    yaw_ns, yaw_rate = samples.yaw_rates()
+    return dataclasses.replace(log, acceleration_ns=stamps, acceleration=values, acceleration_axes=axes,
+                               yaw_rate_ns=yaw_ns, yaw_rate=yaw_rate)
 
 
 def _in_window(block: MessageBlock, window, start_offset: float, duration: float | None):
@@ -539,6 +544,7 @@ class _VehicleSamples(_Samples):
         self._changing = [set() for _ in range(6)]       # sample_rows: the sources known to change each input
         self._acceleration_axes: dict[str, tuple[bool, bool]] | None = None   # record_accelerations: by route
         self._accelerations: list[tuple[int, tuple[float, float], tuple[bool, bool]]] = []
+        self._yaw_rates: list[tuple[int, float]] = []      # (log ns, yaw rate rad/s) of the body twists
 
     def record_accelerations(self) -> None:
         """From now on record the body acceleration held after each acceleration sample (accelerations())."""
@@ -550,6 +556,14 @@ class _VehicleSamples(_Samples):
             self._acceleration_axes = {"imu": measured, "acceleration_x": (True, False),
                                        "acceleration_y": (False, True)}
         self._accelerations = []
+
+    def yaw_rates(self) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
+        """The recorded body twists' stamps (S,) ns and yaw rates (S,) rad/s; (None, None) when the yaw rate
+        is not measured (kinematic_yaw_rate)."""
+        if self.estimator.params["kinematic_yaw_rate"] or not self._yaw_rates:
+            return None, None
+        stamps, rates = zip(*self._yaw_rates)
+        return np.array(stamps, dtype=np.int64), np.array(rates, float)
 
     def accelerations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The recorded samples: stamps (S,) ns, the held acceleration (S, 2) m/s^2, the axes measured (S, 2)."""
@@ -569,6 +583,8 @@ class _VehicleSamples(_Samples):
             if self._acceleration_axes is not None and route.topic in self._acceleration_axes:
                 self._accelerations.append((int(block.log_time_ns[row]), self.vehicle.acceleration,
                                             self._acceleration_axes[route.topic]))
+            if self._acceleration_axes is not None and route.topic == "body_twist":
+                self._yaw_rates.append((int(block.log_time_ns[row]), self.vehicle.yaw_rate))
             if self.level is not None:             # the body acceleration, whatever its source
                 self.level.hold_signal(block.log_time_ns[row], self.vehicle.acceleration)
             if self.estimator.ready:

@@ -37,6 +37,8 @@ IDENTIFIABLE_HALF_WIDTH = 0.5
 #: A 95 % half-width below this fraction of the value is of zero width: no noise could make it so, only
 #: an active bound or a kink of the model (the friction bound, mu_s = mu_k) that the Jacobian sits on.
 ZERO_WIDTH = 1e-9
+#: A log the model reproduces to this fraction of its sum of squares has no noise to give an interval.
+EXACT_FIT = 1e-12
 #: A value within this fraction of a bound's distance scale (max(|bound|, 1)) is at the bound.
 AT_BOUND = 1e-6
 DETERMINED, AT_A_BOUND, NOT_DETERMINED = "determined", "at a bound", "not determined by this log"
@@ -165,6 +167,7 @@ class FitResult:
         as a clamp); a correlation above CORRELATION_WARNING with another free parameter and an
         interval wider than CORRELATED_HALF_WIDTH of the value."""
         clamped = clamped or {}
+        exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))   # no noise: a zero width is the truth's
         partners = {}
         for first, second, rho in self.correlated_pairs():
             partners.setdefault(first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart")
@@ -177,7 +180,7 @@ class FitResult:
                 out.append(Verdict(AT_A_BOUND, f"at the bound {bound:.6g} of its range"))
             elif not math.isfinite(half):
                 out.append(Verdict(NOT_DETERMINED, "unbounded interval: the forces do not change with it"))
-            elif half <= ZERO_WIDTH * abs(value):
+            elif half <= ZERO_WIDTH * abs(value) and not exact:
                 out.append(Verdict(NOT_DETERMINED, "interval of zero width: a bound or a kink of the model reached"))
             elif half > IDENTIFIABLE_HALF_WIDTH * abs(value):
                 out.append(Verdict(NOT_DETERMINED, "interval wider than the value"))
