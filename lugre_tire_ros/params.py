@@ -506,6 +506,13 @@ def markdown_table() -> str:
     rows = ["| name | type | default | unit | range | on change | description |",
             "| --- | --- | --- | --- | --- | --- | --- |"]
     for s in SCHEMA:
+        if s.fallback:                # the axle overrides: one row for them all, after the last
+            if s.name == f"{AXLES[-1]}.{AXLE_PARAMETERS[-1]}":
+                rows.append(f"| `front.NAME`, `rear.NAME` | as NAME's | unset: NAME's | | as NAME's | as NAME's | "
+                            f"Vehicle mode: the front (fl, fr) or rear (rl, rr) tires' own value of NAME, one of "
+                            f"{', '.join(f'`{name}`' for name in AXLE_PARAMETERS)}; unset, the shared NAME. In a "
+                            "parameter file nested (`front: {sigma0: [300.0, 300.0]}`) or dotted. |")
+            continue
         rows.append(f"| `{s.name}` | {s.kind} | {s.default_text} | {s.unit} | {s.range_text} | {s.on_change} | "
                     f"{s.description} |")
     return "\n".join(rows)

@@ -61,3 +61,42 @@ def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
         assert received["fl"][-1].header.frame_id == "wheel_fl"
         assert received["body"][-1].header.frame_id == "base_link"
         assert want[0, 1] > 0.0 and want[4, 2] > 0.0          # steering left: push left, yaw left
+
+
+def test_per_axle_tires_from_a_nested_parameter_file(ros_env, tmp_path):
+    """front: {sigma0: ..} in the parameter file (ROS's nested names) is front.sigma0: the front tires
+    publish the front tire's forces, the rear ones the shared tire's."""
+    axle_params = dict(PARAMS, **{"front.sigma0": [250.0, 250.0], "rear.mu_k": 0.4})
+    path = write_params(tmp_path / "axles.yaml", {**PARAMS, "front": {"sigma0": [250.0, 250.0]},
+                                                  "rear": {"mu_k": 0.4}})
+    estimator, _, vehicle = make_estimator(axle_params)
+    vehicle.hold_wheel_speeds(SPEEDS)
+    vehicle.hold_body_twist(VX, 0.0, 0.0)
+    vehicle.hold_steering_wheel_angle(STEER)
+    estimator.start(0)
+    want = output_values(estimator.tick().forces, vehicle)
+    assert not np.allclose(want[0], expected()[0])              # the front tires differ from the shared tire
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("lugre_tire_axles_test", context=context)
+    received = {wheel: [] for wheel in WHEELS}
+    for wheel in WHEELS:
+        node.create_subscription(WrenchStamped, f"tire_force/{wheel}", received[wheel].append, 100)
+    joints = node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+    twist = node.create_publisher(TwistStamped, "body_twist", qos_profile_sensor_data)
+    steering = node.create_publisher(Float64, "steering_wheel_angle", qos_profile_sensor_data)
+
+    def feed():
+        joints.publish(JointState(name=["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"], velocity=SPEEDS))
+        message = TwistStamped()
+        message.twist.linear.x = VX
+        twist.publish(message)
+        steering.publish(Float64(data=STEER))
+
+    with beside_the_node(context, node, feed, 0.01, path, ros_env):
+        deadline = time.monotonic() + 2 * TIMEOUT
+        while min(len(v) for v in received.values()) < 20:
+            assert time.monotonic() < deadline, {k: len(v) for k, v in received.items()}
+            time.sleep(0.05)
+        for i, wheel in enumerate(WHEELS):
+            np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)
