@@ -58,8 +58,10 @@ HOLDOUT_BLOCK_S = 2.0
 MAX_HOLDOUT = 0.5
 #: Friction acts as a clamp when on more than CLAMP_SHARE of the samples a tire sits at CLAMP_UTILISATION
 #: of its friction limit (theta mu_s Fn) while the measured force is below CLAMP_MEASURED of the limit
-#: (theta mu_k g per unit mass): the limit caps noise, it is not what the log measured.
+#: (theta mu_k g per unit mass): the limit caps noise, it is not what the log measured. Or on more than
+#: CLAMP_SHARE_STIFF of them while a free stiffness (sigma0) is not determined.
 CLAMP_SHARE = 0.5
+CLAMP_SHARE_STIFF = 0.1
 CLAMP_UTILISATION = 0.9
 CLAMP_MEASURED = 0.5
 #: The friction parameters a clamp makes not determined (and their axles' overrides).
@@ -363,20 +365,30 @@ def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
     return np.floor((block + 1.0) * fraction) > np.floor(block * fraction)
 
 
-def clamped(log: FitLog, params: dict, free: list[FreeParameter]) -> dict[str, str]:
-    """{free friction parameter: reason} when friction acts as a clamp on the log (CLAMP_SHARE)."""
+def clamped(log: FitLog, params: dict, free: list[FreeParameter], verdicts: list[Verdict]) -> dict[str, str]:
+    """{free friction parameter: reason} when friction acts as a clamp on the log: on more than CLAMP_SHARE
+    of the samples a tire sits at its friction limit while the measured force is far below it; or a
+    free stiffness is not determined while the tires sit at the limit on more than CLAMP_SHARE_STIFF of
+    the samples (the limit, not the tire, shapes the modelled forces)."""
     names = [p.name for p in free if (SPECS[p.parameter].fallback or p.parameter) in FRICTION]
     if not names:
         return {}
     run = log.run(params)
     limit = params["friction_level"] * params["mu_k"] * log.limit_scale
-    measured = np.sqrt(np.nansum(log.measured[:, [c for c, n in enumerate(log.channels) if n != "mz"]] ** 2, axis=1))
-    capped = (run.utilisation >= CLAMP_UTILISATION) & (measured < CLAMP_MEASURED * limit)
-    if capped.mean() <= CLAMP_SHARE:
+    measured = np.sqrt(np.nansum(log.measured[:, [c for c, n in enumerate(log.channels) if n in CHANNELS[:2]
+                                                  or n in BODY_CHANNELS]] ** 2, axis=1))
+    at_limit = run.utilisation >= CLAMP_UTILISATION
+    capped = at_limit & (measured < CLAMP_MEASURED * limit)
+    stiffness = [v.status for p, v in zip(free, verdicts) if (SPECS[p.parameter].fallback or p.parameter) == "sigma0"]
+    if capped.mean() > CLAMP_SHARE:
+        why = f"the measured force is below {CLAMP_MEASURED:.0%} of it"
+    elif at_limit.mean() > CLAMP_SHARE_STIFF and any(status != DETERMINED for status in stiffness):
+        why = "the stiffness is not determined: the limit, not the tire, shapes the modelled forces"
+    else:
         return {}
-    reason = (f"friction acts as a clamp: on {100 * capped.mean():.0f} % of the samples a tire sits at its friction "
-              f"limit while the measured force is below {CLAMP_MEASURED:.0%} of it")
-    return dict.fromkeys(names, reason)
+    share = 100 * (capped if capped.mean() > CLAMP_SHARE else at_limit).mean()
+    return dict.fromkeys(names, f"friction acts as a clamp: on {share:.0f} % of the samples a tire sits at its "
+                                f"friction limit and {why}")
 
 
 @dataclass(frozen=True)
@@ -497,7 +509,7 @@ def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: st
         scores = Holdout(int(held_out.sum()), holdout, Score.of(log.model_forces(params)[held_out], measured),
                          Score.of(log.model_forces(result.params)[held_out], measured),
                          Score.of(np.zeros_like(measured), measured))
-    outcome = FitOutcome(log, result, result.verdicts(clamped(log, result.params, free)), scores)
+    outcome = FitOutcome(log, result, result.verdicts(clamped(log, result.params, free, result.verdicts())), scores)
     if plot:
         plot_fit(plot, log, params, result)
     if outcome.determined or force:
