@@ -365,10 +365,16 @@ class LinearHold:
         return int(now_ns) if now_ns - self.latest_ns >= self.MAX_GAP_NS else self.latest_ns
 
     def add(self, stamps_ns: np.ndarray, values: np.ndarray, sampled=None) -> None:
-        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples."""
+        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples.
+        Of knots at one time only the last is kept: an input derived from several signals (vehicle mode's
+        wheel velocities from the twist and the steering) is recomputed by each of their messages, and
+        the value once all those of an instant are in is the sample there (the first, with the others
+        still held from before, would pull the interpolation towards a stale mix)."""
         rows = slice(None) if sampled is None else np.asarray(sampled, dtype=bool)
-        self.times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
-        self.values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])
+        times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
+        values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])
+        last = np.r_[times[1:] != times[:-1], True]
+        self.times, self.values = times[last], values[last]
 
     def at(self, steps_ns: np.ndarray) -> np.ndarray:
         """(T, m) at steps_ns (T,), increasing, none before the last step asked for: between the

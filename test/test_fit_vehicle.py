@@ -24,25 +24,31 @@ def cli(*args):
 
 
 def write_params(path: Path, **extra) -> Path:
-    values = {**CAR_PARAMETERS, **extra}
+    values = {**CAR_PARAMETERS, **extra}   # the car as its owner knows it, the default tire
     lines = [f"    {name}: {list(v) if isinstance(v, tuple) else (repr(v) if isinstance(v, str) else v)}"
              for name, v in values.items()]
     path.write_text("lugre_tire:\n  ros__parameters:\n" + "\n".join(lines) + "\n")
     return path
 
 
+#: The logs: every defect at 0.6 g and at 0.25 g; and at 0.6 g without the sideslip and gyro noise.
+LOGS = {"hard": (0.6, LogDefects()), "gentle": (0.25, LogDefects()),
+        "quiet": (0.6, LogDefects(sideslip_noise=0.0, yaw_rate_noise=0.0))}
+FOUR = "front.sigma0[1],rear.sigma0[1],mu_k,mu_s"
+
+
 @pytest.fixture(scope="module")
 def car(tmp_path_factory):
-    """The two logs (0.6 g and 0.25 g slaloms) and the calibrated parameter file of each."""
+    """Each log and its calibrated parameter file."""
     folder = tmp_path_factory.mktemp("car")
     logs = {}
-    for name, peak in (("hard", 0.6), ("gentle", 0.25)):
-        log = write_car_log(folder / f"{name}.mcap", Manoeuvre(peak_g=peak))
+    for name, (peak, defects) in LOGS.items():
+        log = write_car_log(folder / f"{name}.mcap", Manoeuvre(peak_g=peak), defects)
         start = write_params(folder / f"{name}_start.yaml")
         calibrated = folder / f"{name}_calibrated.yaml"
         result = cli("calibrate", str(log.path), "--params", str(start), "-o", str(calibrated))
         assert result.returncode == 0, result.stderr
-        logs[name] = (log, calibrated, result.stdout)
+        logs[name] = (log, calibrated)
     return folder, logs
 
 
@@ -50,97 +56,106 @@ def fitted_of(path: Path) -> dict:
     return schema.load_file(path)
 
 
-def with_lowpass(path: Path, cutoff: float) -> Path:
-    out = path.with_name(f"{path.stem}_lp{cutoff:g}.yaml")
-    out.write_text(path.read_text().replace("    input_hold: linear\n",
-                                            f"    input_hold: linear\n    input_lowpass_hz: {cutoff!r}\n"))
-    return out
+def rows_of(stdout: str) -> dict[str, list[str]]:
+    """The fit table's rows by parameter: [start, fitted, interval..., verdict...] as words."""
+    return {line.split()[0]: line.split()[1:] for line in stdout.splitlines()[1:]
+            if line and not line.startswith(("warning", "residual", "explained", "holdout", "model", " "))}
 
 
-def holdout_rms(stdout: str, label: str) -> float:
-    line = next(line for line in stdout.splitlines() if line.split()[:2] == ["fy_body", label])
+def holdout_rms(stdout: str, channel: str, label: str) -> float:
+    line = next(line for line in stdout.splitlines() if line.split()[:2] == [channel, label])
     return float(line.split("RMS")[1].split()[0])
+
+
+def half_width(row: list[str]) -> float:
+    """The relative 95 % half-width of a table row (inf when unbounded)."""
+    if row[2] == "unbounded":
+        return float("inf")
+    return (float(row[3].rstrip("]")) - float(row[2].strip("[,"))) / 2.0 / abs(float(row[1]))
 
 
 def test_calibrate_finds_the_steering_offset_and_unit_wheel_speed_scales(car):
     _, logs = car
-    for _, calibrated, _ in logs.values():
+    for _, calibrated in logs.values():
         p = fitted_of(calibrated)
         assert p["steering_offset"] == pytest.approx(LogDefects().steering_offset, abs=0.005)
         assert np.allclose(p["wheel_speed_scale"], 1.0, atol=0.003)
 
 
-def test_a_y_alone_fits_the_lateral_stiffness_and_halves_the_held_out_error(car, tmp_path):
-    """One lateral stiffness for the car, on the low-passed inputs: determined, and on the held-out blocks
-    at most half the default tire's RMS error."""
+def test_front_and_rear_stiffness_within_5_percent_through_quantised_biased_noisy_signals(car, tmp_path):
+    """Wheel speeds quantised, the steering offset calibrated away, the a_y-only IMU biased and noisy: the
+    yaw balance tells the axles apart, front and rear sigma0 within 5 %; the friction law seen in a
+    slalom at 0.6 g has no Stribeck peak: mu_s at mu_k, their value between the truth's mu_k and mu_s."""
     _, logs = car
-    log, calibrated, _ = logs["hard"]
+    log, calibrated = logs["quiet"]
     out = tmp_path / "FITTED.yaml"
-    result = cli("fit", str(log.path), "--params", str(with_lowpass(calibrated, 2.0)), "--free", "sigma0[1]",
-                 "--holdout", "0.25", "-o", str(out))
+    result = cli("fit", str(log.path), "--params", str(calibrated), "--free", FOUR, "--holdout", "0.25",
+                 "-o", str(out), "--force")
     print(result.stdout)
     assert result.returncode == 0, result.stderr
-    lines = result.stdout.splitlines()
-    assert "sigma0[1]" in lines[1] and lines[1].rstrip().endswith("determined")
-    assert [line.split()[2] for line in lines if line.startswith("residual RMS")] == ["fy_body:"]   # imu_axes y
-    truth = [log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]]
-    assert min(truth) * 0.9 <= fitted_of(out)["sigma0"][1] <= max(truth) * 1.1
-    assert holdout_rms(result.stdout, "fitted") <= 0.5 * holdout_rms(result.stdout, "start")
-    assert holdout_rms(result.stdout, "fitted") <= 0.5 * holdout_rms(result.stdout, "zero")
+    rows = rows_of(result.stdout)
+    assert rows["front.sigma0[1]"][-1] == rows["rear.sigma0[1]"][-1] == "determined"
+    assert "at a bound: at mu_k" in " ".join(rows["mu_s"])
+    p = fitted_of(out)
+    assert p["front.sigma0"][1] == pytest.approx(log.truth["front.sigma0"][1], rel=0.05)
+    assert p["rear.sigma0"][1] == pytest.approx(log.truth["rear.sigma0"][1], rel=0.05)
+    assert log.truth["mu_k"] < p["mu_k"] == p["mu_s"] < log.truth["mu_s"]
+    for channel in ("fy_body", "mz_body"):
+        assert holdout_rms(result.stdout, channel, "fitted") <= 0.5 * holdout_rms(result.stdout, channel, "start")
 
 
-def test_the_input_lowpass_is_the_remedy_for_noisy_sideslip(car, tmp_path):
-    """Sideslip noise reaches the forces through the bristle damping at every sample: without the low-pass
-    the fitted car explains less of the held-out signal than with it."""
+def test_sideslip_noise_biases_the_stiffness_and_smoothing_the_inputs_tames_it(car, tmp_path):
+    """0.3 deg of sideslip noise is slip noise, answered by the bristle damping at every sample: fitted on
+    the raw inputs the stiffness is uncertain (an interval over 5 % of its value); on inputs smoothed at
+    2 Hz (zero phase) it is determined within 5 %, front below rear as in the truth, within 20 % of it, and
+    the held-out error is below half the default tire's."""
     _, logs = car
-    log, calibrated, _ = logs["hard"]
-    errors = {}
-    for cutoff in (0.0, 2.0):
-        params = calibrated if cutoff == 0.0 else with_lowpass(calibrated, cutoff)
-        result = cli("fit", str(log.path), "--params", str(params), "--free", "sigma0[1]", "--holdout", "0.25",
-                     "-o", str(tmp_path / f"F{cutoff:g}.yaml"), "--force")
+    log, calibrated = logs["hard"]
+    widths, values = {}, {}
+    for smoothing in ("0", "2"):
+        result = cli("fit", str(log.path), "--params", str(calibrated), "--free", FOUR, "--holdout", "0.25",
+                     "--smooth-inputs", smoothing, "-o", str(tmp_path / f"F{smoothing}.yaml"), "--force")
+        print(result.stdout)
         assert result.returncode == 0, result.stderr
-        errors[cutoff] = holdout_rms(result.stdout, "fitted")
-    print(errors)
-    assert errors[2.0] < 0.5 * errors[0.0]
-
-
-def test_front_against_rear_from_a_y_alone_is_reported_not_determined(car, tmp_path):
-    _, logs = car
-    log, calibrated, _ = logs["hard"]
-    out = tmp_path / "FITTED.yaml"
-    result = cli("fit", str(log.path), "--params", str(with_lowpass(calibrated, 2.0)), "--free",
-                 "front.sigma0[1],rear.sigma0[1]", "-o", str(out))
-    print(result.stdout)
-    assert result.returncode == 1 and not out.exists()
-    assert "warning: front.sigma0[1] and rear.sigma0[1] are correlated" in result.stdout
-    assert "front.sigma0[1], rear.sigma0[1] not determined by this log" in result.stderr
+        rows = rows_of(result.stdout)
+        values[smoothing] = [float(rows[name][1]) for name in ("front.sigma0[1]", "rear.sigma0[1]")]
+        widths[smoothing] = [half_width(rows[name]) for name in ("front.sigma0[1]", "rear.sigma0[1]")]
+        if smoothing == "2":
+            assert holdout_rms(result.stdout, "fy_body", "fitted") <= 0.5 * holdout_rms(result.stdout, "fy_body",
+                                                                                       "start")
+    print(values, widths)
+    truth = [log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]]
+    assert max(widths["0"]) > 0.05 and max(widths["2"]) < 0.05
+    assert values["2"][0] < values["2"][1]
+    assert np.allclose(values["2"], truth, rtol=0.2)
 
 
 def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_without_force(car, tmp_path):
     _, logs = car
-    log, calibrated, _ = logs["gentle"]
+    log, calibrated = logs["gentle"]
     out = tmp_path / "FITTED.yaml"
-    args = ["fit", str(log.path), "--params", str(with_lowpass(calibrated, 2.0)), "--free", "sigma0[1],mu_k,mu_s",
-            "-o", str(out)]
+    args = ["fit", str(log.path), "--params", str(calibrated), "--smooth-inputs", "2", "--free", FOUR, "-o", str(out)]
     result = cli(*args)
     print(result.stdout)
     assert result.returncode == 1 and not out.exists()
-    rows = {line.split()[0]: line for line in result.stdout.splitlines()[1:4]}
+    rows = rows_of(result.stdout)
     for name in ("mu_k", "mu_s"):
-        assert "not determined by this log" in rows[name] or "at a bound" in rows[name], rows[name]
+        assert " ".join(rows[name][4:]).startswith(("not determined by this log", "at a bound")), rows[name]
+    assert "not written" in result.stderr
     forced = cli(*args, "--force")
     assert forced.returncode == 0 and out.exists() and "written anyway" in forced.stderr
-    lone = cli("fit", str(log.path), "--params", str(with_lowpass(calibrated, 2.0)), "--free", "sigma0[1]",
-               "-o", str(tmp_path / "S.yaml"))
+    lone = cli("fit", str(log.path), "--params", str(calibrated), "--smooth-inputs", "2", "--free",
+               "front.sigma0[1],rear.sigma0[1]", "-o", str(tmp_path / "S.yaml"))
     assert lone.returncode == 0, lone.stdout                        # the stiffness alone: determined at 0.25 g
+    assert np.allclose([fitted_of(tmp_path / "S.yaml")[f"{axle}.sigma0"][1] for axle in ("front", "rear")],
+                       [log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]], rtol=0.2)
 
 
 @pytest.mark.parametrize("case", ["no_acceleration", "bad_free", "holdout_too_large", "holdout_too_little",
                                   "free_radius"])
 def test_bad_vehicle_fits_are_one_line_exit_2_and_no_file(car, tmp_path, case):
     _, logs = car
-    log, calibrated, _ = logs["gentle"]
+    log, calibrated = logs["gentle"]
     args = ["fit", str(log.path), "--params", str(calibrated), "--free", "sigma0[1]", "-o", str(tmp_path / "F.yaml")]
     if case == "no_acceleration":
         args[3] = str(write_params(tmp_path / "p.yaml", acceleration_source="none"))
@@ -163,10 +178,10 @@ def test_the_fit_log_runs_on_time_from_the_log_start_over_the_window(car):
     from lugre_tire_ros.api.fit import bag_log
 
     _, logs = car
-    log, calibrated, _ = logs["gentle"]
+    log, calibrated = logs["gentle"]
     p = schema.load_file(calibrated)
     whole, window = bag_log(log.path, p, None), bag_log(log.path, p, None, start_offset=5.0, duration=4.0)
-    assert whole.channels == ("fy_body",) and 0.0 <= whole.t[0] < 0.05
+    assert whole.channels == ("fy_body", "mz_body") and 0.0 <= whole.t[0] < 0.05
     assert 0.0 <= window.t[0] < 0.05 and window.t[-1] < 4.0 and len(window.t) < 0.3 * len(whole.t)
 
 

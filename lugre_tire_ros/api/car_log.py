@@ -1,13 +1,12 @@
 """A synthetic car log with a real car's defects, for `calibrate` -> `fit` -> `replay` (tests, the guide).
 
 The car (CAR_PARAMETERS, a small front-engined car whose front tires are 30 % softer than its
-rear ones: TRUE_TIRES) drives a prescribed manoeuvre at 50 Hz of logging: straight at 20 m/s, a
-slalom whose lateral acceleration reaches peak_g, straight, a straight-line braking to
-BRAKING_G, straight. The motion is kinematic: each axle's slip angle is the one whose
-steady-state lateral force gives the axle its share of m a_y (the true tire's curve, inverted),
-the braking slip the one that gives m BRAKING_G; the four tires' forces then come from the
-distributed reference solver (model: distributed, not the lumped model that fit fits), run on
-inputs that change every plant step, and the IMU reads their sum over the mass.
+rear ones: TRUE_TIRES) drives a manoeuvre, logged at 50 Hz: straight at 20 m/s, a slalom whose
+lateral acceleration reaches peak_g, straight, a straight-line braking to BRAKING_G, straight.
+The car is driven by its tires: a planar rigid body (simulate_drive) whose four tires are the
+distributed reference solver (model: distributed, not the lumped model that fit fits), with inputs
+that change every plant step; the driver's steering gain and braking slip are tuned to reach the
+manoeuvre's peaks. The IMU reads the body's acceleration, the gyro its yaw rate.
 
 Defects, as a city car's CAN and sensors have them (LogDefects): wheel speeds (m/s) quantised to
 0.05 km/h, a steering-wheel zero offset of 0.2 rad, an IMU that logs only a_y, with a bias of
@@ -33,12 +32,14 @@ PLANT_HZ = 500.0
 SPEED = 20.0              # m/s
 BRAKING_G = 0.5
 SEED = 20241224
+#: Rounds of scaling the steering gain and the braking slip to reach the manoeuvre's peaks.
+TUNING_ROUNDS = 3
 #: The car and the logging set-up (vehicle mode), as the user's parameter file would give them.
 CAR_PARAMETERS = {
     "mode": "vehicle", "wheel_speed_unit": "m/s", "steering_source": "steering_wheel", "steering_ratio": 15.0,
     "body_twist": "twist", "acceleration_source": "imu", "imu_axes": "y", "mass": 1150.0,
     "cg_to_front_axle": 0.95, "cg_to_rear_axle": 1.45, "track_front": 1.45, "track_rear": 1.43,
-    "cg_height": 0.52, "wheel_radius": 0.29, "input_hold": "linear",
+    "cg_height": 0.52, "wheel_radius": 0.29, "input_hold": "linear", "yaw_inertia": 1600.0,
 }
 #: The true tires: the defaults but for the stiffness (front 30 % below rear) and the friction levels.
 TRUE_TIRES = {"front.sigma0": (210.0, 210.0), "rear.sigma0": (300.0, 300.0), "mu_k": 0.6, "mu_s": 0.8}
@@ -61,7 +62,7 @@ class Manoeuvre:
     """Segment durations (s): straight, slalom (two periods), straight, braking ramp and hold, straight."""
 
     peak_g: float = 0.6
-    phases: tuple[float, float, float, float, float] = (3.0, 8.0, 2.0, 3.0, 3.0)
+    phases: tuple[float, float, float, float, float] = (3.0, 8.0, 2.0, 2.0, 3.0)
     braking_g: float = BRAKING_G
 
     @property
@@ -93,24 +94,69 @@ def car_parameters(**changes) -> dict:
     return schema.validate({**CAR_PARAMETERS, **changes})
 
 
-def _steady_forces(params: dict, vx, vy, omega, load) -> np.ndarray:
-    """(k, n, 3) steady-state forces of the model for k input rows of n tires (sec. 4.4)."""
-    estimator = TireForceEstimator(params, n=np.shape(vx)[-1])
-    out = []
-    for row in zip(omega, vx, vy, load):
-        estimator.hold_spin(row[0])
-        estimator.hold_velocity(row[1], row[2])
-        estimator.hold_normal_force(row[3])
-        estimator.start(0)
-        out.append(estimator.tick().forces)
-    return np.array(out)
+@dataclass(frozen=True)
+class Drive:
+    """A simulated drive at PLANT_HZ: times t (T,) s; the axle-centre steering angle (T,) rad and the road-wheel
+    angles (T, 4); the CG's body velocity vx, vy (T,) m/s, yaw rate (T,) rad/s and acceleration ax, ay (T,)
+    m/s^2 (x forward, y left); the wheels' spin (T, 4) rad/s."""
+
+    t: np.ndarray
+    delta: np.ndarray
+    steer: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    yaw_rate: np.ndarray
+    ax: np.ndarray
+    ay: np.ndarray
+    omega: np.ndarray
 
 
-def _inverse_curve(levels: np.ndarray, demanded: np.ndarray) -> np.ndarray:
-    """For a monotone table levels (k,) of slip 0..k-1 steps, the fractional index where it reaches each
-    demanded value (clipped to its peak)."""
-    peak = int(np.argmax(levels))
-    return np.interp(np.clip(demanded, levels[0], levels[peak]), levels[: peak + 1], np.arange(peak + 1))
+def simulate_drive(truth: dict, manoeuvre: Manoeuvre, steering_gain: float, braking_slip: float) -> Drive:
+    """The car driven by its tires (truth's model, stepped as the node steps it, inputs held over each
+    step): a planar rigid body, m (dvx/dt - r vy) = sum Fx, m (dvy/dt + r vx) = sum Fy and yaw_inertia
+    dr/dt = Mz about the CG, stepped at PLANT_HZ with the forces of the step's start (explicit Euler;
+    the body's time constants are 0.1 s and more), the loads from the last step's accelerations. The
+    driver steers the axle-centre angle steering_gain times the lateral target (rad per m/s^2) and
+    brakes every wheel to a slip that follows the longitudinal target, braking_slip at braking_g."""
+    geometry = geometry_from_params(truth)
+    radii = np.asarray(geometry.wheel_radii)
+    t = np.arange(int(round(manoeuvre.duration * PLANT_HZ)) + 1) / PLANT_HZ
+    lateral, longitudinal = manoeuvre.targets(t)
+    delta = steering_gain * lateral
+    slip = braking_slip * longitudinal / (-manoeuvre.braking_g * G)
+    steer = steering_from_wheel_angle(delta * truth["steering_ratio"], truth["steering_ratio"], geometry)
+    estimator = TireForceEstimator(truth, n=4)
+    body = VehicleInputs(estimator)
+    h, inertia, mass = 1.0 / PLANT_HZ, truth["yaw_inertia"], truth["mass"]
+    vx, vy, r, ax, ay = SPEED, 0.0, 0.0, 0.0, 0.0
+    motion, spins = np.empty((len(t), 5)), np.empty((len(t), 4))
+    for k in range(len(t)):
+        wheel_vx, wheel_vy = wheel_velocities(geometry, vx, vy, r, steer[k])
+        spins[k] = wheel_vx * (1.0 - slip[k]) / radii
+        estimator.hold_spin(spins[k])
+        estimator.hold_velocity(wheel_vx, wheel_vy)
+        estimator.hold_normal_force(normal_loads(geometry, ax, ay))
+        if k == 0:
+            estimator.start(0)
+        fx, fy, mz = body.body_wrench(estimator.tick().forces, steer[k], vx)
+        ax, ay = fx / mass, fy / mass
+        motion[k] = (vx, vy, r, ax, ay)
+        vx, vy, r = vx + h * (ax + r * vy), vy + h * (ay - r * vx), r + h * mz / inertia
+    return Drive(t, delta, steer, *motion.T, spins)
+
+
+def tuned_drive(truth: dict, manoeuvre: Manoeuvre) -> Drive:
+    """simulate_drive of the truth with the steering gain and braking slip that reach the manoeuvre's
+    peak lateral and braking accelerations, found by TUNING_ROUNDS of scaling on the exact model (the
+    lumped model of the same tires: fast, and equal to the distributed one to rounding)."""
+    exact = dict(truth, model="exact")
+    wheelbase = truth["cg_to_front_axle"] + truth["cg_to_rear_axle"]
+    gain, slip = wheelbase / SPEED ** 2, 0.05            # kinematic steering, a braking slip to start from
+    for _ in range(TUNING_ROUNDS):
+        drive = simulate_drive(exact, manoeuvre, gain, slip)
+        gain *= manoeuvre.peak_g * G / np.max(np.abs(drive.ay))
+        slip *= manoeuvre.braking_g * G / np.max(-drive.ax)
+    return simulate_drive(truth, manoeuvre, gain, slip)
 
 
 def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects: LogDefects = LogDefects(),
@@ -125,51 +171,17 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
     from ..inputs import FLOAT64, IMU, JOINT_STATE, TWIST
 
     truth = car_parameters(**TRUE_TIRES, model="distributed", friction_bound=False, rate_hz=PLANT_HZ)
-    geometry = geometry_from_params(truth)
-    t = np.arange(int(round(manoeuvre.duration * PLANT_HZ)) + 1) / PLANT_HZ
-    lateral, longitudinal = manoeuvre.targets(t)
-    loads = normal_loads(geometry, longitudinal, lateral)                       # (T, 4)
-    # the true tires' steady curves at the static load: lateral force per slip angle, longitudinal per slip
-    static = normal_loads(geometry, 0.0, 0.0)
-    exact = dict(truth, model="exact")
-    alphas = np.radians(np.linspace(0.0, 12.0, 241))
-    rolling = np.ones((len(alphas), 4))
-    sweep = _steady_forces(exact, SPEED * np.cos(alphas)[:, None] * rolling, SPEED * np.sin(alphas)[:, None] * rolling,
-                           SPEED * np.cos(alphas)[:, None] * rolling / truth["wheel_radius"], static * rolling)
-    front_share = -(sweep[:, 0, 1] + sweep[:, 1, 1]) / (static[0] + static[1])   # lateral force / load
-    rear_share = -(sweep[:, 2, 1] + sweep[:, 3, 1]) / (static[2] + static[3])
-    alpha_front = np.interp(_inverse_curve(front_share, np.abs(lateral) / G), np.arange(len(alphas)), alphas)
-    alpha_rear = np.interp(_inverse_curve(rear_share, np.abs(lateral) / G), np.arange(len(alphas)), alphas)
-    sign = np.sign(lateral)
-    slips = np.linspace(0.0, 0.3, 301)
-    braking = _steady_forces(exact, np.full((len(slips), 4), SPEED), np.zeros((len(slips), 4)),
-                             (SPEED * (1.0 - slips) / truth["wheel_radius"])[:, None] * np.ones(4),
-                             np.broadcast_to(static, (len(slips), 4)))
-    grip = -braking[:, :, 0].sum(axis=1) / static.sum()
-    slip = np.interp(_inverse_curve(grip, -longitudinal / G), np.arange(len(slips)), slips)
-    # body motion: speed from the braking, yaw rate a_y / v, sideslip and steering from the axles' slip angles
-    speed = SPEED + np.concatenate([[0.0], np.cumsum(0.5 * (longitudinal[1:] + longitudinal[:-1]) / PLANT_HZ)])
-    yaw_rate = lateral / speed
-    vy_cg = yaw_rate * geometry.cg_to_rear_axle - speed * np.tan(sign * alpha_rear)
-    delta = np.arctan2(vy_cg + yaw_rate * geometry.cg_to_front_axle, speed) + sign * alpha_front
-    steering_wheel = delta * truth["steering_ratio"]
-    steer = steering_from_wheel_angle(steering_wheel, truth["steering_ratio"], geometry)
-    wheel_vx, wheel_vy = wheel_velocities(geometry, speed, vy_cg, yaw_rate, steer)
-    omega = wheel_vx * (1.0 - slip[:, None]) / np.asarray(geometry.wheel_radii)
-    plant = TireForceEstimator(truth, n=4)
-    stamps = np.round(t * NS).astype(np.int64)
-    _, forces, _ = plant.run_series(stamps, omega, wheel_vx, wheel_vy, loads)
-    body = VehicleInputs(plant)
-    lateral_true = np.array([body.body_wrench(f, s, v)[1] for f, s, v in zip(forces, steer, speed)]) / truth["mass"]
-    # the log at LOG_HZ, with the sensors' defects
+    drive = tuned_drive(truth, manoeuvre)
     rng = np.random.default_rng(seed)
-    rows = np.arange(0, len(t), int(round(PLANT_HZ / LOG_HZ)))
-    log_ns = START_NS + stamps[rows]
-    linear = np.round(omega[rows] * np.asarray(geometry.wheel_radii) / defects.wheel_speed_step) * \
-        defects.wheel_speed_step
-    sideslip = np.arctan2(vy_cg[rows], speed[rows]) + rng.normal(0.0, defects.sideslip_noise, len(rows))
-    ay = lateral_true[rows] + defects.accel_bias + rng.normal(0.0, defects.accel_noise, len(rows))
-    gyro = yaw_rate[rows] + rng.normal(0.0, defects.yaw_rate_noise, len(rows))
+    rows = np.arange(0, len(drive.t), int(round(PLANT_HZ / LOG_HZ)))
+    log_ns = START_NS + np.round(drive.t[rows] * NS).astype(np.int64)
+    radii = np.asarray(geometry_from_params(truth).wheel_radii)
+    linear = np.round(drive.omega[rows] * radii / defects.wheel_speed_step) * defects.wheel_speed_step
+    speed = drive.vx[rows]
+    sideslip = np.arctan2(drive.vy[rows], speed) + rng.normal(0.0, defects.sideslip_noise, len(rows))
+    ay = drive.ay[rows] + defects.accel_bias + rng.normal(0.0, defects.accel_noise, len(rows))
+    gyro = drive.yaw_rate[rows] + rng.normal(0.0, defects.yaw_rate_noise, len(rows))
+    steering_wheel = drive.delta[rows] * truth["steering_ratio"] + defects.steering_offset
     messages = []
     for k, ns in enumerate(log_ns.tolist()):
         stamp = _stamp(ns)
@@ -177,14 +189,13 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
         joints.header.stamp = stamp
         twist = TwistStamped()
         twist.header.stamp, twist.header.frame_id = stamp, "base_link"
-        twist.twist.linear.x, twist.twist.linear.y = float(speed[rows[k]]), float(speed[rows[k]] * math.tan(sideslip[k]))
+        twist.twist.linear.x, twist.twist.linear.y = float(speed[k]), float(speed[k] * math.tan(sideslip[k]))
         twist.twist.angular.z = float(gyro[k])
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp, "imu"
         imu.linear_acceleration.y = float(ay[k])
         messages += [(ns, "/joint_states", JOINT_STATE, joints), (ns, "/body_twist", TWIST, twist),
-                     (ns, "/steering_wheel_angle", FLOAT64,
-                      Float64(data=float(steering_wheel[rows[k]] + defects.steering_offset))),
+                     (ns, "/steering_wheel_angle", FLOAT64, Float64(data=float(steering_wheel[k]))),
                      (ns, "/imu", IMU, imu)]
     with BagWriter(path) as writer:
         for ns, topic, type_name, message in messages:

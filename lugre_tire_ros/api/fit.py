@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..estimator import NS, TireForceEstimator
+from ..estimator import NS, TireForceEstimator, low_passed
 from ..identification.fit import DETERMINED, FitResult, FreeParameter, Problem, Verdict, fit, table_text
 from ..identification.level import measured_axes
 from ..model import TireInputs
@@ -187,15 +187,28 @@ def _run_held(params: dict, log) -> np.ndarray:
     return forces
 
 
+def smoothed(held, cutoff_hz: float, rate_hz: float):
+    """The HeldLog with its held inputs low-passed forward and backward (first order at cutoff_hz, at
+    rate_hz): zero phase, so the signal is not delayed while the noise of the inputs is cut, for fitting
+    (errors in variables: noise in the inputs biases a least-squares fit of the tire)."""
+    import dataclasses
+
+    decay = math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
+    both_ways = [low_passed(low_passed(values, decay)[::-1], decay)[::-1] for values in held.inputs]
+    return dataclasses.replace(held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in both_ways)))
+
+
 def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: dict[str, str] | None = None,
-            start_offset: float = 0.0, duration: float | None = None) -> FitLog:
+            start_offset: float = 0.0, duration: float | None = None, smoothing_hz: float = 0.0) -> FitLog:
     """A bag's FitLog: wheel mode against a measured WrenchStamped topic, vehicle mode against mass
-    times the body acceleration of the acceleration_source."""
+    times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs smoothed()."""
     from ..bag import BagError, open_bag
     from .replay import held_log
 
     try:
         held = held_log(open_bag(path), params, remaps, start_offset, duration)
+        if smoothing_hz > 0.0:
+            held = smoothed(held, smoothing_hz, params["rate_hz"])
         if params["mode"] == "vehicle":
             return _vehicle_log(path, params, held)
         return _wheel_bag_log(path, params, held, measured_topic)
@@ -472,7 +485,8 @@ def report_text(outcome: FitOutcome) -> str:
 
 def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: str, measured_topic: str | None = None,
             plot: str | None = None, *, remaps: dict[str, str] | None = None, start_offset: float = 0.0,
-            duration: float | None = None, holdout: float | None = None, force: bool = False) -> FitOutcome:
+            duration: float | None = None, holdout: float | None = None, force: bool = False,
+            smoothing_hz: float = 0.0) -> FitOutcome:
     """Fit, then write FITTED.yaml (and the plot) if every free parameter is determined (or force):
     nothing is written if the input is bad."""
     for path in filter(None, (output, plot)):
@@ -488,10 +502,13 @@ def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: st
         raise UserError(f"--free: {fixed[0]} is set by the car in vehicle mode (loads from mass and geometry, "
                         "wheel speeds through the radius); free the tire's parameters")
     is_csv = Path(input_path).suffix.lower() == ".csv"
-    if is_csv and (vehicle or remaps or start_offset or duration is not None):
-        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap and the window take a bag)")
+    if is_csv and (vehicle or remaps or start_offset or duration is not None or smoothing_hz):
+        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap, the window and "
+                        "--smooth-inputs take a bag)")
+    if not 0.0 <= smoothing_hz <= 0.5 * params["rate_hz"]:
+        raise UserError(f"--smooth-inputs must be in [0, rate_hz / 2 = {0.5 * params['rate_hz']:g}] Hz")
     log = csv_log(input_path, params) if is_csv else bag_log(input_path, params, measured_topic, remaps, start_offset,
-                                                     duration)
+                                                     duration, smoothing_hz)
     held_out = None if holdout is None else holdout_rows(log.t, holdout)
     check_log(input_path, log, free, None if held_out is None else ~held_out)
     if held_out is not None and int(held_out.sum()) < SAMPLES_PER_PARAMETER:

@@ -173,11 +173,15 @@ class FitResult:
             partners.setdefault(first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart")
             partners.setdefault(second, f"correlated with {first} ({rho:+.3f}): this log hardly tells them apart")
         out = []
-        for parameter, value, half in zip(self.free, self.values.tolist(), self.half_width.tolist()):
+        excess = _excess_map(self.free) - np.eye(len(self.free))
+        for row, (parameter, value, half) in enumerate(zip(self.free, self.values.tolist(), self.half_width.tolist())):
             bound = next((b for b in parameter.bounds() if math.isfinite(b)
                           and abs(value - b) <= AT_BOUND * max(abs(b), 1.0)), None)
+            partner = float(excess[row] @ self.values) if excess[row].any() else None
             if bound is not None:
                 out.append(Verdict(AT_A_BOUND, f"at the bound {bound:.6g} of its range"))
+            elif partner is not None and value - partner <= AT_BOUND * max(abs(partner), 1.0):
+                out.append(Verdict(AT_A_BOUND, "at mu_k (mu_s >= mu_k): no Stribeck peak in this log"))
             elif not math.isfinite(half):
                 out.append(Verdict(NOT_DETERMINED, "unbounded interval: the forces do not change with it"))
             elif half <= ZERO_WIDTH * abs(value) and not exact:
@@ -221,17 +225,22 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
 
     measured = np.asarray(measured, float)
     whole = Problem(model_forces, measured)
-    lower, upper = (np.array(side) for side in zip(*(p.bounds() for p in free)))
-    initial = np.clip([p.value(params) for p in free], lower, upper)
+    # the solver's coordinates x: the values = to_values @ x (mu_s as its excess over mu_k when both are free)
+    to_values = _excess_map(free)
+    value_lower, value_upper = (np.array(side) for side in zip(*(p.bounds() for p in free)))
+    initial_values = np.clip([p.value(params) for p in free], value_lower, value_upper)
+    excess = np.any(to_values != np.eye(len(free)), axis=1)
+    lower, upper = np.where(excess, 0.0, value_lower), value_upper
+    initial = np.clip(np.linalg.solve(to_values, initial_values), lower, upper)
     # each parameter scaled by its start (dogbox: about 40 % fewer model runs than trf here)
-    scale_x = np.where(initial != 0.0, np.abs(initial), 1.0)
+    scale_x = np.where(initial != 0.0, np.abs(initial), np.where(excess, 0.1 * np.abs(initial_values), 1.0))
     workers = min(len(free), os.cpu_count() or 1) if workers is None else workers
     runs = [0]
 
     def solve(problem: Problem, x0: np.ndarray, known: list[tuple[np.ndarray, np.ndarray]] = ()):
         """least_squares on problem from x0: (x, residual, Jacobian) at the solution; known: residuals
         already computed, [(x, f)]."""
-        residuals = _residuals(params, free, problem)
+        residuals = _residuals(params, free, problem, to_values)
         cache = {tuple(x): f for x, f in known}
         last: dict = {}
         with _Columns(residuals, workers) as columns:
@@ -259,12 +268,12 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         return solution.x, solution.fun, solution.jac
 
     if coarse is None:
-        start = _residuals(params, free, whole)(initial)
+        start = _residuals(params, free, whole, to_values)(initial)
         runs[0] += 1
         x, residual, jac = solve(whole, initial, [(initial, start)])
     else:
         rough, _, _ = solve(coarse, initial)
-        residuals = _residuals(params, free, whole)
+        residuals = _residuals(params, free, whole, to_values)
         steps, shifted = _difference_points(rough, upper)
         with _Columns(residuals, workers) as columns:      # the start's residual beside the Jacobian's runs
             rough_residual, start, *columns_f = columns.map([rough, initial, *shifted])
@@ -275,14 +284,30 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         improved = residual @ residual <= rough_residual @ rough_residual
         if not (improved and _below_noise(_gauss_newton_step(jac, residual, x, lower, upper), jac, residual)):
             x, residual, jac = solve(whole, *((x, [(x, residual)]) if improved else (rough, [(rough, rough_residual)])))
-    std, correlation = _covariance(jac, residual, len(free), int(np.isfinite(measured).sum()))
+    # the intervals of the values: d residual / d values = jac to_values^-1
+    std, correlation = _covariance(jac @ np.linalg.inv(to_values), residual, len(free),
+                                   int(np.isfinite(measured).sum()))
     scale, counts = _channel_scale(measured), np.maximum(np.isfinite(measured).sum(axis=0), 1)
     signal = np.nansum((measured / scale) ** 2, axis=0)
     squares = lambda r: np.sum(r.reshape(measured.shape) ** 2, axis=0)  # noqa: E731
     explained = lambda r: 1.0 - squares(r) / np.where(signal > 0.0, signal, 1.0)  # noqa: E731
-    return FitResult(free, initial, x, std, correlation, np.sqrt(squares(start) / counts) * scale,
+    values = to_values @ x
+    return FitResult(free, initial_values, values, std, correlation, np.sqrt(squares(start) / counts) * scale,
                      np.sqrt(squares(residual) / counts) * scale, explained(start), explained(residual), runs[0],
-                     with_values(params, free, x))
+                     with_values(params, free, values))
+
+
+def _excess_map(free: list[FreeParameter]) -> np.ndarray:
+    """(p, p) M with values = M x: identity, but a free mu_s whose mu_k (of the same axle or the shared
+    one) is free too is fitted as x = mu_s - mu_k >= 0, so that the solver never steps across the
+    schema's mu_s >= mu_k (a wall of rejected parameter sets that spoils the Jacobian)."""
+    names = [p.name for p in free]
+    to_values = np.eye(len(free))
+    for row, parameter in enumerate(free):
+        partner = parameter.name[:-len("mu_s")] + "mu_k" if parameter.name.endswith("mu_s") else None
+        if partner in names:
+            to_values[row, names.index(partner)] = 1.0
+    return to_values
 
 
 def _gauss_newton_step(jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray, lower: np.ndarray,
@@ -316,15 +341,16 @@ def _channel_scale(measured: np.ndarray) -> np.ndarray:
     return np.where(peak > 0.0, peak, 1.0)
 
 
-def _residuals(params: dict, free: list[FreeParameter], problem: Problem) -> Callable[[np.ndarray], np.ndarray]:
-    """x -> the problem's residual vector, each channel divided by its measured peak, 0 where a row has
-    no sample of a channel (NaN)."""
+def _residuals(params: dict, free: list[FreeParameter], problem: Problem,
+               to_values: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """x -> the problem's residual vector at the values to_values @ x, each channel divided by its measured
+    peak, 0 where a row has no sample of a channel (NaN)."""
     measured = np.asarray(problem.measured, float)
     scale, sampled = _channel_scale(measured), np.isfinite(measured)
 
     def residuals(x):
         try:
-            candidate = with_values(params, free, x)
+            candidate = with_values(params, free, to_values @ x)
         except ParameterError:
             return np.where(sampled, REJECTED_RESIDUAL, 0.0).ravel()
         return np.where(sampled, (problem.model_forces(candidate) - measured) / scale, 0.0).ravel()

@@ -1,5 +1,5 @@
 """lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--remap ...]
-[--start-offset S] [--duration S] [--holdout F] [--force] [--plot fit.png]"""
+[--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ] [--force] [--plot fit.png]"""
 from __future__ import annotations
 
 import sys
@@ -26,6 +26,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--holdout", type=float, metavar="FRACTION",
                         help="leave this share of the log (interleaved 2 s blocks) out of the fit and score the "
                              "start and the fitted parameters on it")
+    parser.add_argument("--smooth-inputs", type=float, default=0.0, metavar="HZ",
+                        help="fit on the held inputs low-passed at HZ forward and backward (zero phase): cuts the "
+                             "inputs' noise (quantised wheel speeds, a noisy sideslip), which biases the fit")
     parser.add_argument("--force", action="store_true",
                         help="write FITTED.yaml even when a free parameter is not determined by the log")
     parser.add_argument("--plot", metavar="fit.png", help="plot measured against fitted forces")
@@ -44,7 +47,7 @@ def run(args) -> int:
     free = free_parameters(args.free)
     outcome = run_fit(args.input, params, free, args.output, args.measured, args.plot,
                       remaps=parse_remaps(args.remap), start_offset=args.start_offset, duration=args.duration,
-                      holdout=args.holdout, force=args.force)
+                      holdout=args.holdout, force=args.force, smoothing_hz=args.smooth_inputs)
     print(report_text(outcome))
     if outcome.determined:
         return 0
