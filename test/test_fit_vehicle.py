@@ -39,9 +39,9 @@ FOUR = "front.sigma0[1],rear.sigma0[1],mu_k,mu_s"
 
 @pytest.fixture(scope="module")
 def car(tmp_path_factory):
-    """Each log and its calibrated parameter file."""
+    """Each log and its calibrated parameter file, and calibrate's summaries."""
     folder = tmp_path_factory.mktemp("car")
-    logs = {}
+    logs, summaries = {}, {}
     for name, (peak, defects) in LOGS.items():
         log = write_car_log(folder / f"{name}.mcap", Manoeuvre(peak_g=peak), defects)
         start = write_params(folder / f"{name}_start.yaml")
@@ -49,7 +49,8 @@ def car(tmp_path_factory):
         result = cli("calibrate", str(log.path), "--params", str(start), "-o", str(calibrated))
         assert result.returncode == 0, result.stderr
         logs[name] = (log, calibrated)
-    return folder, logs
+        summaries[name] = result.stdout
+    return folder, logs, summaries
 
 
 def fitted_of(path: Path) -> dict:
@@ -75,18 +76,39 @@ def half_width(row: list[str]) -> float:
 
 
 def test_calibrate_finds_the_steering_offset_and_unit_wheel_speed_scales(car):
-    _, logs = car
+    _, logs, _ = car
     for _, calibrated in logs.values():
         p = fitted_of(calibrated)
         assert p["steering_offset"] == pytest.approx(LogDefects().steering_offset, abs=0.005)
         assert np.allclose(p["wheel_speed_scale"], 1.0, atol=0.003)
 
 
+def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_matters(car):
+    """The defects' sizes come back from the log alone: sideslip noise as lateral velocity (20 m/s tan 0.3 deg,
+    less while braking), the gyro's, the IMU's, the wheel speeds' quantisation (0.05 km/h / sqrt(12)); the
+    sideslip noise is worth smoothing (a few Hz, above the slalom's band), the quiet log's is not."""
+    _, _, summaries = car
+    defects = LogDefects()
+
+    def noise(summary: str, name: str) -> float:
+        line = next(line for line in summary.splitlines() if line.startswith("noise"))
+        return float(line.split(f"{name} ")[1].split()[0])
+
+    hard, quiet = summaries["hard"], summaries["quiet"]
+    assert noise(hard, "body vy") == pytest.approx(20.0 * np.tan(defects.sideslip_noise), rel=0.1)
+    assert noise(hard, "yaw rate") == pytest.approx(defects.yaw_rate_noise, rel=0.1)
+    assert noise(hard, "acceleration y") == pytest.approx(defects.accel_noise, rel=0.1)
+    assert noise(hard, "wheel speed") == pytest.approx(defects.wheel_speed_step / np.sqrt(12.0), rel=0.1)
+    suggested = float(hard.split("--smooth-inputs ")[1].split()[0])
+    assert 1.0 <= suggested <= 5.0
+    assert noise(quiet, "body vy") < 1e-4 and "suggestion" not in quiet
+
+
 def test_front_and_rear_stiffness_within_5_percent_through_quantised_biased_noisy_signals(car, tmp_path):
     """Wheel speeds quantised, the steering offset calibrated away, the a_y-only IMU biased and noisy: the
     yaw balance tells the axles apart, front and rear sigma0 within 5 %; the friction law seen in a
     slalom at 0.6 g has no Stribeck peak: mu_s at mu_k, their value between the truth's mu_k and mu_s."""
-    _, logs = car
+    _, logs, _ = car
     log, calibrated = logs["quiet"]
     out = tmp_path / "FITTED.yaml"
     result = cli("fit", str(log.path), "--params", str(calibrated), "--free", FOUR, "--holdout", "0.25",
@@ -109,7 +131,7 @@ def test_sideslip_noise_biases_the_stiffness_and_smoothing_the_inputs_tames_it(c
     the raw inputs the stiffness is uncertain (an interval over 5 % of its value); on inputs smoothed at
     2 Hz (zero phase) it is determined within 5 %, front below rear as in the truth, within 20 % of it, and
     the held-out error is below half the default tire's."""
-    _, logs = car
+    _, logs, _ = car
     log, calibrated = logs["hard"]
     widths, values = {}, {}
     for smoothing in ("0", "2"):
@@ -131,7 +153,7 @@ def test_sideslip_noise_biases_the_stiffness_and_smoothing_the_inputs_tames_it(c
 
 
 def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_without_force(car, tmp_path):
-    _, logs = car
+    _, logs, _ = car
     log, calibrated = logs["gentle"]
     out = tmp_path / "FITTED.yaml"
     args = ["fit", str(log.path), "--params", str(calibrated), "--smooth-inputs", "2", "--free", FOUR, "-o", str(out)]
@@ -154,7 +176,7 @@ def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_withou
 @pytest.mark.parametrize("case", ["no_acceleration", "bad_free", "holdout_too_large", "holdout_too_little",
                                   "free_radius"])
 def test_bad_vehicle_fits_are_one_line_exit_2_and_no_file(car, tmp_path, case):
-    _, logs = car
+    _, logs, _ = car
     log, calibrated = logs["gentle"]
     args = ["fit", str(log.path), "--params", str(calibrated), "--free", "sigma0[1]", "-o", str(tmp_path / "F.yaml")]
     if case == "no_acceleration":
@@ -177,7 +199,7 @@ def test_bad_vehicle_fits_are_one_line_exit_2_and_no_file(car, tmp_path, case):
 def test_the_fit_log_runs_on_time_from_the_log_start_over_the_window(car):
     from lugre_tire_ros.api.fit import bag_log
 
-    _, logs = car
+    _, logs, _ = car
     log, calibrated = logs["gentle"]
     p = schema.load_file(calibrated)
     whole, window = bag_log(log.path, p, None), bag_log(log.path, p, None, start_offset=5.0, duration=4.0)

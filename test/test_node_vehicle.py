@@ -22,8 +22,8 @@ SPEEDS, VX, STEER = [19.6, 19.7, 19.5, 19.5], 20.0, 0.2      # m/s, m/s, rad (st
 WHEELS = ("fl", "fr", "rl", "rr", "body")
 
 
-def expected() -> np.ndarray:
-    estimator, routes, vehicle = make_estimator(PARAMS)
+def expected(params: dict = PARAMS) -> np.ndarray:
+    estimator, routes, vehicle = make_estimator(params)
     vehicle.hold_wheel_speeds(SPEEDS)
     vehicle.hold_body_twist(VX, 0.0, 0.0)
     vehicle.hold_steering_wheel_angle(STEER)
@@ -31,10 +31,11 @@ def expected() -> np.ndarray:
     return output_values(estimator.tick().forces, vehicle)
 
 
-def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
+def published(ros_env, params_file: str, node_name: str) -> dict[str, list]:
+    """The node on params_file fed the car's signals every 10 ms: its messages on each output, 20 or more."""
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("lugre_tire_vehicle_test", context=context)
+    node = rclpy.create_node(node_name, context=context)
     received = {wheel: [] for wheel in WHEELS}
     for wheel in WHEELS:
         node.create_subscription(WrenchStamped, f"tire_force/{wheel}", received[wheel].append, 100)
@@ -49,54 +50,31 @@ def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
         twist.publish(message)
         steering.publish(Float64(data=STEER))
 
-    with beside_the_node(context, node, feed, 0.01, write_params(tmp_path / "v.yaml", PARAMS), ros_env):
+    with beside_the_node(context, node, feed, 0.01, params_file, ros_env):
         deadline = time.monotonic() + 2 * TIMEOUT
         while min(len(v) for v in received.values()) < 20:
             assert time.monotonic() < deadline, {k: len(v) for k, v in received.items()}
             time.sleep(0.05)
-        want = expected()
-        for i, wheel in enumerate(WHEELS):
-            got = wrench_forces(received[wheel][-1])
-            np.testing.assert_allclose(got, want[i], rtol=1e-6, atol=1e-6)
-        assert received["fl"][-1].header.frame_id == "wheel_fl"
-        assert received["body"][-1].header.frame_id == "base_link"
-        assert want[0, 1] > 0.0 and want[4, 2] > 0.0          # steering left: push left, yaw left
+        return {wheel: list(messages) for wheel, messages in received.items()}
+
+
+def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
+    received = published(ros_env, write_params(tmp_path / "v.yaml", PARAMS), "lugre_tire_vehicle_test")
+    want = expected()
+    for i, wheel in enumerate(WHEELS):
+        np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)
+    assert received["fl"][-1].header.frame_id == "wheel_fl"
+    assert received["body"][-1].header.frame_id == "base_link"
+    assert want[0, 1] > 0.0 and want[4, 2] > 0.0          # steering left: push left, yaw left
 
 
 def test_per_axle_tires_from_a_nested_parameter_file(ros_env, tmp_path):
     """front: {sigma0: ..} in the parameter file (ROS's nested names) is front.sigma0: the front tires
-    publish the front tire's forces, the rear ones the shared tire's."""
-    axle_params = dict(PARAMS, **{"front.sigma0": [250.0, 250.0], "rear.mu_k": 0.4})
+    publish the front tire's forces, the rear ones their own friction's."""
+    want = expected(dict(PARAMS, **{"front.sigma0": [250.0, 250.0], "rear.mu_k": 0.4}))
+    assert not np.allclose(want[0], expected()[0])              # the front tires differ from the shared tire
     path = write_params(tmp_path / "axles.yaml", {**PARAMS, "front": {"sigma0": [250.0, 250.0]},
                                                   "rear": {"mu_k": 0.4}})
-    estimator, _, vehicle = make_estimator(axle_params)
-    vehicle.hold_wheel_speeds(SPEEDS)
-    vehicle.hold_body_twist(VX, 0.0, 0.0)
-    vehicle.hold_steering_wheel_angle(STEER)
-    estimator.start(0)
-    want = output_values(estimator.tick().forces, vehicle)
-    assert not np.allclose(want[0], expected()[0])              # the front tires differ from the shared tire
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("lugre_tire_axles_test", context=context)
-    received = {wheel: [] for wheel in WHEELS}
-    for wheel in WHEELS:
-        node.create_subscription(WrenchStamped, f"tire_force/{wheel}", received[wheel].append, 100)
-    joints = node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
-    twist = node.create_publisher(TwistStamped, "body_twist", qos_profile_sensor_data)
-    steering = node.create_publisher(Float64, "steering_wheel_angle", qos_profile_sensor_data)
-
-    def feed():
-        joints.publish(JointState(name=["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"], velocity=SPEEDS))
-        message = TwistStamped()
-        message.twist.linear.x = VX
-        twist.publish(message)
-        steering.publish(Float64(data=STEER))
-
-    with beside_the_node(context, node, feed, 0.01, path, ros_env):
-        deadline = time.monotonic() + 2 * TIMEOUT
-        while min(len(v) for v in received.values()) < 20:
-            assert time.monotonic() < deadline, {k: len(v) for k, v in received.items()}
-            time.sleep(0.05)
-        for i, wheel in enumerate(WHEELS):
-            np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)
+    received = published(ros_env, path, "lugre_tire_axles_test")
+    for i, wheel in enumerate(WHEELS):
+        np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)

@@ -8,8 +8,16 @@ with the file's wheel_speed_scale and steering_offset set aside. At every wheel-
   v_x,i / (speed_i [times r_i for rad/s]), since a free-rolling wheel has omega r = v_x;
 - straight driving (|a_y| < STRAIGHT_ACCEL, yaw rate below STRAIGHT_YAW where measured, speed above
   MIN_SPEED): the steering input is its zero offset.
-Each estimate is the median of its samples, with the half interquartile range as its spread.
+Each estimate is the median of its samples, with the half interquartile range as its spread; it
+needs MIN_SAMPLES samples spanning MIN_SECONDS (a 5 Hz steering signal gives 48 samples in 9.6 s).
 Accelerations are the log's (acceleration_source) or, without one, derived from the body twist.
+
+It also reports each signal's white noise, sigma = 1.4826 MAD(second differences) / sqrt(6) over its
+own samples (a smooth signal's second differences are its noise's, whose variance is 6 sigma^2), and
+the slip-velocity noise they make, sqrt(sigma_vy^2 + sigma_wheel^2). Answered by the bristle damping
+at every sample, that noise is sigma1 sigma_v per unit load in the force: above NOISY_DAMPING the
+report suggests smoothing the inputs for fit (--smooth-inputs) at SMOOTHING_FACTOR times the frequency
+below which 95 % of the sideslip's and the steering's variance lies, within SMOOTHING_RANGE.
 """
 from __future__ import annotations
 
@@ -27,7 +35,15 @@ FREE_ROLLING_ACCEL = 0.2    # m/s^2
 FREE_ROLLING_YAW = 0.02     # rad/s
 STRAIGHT_ACCEL = 0.2        # m/s^2
 STRAIGHT_YAW = 0.01         # rad/s
-MIN_SAMPLES = 50
+MIN_SAMPLES = 10
+MIN_SECONDS = 2.0           # s
+#: Slip-velocity noise times sigma1 above this share of the load is worth smoothing for fit.
+NOISY_DAMPING = 0.05
+SMOOTHING_FACTOR = 4.0
+#: A periodogram bin counts as signal above this many times the white noise's level (its bins scatter
+#: exponentially about sigma^2: above 3 sigma^2 a noise bin leaves e^-3 of its power).
+NOISE_FLOOR_MARGIN = 3.0
+SMOOTHING_RANGE = (1.0, 10.0)   # Hz
 
 
 @dataclass(frozen=True)
@@ -42,11 +58,24 @@ class Estimate:
 
 
 @dataclass(frozen=True)
+class Noise:
+    """The log's signals' white-noise standard deviations {signal: (sigma, unit)}, the slip-velocity noise
+    (m/s), what the bristle damping makes of it per unit load (sigma1 sigma_v), and the suggested
+    smoothing of the inputs for fit (Hz; None: not needed or not known)."""
+
+    signals: dict[str, tuple[float, str]]
+    slip_velocity: float
+    damping_share: float
+    smoothing_hz: float | None
+
+
+@dataclass(frozen=True)
 class Calibration:
     wheel_speed_scale: Estimate
     steering_offset: Estimate
     yaw_rate_measured: bool
     duration: float             # log time covered, s
+    noise: Noise | None = None
 
     def changes(self) -> dict:
         """The parameters estimated, as a parameter file holds them."""
@@ -62,8 +91,8 @@ class Calibration:
         scale = self.wheel_speed_scale
         if scale.value is None:
             lines.append(f"wheel_speed_scale: too little free rolling ({scale.samples} samples, {scale.seconds:.1f} s; "
-                         f"need {MIN_SAMPLES} with |a_x| < {FREE_ROLLING_ACCEL} m/s^2, |r| < {FREE_ROLLING_YAW} rad/s, "
-                         f"v > {MIN_SPEED} m/s): not estimated")
+                         f"need {MIN_SAMPLES} over {MIN_SECONDS:g} s with |a_x| < {FREE_ROLLING_ACCEL} m/s^2, "
+                         f"|r| < {FREE_ROLLING_YAW} rad/s, v > {MIN_SPEED} m/s): not estimated")
         else:
             cells = ", ".join(f"{w} {v:.5f} ± {s:.5f}" for w, v, s in zip(("fl", "fr", "rl", "rr"), scale.value,
                                                                        scale.spread))
@@ -71,10 +100,20 @@ class Calibration:
         offset = self.steering_offset
         if offset.value is None:
             lines.append(f"steering_offset: too little straight driving ({offset.samples} samples, "
-                         f"{offset.seconds:.1f} s; need {MIN_SAMPLES}): not estimated")
+                         f"{offset.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s): not estimated")
         else:
             lines.append(f"steering_offset: {float(offset.value):.6f} ± {float(offset.spread):.6f} rad "
                          f"({offset.samples} straight samples, {offset.seconds:.1f} s)")
+        if self.noise is not None:
+            noise = self.noise
+            lines.append("noise (white, from second differences): " + ", ".join(
+                f"{name} {sigma:.3g} {unit}" for name, (sigma, unit) in noise.signals.items()))
+            lines.append(f"slip-velocity noise {noise.slip_velocity:.3g} m/s: the bristle damping makes "
+                         f"{100 * noise.damping_share:.2g} % of the load of it at every sample")
+            if noise.smoothing_hz is not None:
+                lines.append(f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, for fitting); "
+                             f"input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's forces too, at a lag "
+                             f"of 1 / (2 pi f) = {1000 / (2 * np.pi * noise.smoothing_hz):.0f} ms")
         if not self.yaw_rate_measured:
             lines.append("note: the yaw rate is not measured (kinematic_yaw_rate): straight driving is judged by the "
                          "lateral acceleration alone")
@@ -84,7 +123,7 @@ class Calibration:
 def _estimate(values: np.ndarray, selected: np.ndarray, stamps_ns: np.ndarray) -> Estimate:
     chosen = values[selected]
     seconds = float(np.ptp(stamps_ns[selected]) / 1e9) if selected.any() else 0.0
-    if len(chosen) < MIN_SAMPLES:
+    if len(chosen) < MIN_SAMPLES or seconds < MIN_SECONDS:
         return Estimate(None, None, len(chosen), seconds)
     quartiles = np.percentile(chosen, [25.0, 50.0, 75.0], axis=0)
     return Estimate(quartiles[1], 0.5 * (quartiles[2] - quartiles[0]), len(chosen), seconds)
@@ -101,6 +140,7 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
     roles = input_topics(reader, remaps or {}, routes)
     unit_radius = vehicle.geometry.wheel_radii if neutral["wheel_speed_unit"] == "rad/s" else np.ones(4)
     rows = []   # (log ns, measured linear (4), wheel vx (4), ax, ay, yaw rate, body vx, steering input)
+    raw: dict[str, list] = {}   # {route topic: [(log ns, value)]}: the signals, for their noise
     first = last = None
     for message in reader.messages(topics=list(roles)):
         first = message.log_time_ns if first is None else first
@@ -109,6 +149,7 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
         value, problem = route.read(reader.deserialize(message))
         if problem:
             continue
+        raw.setdefault(route.topic, []).append((message.log_time_ns, value))
         route.hold(value, message.log_time_ns)
         if route.type_name != JOINT_STATE or not estimator.ready:
             continue
@@ -120,7 +161,7 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
     yaw_measured = not neutral["kinematic_yaw_rate"]
     if not rows:
         empty = Estimate(None, None, 0, 0.0)
-        return Calibration(empty, empty, yaw_measured, duration)
+        return Calibration(empty, empty, yaw_measured, duration, noise_of(raw, neutral, unit_radius))
     stamps, linear, wheel_vx, ax, ay, yaw, speed, steering = (np.array(column) for column in zip(*rows))
     moving = (speed > MIN_SPEED) & np.all(linear > 0.5 * MIN_SPEED, axis=1)
     yaw_ignored = np.full(len(stamps), not yaw_measured)
@@ -131,7 +172,74 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
     has_steering = not np.all(np.isnan(steering))
     return Calibration(_estimate(ratios, free, stamps),
                        _estimate(steering, straight & has_steering & ~np.isnan(steering), stamps),
-                       yaw_measured, duration)
+                       yaw_measured, duration, noise_of(raw, neutral, unit_radius))
+
+
+def white_noise(values: np.ndarray) -> float:
+    """The white-noise standard deviation of samples (S,): 1.4826 MAD of the second differences / sqrt(6),
+    and for a quantised signal at least its step q's q / sqrt(12) (the MAD of a signal that mostly stays on
+    one step is 0)."""
+    if len(values) < 5:
+        return float("nan")
+    second = np.diff(values, 2)
+    sigma = float(1.4826 * np.median(np.abs(second - np.median(second))) / np.sqrt(6.0))
+    steps = np.abs(np.diff(values))
+    steps = steps[steps > 0.0]
+    if len(steps) and np.allclose(steps / steps.min(), np.round(steps / steps.min()), atol=1e-6):
+        sigma = max(sigma, float(steps.min()) / np.sqrt(12.0))
+    return sigma
+
+
+def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | None:
+    """The frequency (Hz) below which 95 % of a signal's variance above its white-noise floor lies (its
+    periodogram over the mean sample interval); None when the signal is no more than its noise."""
+    if len(values) < 16:
+        return None
+    step = float(np.mean(np.diff(stamps_ns))) / 1e9
+    power = np.abs(np.fft.rfft(values - values.mean())) ** 2 / len(values)
+    floor = NOISE_FLOOR_MARGIN * noise ** 2    # a white noise's periodogram, exponential about sigma^2
+    excess = np.maximum(power[1:] - floor, 0.0)
+    if excess.sum() <= 0.0:
+        return None
+    frequencies = np.fft.rfftfreq(len(values), step)[1:]
+    return float(frequencies[np.searchsorted(np.cumsum(excess), 0.95 * excess.sum())])
+
+
+def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noise | None:
+    """The Noise of the log's signals (raw: {route topic: [(log ns, value)]}, values as the routes read them)."""
+    def series(topic: str, pick) -> tuple[np.ndarray, np.ndarray] | None:
+        samples = raw.get(topic)
+        if not samples or len(samples) < 5:
+            return None
+        return np.array([ns for ns, _ in samples]), np.array([pick(value) for _, value in samples], float)
+
+    streams = {"wheel speed": (series("joint_states", lambda v: np.asarray(v[0], float) * unit_radius), "m/s"),
+               "body vx": (series("body_twist", lambda v: v[0]), "m/s"),
+               "body vy": (series("body_twist", lambda v: v[1]), "m/s"),
+               "yaw rate": (series("body_twist", lambda v: v[2]), "rad/s"),
+               "steering": (series("steering_wheel_angle", lambda v: v[0]) or series("road_wheel_angle",
+                                                                                      lambda v: v[0]), "rad")}
+    if "imu" in raw:
+        for axis in params["imu_axes"]:
+            streams[f"acceleration {axis}"] = (series("imu", lambda v, k="xy".index(axis): v[k]), "m/s^2")
+    signals, bands = {}, []
+    for name, (found, unit) in streams.items():
+        if found is None:
+            continue
+        stamps, values = found
+        sigma = float(np.median([white_noise(column) for column in np.reshape(values, (len(values), -1)).T]))
+        signals[name] = (sigma, unit)
+        if name in ("body vy", "steering"):
+            bands.append(band_95(stamps, values, sigma))
+    if not signals:
+        return None
+    slip = float(np.hypot(signals.get("body vy", (0.0, ""))[0], signals.get("wheel speed", (0.0, ""))[0]))
+    share = slip * max(params["sigma1"])
+    known = [band for band in bands if band is not None]
+    smoothing = None
+    if share > NOISY_DAMPING and known:
+        smoothing = float(np.clip(np.ceil(2.0 * SMOOTHING_FACTOR * max(known)) / 2.0, *SMOOTHING_RANGE))
+    return Noise(signals, slip, share, smoothing)
 
 
 def calibrated_file_text(path: str, changes: dict, node_name: str) -> str:

@@ -160,8 +160,10 @@ def tuned_drive(truth: dict, manoeuvre: Manoeuvre) -> Drive:
 
 
 def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects: LogDefects = LogDefects(),
-                  seed: int = SEED) -> CarLog:
-    """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters."""
+                  seed: int = SEED, plant: str = "distributed") -> CarLog:
+    """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters. plant:
+    the tires' model (the distributed reference; "exact", equal to it to rounding and a hundred times
+    faster, for timing runs)."""
     from rclpy.serialization import serialize_message
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import Imu, JointState
@@ -170,7 +172,7 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
     from ..bag import BagWriter
     from ..inputs import FLOAT64, IMU, JOINT_STATE, TWIST
 
-    truth = car_parameters(**TRUE_TIRES, model="distributed", friction_bound=False, rate_hz=PLANT_HZ)
+    truth = car_parameters(**TRUE_TIRES, model=plant, friction_bound=False, rate_hz=PLANT_HZ)
     drive = tuned_drive(truth, manoeuvre)
     rng = np.random.default_rng(seed)
     rows = np.arange(0, len(drive.t), int(round(PLANT_HZ / LOG_HZ)))

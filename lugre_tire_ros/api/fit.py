@@ -47,6 +47,9 @@ COARSE_MIN_DURATION = 20.0
 COARSE_WINDOWS = 12
 COARSE_WINDOW_S = 0.5
 COARSE_SETTLE_S = 0.1
+#: A vehicle log of COARSE_MIN_DURATION or more is fitted first with the model at rate_hz / COARSE_DECIMATION
+#: (every COARSE_DECIMATION-th step's held inputs), then from there on the whole log at rate_hz.
+COARSE_DECIMATION = 4
 #: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with a periodic manoeuvre.
 GOLDEN = (5.0 ** 0.5 - 1.0) / 2.0
 #: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted and
@@ -270,8 +273,6 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     from the twist (the acceleration with acceleration_source twist, the yaw acceleration) are
     low-passed as the adapter does, the model's values alike; with input_lowpass_hz the measured
     signals are low-passed as the model's inputs are."""
-    from ..vehicle.adapter import VehicleInputs
-
     source = params["acceleration_source"]
     if source == "none":
         raise UserError("fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
@@ -307,30 +308,50 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
         offset += len(values)
     stamps = np.concatenate([stream.stamps_ns for stream in streams])[order]
     at = np.concatenate([stream.at for stream in streams])[order]
-    needed = np.unique(at)
-    reference_x, reference_y = params["reference_point"]
     yaw = len(channels) - 1 if channels[-1] == YAW_CHANNEL else None
-
-    def run(p):
-        forces = _run_held(p, held)[needed]
-        vehicle = VehicleInputs(TireForceEstimator(p, n=4))
-        body = np.array([vehicle.body_wrench(f, steer, airspeed) for f, steer, airspeed in
-                         zip(forces, held.steer[needed], held.airspeed[needed])])
-        body[:, 2] += reference_x * body[:, 1] - reference_y * body[:, 0]     # the moment about the CG
-        values = np.full(measured.shape, np.nan)
-        offset = 0
-        for stream in streams:
-            component = body[np.searchsorted(needed, stream.at),
-                             2 if stream.channel == yaw else measured_axes(p)[stream.channel]]
-            if stream.gains is not None:
-                component = _low_passed_samples(component[:, None], stream.gains)[:, 0]
-            values[offset:offset + len(component), stream.channel] = component
-            offset += len(component)
-        return ModelRun(values[order], _utilisation(p, forces[np.searchsorted(needed, at)],
-                                                    held.inputs.normal_force[at]))
+    run = functools.partial(_vehicle_run, held=held, streams=streams, order=order, yaw=yaw)
+    coarse = None
+    if len(held.stamps_ns) * COARSE_DECIMATION / params["rate_hz"] >= COARSE_MIN_DURATION:
+        def coarse(p: dict) -> Problem:
+            return Problem(lambda q: run(q, decimation=COARSE_DECIMATION).values, measured[order])
 
     return FitLog((stamps - held.first_ns) / NS, measured[order], tuple(channels), run,
-                  held.inputs.normal_force[at].sum(axis=1))
+                  held.inputs.normal_force[at].sum(axis=1), coarse)
+
+
+def _vehicle_run(params: dict, held, streams: list[_Stream], order: np.ndarray, yaw: int | None,
+                 decimation: int = 1) -> ModelRun:
+    """A vehicle log's ModelRun of params: the tires over the held inputs (every decimation-th step, at
+    rate_hz / decimation: the coarse problem's cheaper model), their body wrench at the streams' steps,
+    each stream's values (low-passed where it is derived), rows in the log's order."""
+    import dataclasses
+
+    from ..vehicle.adapter import VehicleInputs
+
+    if decimation > 1:
+        held = dataclasses.replace(held, stamps_ns=held.stamps_ns[::decimation], steer=held.steer[::decimation],
+                                   airspeed=held.airspeed[::decimation],
+                                   inputs=TireInputs(*(np.ascontiguousarray(v[::decimation]) for v in held.inputs)))
+        params = dict(params, rate_hz=params["rate_hz"] / decimation)
+    steps = [np.minimum((stream.at + decimation - 1) // decimation, len(held.stamps_ns) - 1) for stream in streams]
+    needed = np.unique(np.concatenate(steps))
+    forces = _run_held(params, held)[needed]
+    vehicle = VehicleInputs(TireForceEstimator(params, n=4))
+    body = np.array([vehicle.body_wrench(f, steer, airspeed) for f, steer, airspeed in
+                     zip(forces, held.steer[needed], held.airspeed[needed])])
+    reference_x, reference_y = params["reference_point"]
+    body[:, 2] += reference_x * body[:, 1] - reference_y * body[:, 0]     # the moment about the CG
+    values = np.full((len(order), len(streams)), np.nan)
+    offset = 0
+    for stream, at in zip(streams, steps):
+        component = body[np.searchsorted(needed, at), 2 if stream.channel == yaw else measured_axes(params)[stream.channel]]
+        if stream.gains is not None:
+            component = _low_passed_samples(component[:, None], stream.gains)[:, 0]
+        values[offset:offset + len(component), stream.channel] = component
+        offset += len(component)
+    rows = np.concatenate(steps)[order]
+    return ModelRun(values[order], _utilisation(params, forces[np.searchsorted(needed, rows)],
+                                                held.inputs.normal_force[rows]))
 
 
 def _low_passed_columns(values: np.ndarray, stamps_ns: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -521,7 +542,10 @@ def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: st
         scores = None
     else:
         rows = ~held_out
-        result = fit(params, free, lambda p: log.model_forces(p)[rows], log.measured[rows])
+        coarse = None if log.coarse is None or is_csv else log.coarse(params)
+        result = fit(params, free, lambda p: log.model_forces(p)[rows], log.measured[rows],
+                     coarse=None if coarse is None else Problem(lambda p: coarse.model_forces(p)[rows],
+                                                                coarse.measured[rows]))
         measured = log.measured[held_out]
         scores = Holdout(int(held_out.sum()), holdout, Score.of(log.model_forces(params)[held_out], measured),
                          Score.of(log.model_forces(result.params)[held_out], measured),

@@ -502,6 +502,10 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
                 from .friction import friction_table
 
                 emit(friction_table(quick))
+            elif section == "vehicle_fit":
+                from .vehicle_fit import vehicle_fit_table
+
+                emit(vehicle_fit_table(quick))
             else:
                 emit(memory_table(bag, bag_s, memory_s if memory_s is not None else QUICK_MEMORY_S if quick else MEMORY_S))
             print(f"[{section}: {time.perf_counter() - began:.1f} s wall, {cpu_seconds() - cpu:.1f} s CPU of this "

@@ -312,8 +312,20 @@ def _excess_map(free: list[FreeParameter]) -> np.ndarray:
 
 def _gauss_newton_step(jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray, lower: np.ndarray,
                        upper: np.ndarray) -> np.ndarray:
-    """The Gauss-Newton step from x, min |J d + f|, clipped into the bounds."""
-    return np.clip(np.linalg.lstsq(jacobian, -residual, rcond=None)[0], lower - x, upper - x)
+    """The Gauss-Newton step from x, min |J d + f|, with a parameter that sits on a bound its step would
+    cross held there (the others' steps solved without it), clipped into the bounds."""
+    moving = np.ones(len(x), bool)
+    pinned_low, pinned_high = x <= lower + AT_BOUND * np.maximum(np.abs(lower), 1.0), \
+        x >= upper - AT_BOUND * np.maximum(np.abs(upper), 1.0)
+    step = np.zeros(len(x))
+    for _ in range(len(x)):
+        step[:] = 0.0
+        step[moving] = np.linalg.lstsq(jacobian[:, moving], -residual, rcond=None)[0]
+        outward = moving & ((pinned_low & (step < 0.0)) | (pinned_high & (step > 0.0)))
+        if not outward.any():
+            break
+        moving &= ~outward
+    return np.clip(step, lower - x, upper - x)
 
 
 def _below_noise(step: np.ndarray, jacobian: np.ndarray, residual: np.ndarray) -> bool:
