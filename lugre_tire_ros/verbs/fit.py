@@ -1,20 +1,23 @@
 """lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--remap ...]
-[--start-offset S] [--duration S] [--holdout F] [--force] [--plot fit.png]"""
+[--start-offset S] [--duration S] [--holdout F] [--force] [--plot fit.png]
+lugre-tire fit TIRE.tir -o FITTED.yaml [--params P.yaml] [--load FZ] [--speed V] [--free NAMES] [--plot fit.png]"""
 from __future__ import annotations
 
 import sys
 
-HELP = "fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: body acceleration and mass)"
+HELP = ("fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: body acceleration and mass), "
+        "or to a Magic Formula tire's steady-state curves (.tir)")
 
 
 def add_arguments(parser) -> None:
     parser.add_argument("input", metavar="INPUT", help="CSV (t, omega, vx, vy[, normal_force] and any of fx, fy, mz) "
                                                        "or a bag (with --measured, or vehicle mode with an "
-                                                       "acceleration_source)")
+                                                       "acceleration_source), or a Magic Formula property file TIRE.tir")
     parser.add_argument("--params", metavar="P.yaml", help="ROS 2 parameter file: the start and the fixed values")
-    parser.add_argument("--free", required=True, metavar="NAMES",
+    parser.add_argument("--free", metavar="NAMES",
                         help="comma-separated parameters to fit, e.g. sigma0,mu_k,mu_s,stribeck_velocity or "
-                             "front.sigma0,rear.sigma0,mu_k (an array name frees all its components, sigma0[1] one)")
+                             "front.sigma0,rear.sigma0,mu_k (an array name frees all its components, sigma0[1] one); "
+                             "required but for a .tir, whose default is sigma0,mu_k,mu_s,stribeck_velocity")
     parser.add_argument("-o", "--output", required=True, metavar="FITTED.yaml",
                         help="the parameters with the fitted values (loadable by the node)")
     parser.add_argument("--measured", metavar="TOPIC", help="wheel-mode bag: topic of the measured "
@@ -29,6 +32,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="write FITTED.yaml even when a free parameter is not determined by the log")
     parser.add_argument("--plot", metavar="fit.png", help="plot measured against fitted forces")
+    parser.add_argument("--load", type=float, metavar="FZ", help=".tir: the load to fit at, N (default FNOMIN)")
+    parser.add_argument("--speed", type=float, metavar="V", help=".tir: the forward speed, m/s (default LONGVL)")
 
 
 def run(args) -> int:
@@ -41,6 +46,18 @@ def run(args) -> int:
     if args.start_offset < 0 or (args.duration is not None and args.duration <= 0):
         raise UserError("--start-offset must be >= 0 and --duration > 0")
     params = load_params(args.params)
+    if args.input.lower().endswith(".tir"):
+        from ..api.fit_tir import report_text as tir_report, run_tir_fit
+
+        if args.measured or args.remap or args.start_offset or args.duration is not None or args.holdout is not None:
+            raise UserError("--measured, --remap, --start-offset, --duration and --holdout are for a log, not a .tir")
+
+        print(tir_report(run_tir_fit(args.input, params, args.free, args.output, args.load, args.speed, args.plot)))
+        return 0
+    if args.free is None:
+        raise UserError("--free NAMES is required (but for a .tir input)")
+    if args.load is not None or args.speed is not None:
+        raise UserError("--load and --speed are for a .tir input only")
     free = free_parameters(args.free)
     outcome = run_fit(args.input, params, free, args.output, args.measured, args.plot,
                       remaps=parse_remaps(args.remap), start_offset=args.start_offset, duration=args.duration,
