@@ -161,7 +161,8 @@ def start_values(params: dict, free, mf: MagicFormula, load: float, speed: float
     """params with the free sigma0, mu_s, mu_k and stribeck_velocity started from the MF's curves:
     sigma0 per axis scaled so that the model's slope at the origin is the MF's Kx and Ky (it is about
     proportional to sigma0); mu_s START_MU_S x the larger MF peak mu = D / Fz, mu_k START_MU_K x the
-    MF's mean |F| / Fz at the ends of the ranges, v_s the slip speed kappa V at the MF's Fx peak."""
+    MF's mean |F| / Fz at the ends of the ranges (within the fixed one of them, if one is), v_s the
+    slip speed kappa V at the MF's Fx peak."""
     longitudinal, lateral = mf.longitudinal(load), mf.lateral(load)
     small = np.array([-SMALL_SLIP, SMALL_SLIP])
     slopes = steady_forces(params, np.concatenate([small, 0.0 * small]),
@@ -177,6 +178,11 @@ def start_values(params: dict, free, mf: MagicFormula, load: float, speed: float
              "mu_s": START_MU_S * peak, "mu_k": START_MU_K * float(np.mean(ends)),
              "stribeck_velocity": float(kappa[traction][np.argmax(curves.fx[traction])]) * speed}
     chosen = [p for p in free if p.name in start]
+    names = {p.name for p in chosen}
+    if "mu_s" not in names:                                   # mu_s >= mu_k, with the fixed one
+        start["mu_k"] = min(start["mu_k"], params["mu_s"])
+    if "mu_k" not in names:
+        start["mu_s"] = max(start["mu_s"], params["mu_k"])
     return with_values(params, chosen, [start[p.name] for p in chosen]) if chosen else params
 
 
