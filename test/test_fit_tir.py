@@ -4,6 +4,9 @@ differences it reports, the fitted file as a node parameter file, and bad input 
 no file."""
 from __future__ import annotations
 
+import csv
+import math
+import os
 import re
 import subprocess
 import sys
@@ -137,3 +140,23 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
                 "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'",
                 "csv_load": "for a .tir input only"}[case]
     assert expected in result.stderr
+
+
+def test_bench_tir_section_has_a_row_per_file_and_load(tmp_path):
+    """`lugre-tire bench --only tir` on a folder of one synthetic file: its three rows, figures finite
+    (the time is printed, not judged here)."""
+    folder = tmp_path / "tires"
+    folder.mkdir()
+    write_tir(folder)
+    result = subprocess.run([sys.executable, "-m", "lugre_tire_ros.cli", "bench", "--only", "tir", "--out",
+                             str(tmp_path / "out")], capture_output=True, text=True, timeout=600,
+                            env=dict(os.environ, LUGRE_TIRE_TIR_DIR=str(folder)))
+    assert result.returncode == 0, result.stderr
+    assert "### Fit of a Magic Formula tire" in result.stdout
+    with (tmp_path / "out" / "tir.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert [(r["file"], float(r["load_factor"])) for r in rows] == [("tire.tir", f) for f in (0.5, 1.0, 1.5)]
+    for row in rows:
+        assert all(math.isfinite(float(row[k])) and float(row[k]) > 0.0
+                   for k in ("fit_wall_s", "model_runs", "rms_fx_pct", "rms_fy_pct", "rms_mz_pct"))
+        assert row["combined_rms_fx_pct"] == ""                          # the file has no combined slip

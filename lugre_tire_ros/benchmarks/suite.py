@@ -1,4 +1,4 @@
-"""`lugre-tire bench`: step cost, accuracy per cost, replay, node and memory benchmarks.
+"""`lugre-tire bench`: step cost, accuracy per cost, replay, node, memory, fleet, friction and .tir fit benchmarks.
 
 Each section returns a Table. Timings are CPU time of this process (time.process_time),
 medians over repeats, with wall time alongside; the machine is shared, so CPU time is
@@ -502,6 +502,10 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
                 from .friction import friction_table
 
                 emit(friction_table(quick))
+            elif section == "tir":
+                from .tir import tir_table
+
+                emit(tir_table())
             else:
                 emit(memory_table(bag, bag_s, memory_s if memory_s is not None else QUICK_MEMORY_S if quick else MEMORY_S))
             print(f"[{section}: {time.perf_counter() - began:.1f} s wall, {cpu_seconds() - cpu:.1f} s CPU of this "

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 #: The sections of `lugre-tire bench`, in running order.
-SECTIONS = ("targets", "step", "accuracy", "replay", "node", "memory", "fleet", "friction")
+SECTIONS = ("targets", "step", "accuracy", "replay", "node", "memory", "fleet", "friction", "tir")
 
 
 def machine() -> dict[str, str]:
