@@ -48,39 +48,32 @@ def test_the_shared_files_are_read_as_pac2002_with_their_values(chrono):
     assert chrono.file_version == version and chrono.has_combined_slip is combined
 
 
-@pytest.mark.parametrize("factor", [0.5, 1.0, 1.5])
-def test_longitudinal_slope_shift_and_peak_are_the_formula_s(chrono, factor):
-    v, fz = chrono.value, factor * chrono.nominal_load
-    _, dfz = load_terms(chrono, fz)
-    mf = MagicFormula(chrono)
-    shift = (v("PHX1") + v("PHX2") * dfz) * v("LHX")                     # S_Hx (4.E17)
-    vertical = fz * (v("PVX1") + v("PVX2") * dfz) * v("LVX") * v("LMUX")  # S_Vx (4.E18)
-    kx = fz * (v("PKX1") + v("PKX2") * dfz) * math.exp(v("PKX3") * dfz) * v("LKX")   # 4.E15
-    slope = (fx(mf, fz, -shift + H) - fx(mf, fz, -shift - H)) / (2 * H)
-    assert slope == pytest.approx(kx, rel=1e-6)
-    assert fx(mf, fz, -shift) == pytest.approx(vertical, abs=1e-9 * fz)
-    kappa = np.linspace(-1.0, 1.0, 200_001)
-    peak = (v("PDX1") + v("PDX2") * dfz) * v("LMUX") * fz                # D_x = mu_x Fz (4.E12, 4.E13)
-    assert np.max(fx(mf, fz, kappa) - vertical) == pytest.approx(peak, rel=1e-6)
-    assert np.min(fx(mf, fz, kappa) - vertical) == pytest.approx(-peak, rel=1e-6)
+#: The slopes at the origin, from the file's values here: Kx (4.E15) and Ky (4.E25, PKY4 = 2 in PAC2002).
+STIFFNESS = {
+    "X": lambda v, fz, fz0, dfz: fz * (v("PKX1") + v("PKX2") * dfz) * math.exp(v("PKX3") * dfz) * v("LKX"),
+    "Y": lambda v, fz, fz0, dfz: v("PKY1") * fz0 * math.sin(2.0 * math.atan(fz / (v("PKY2") * fz0))) * v("LKY"),
+}
 
 
+@pytest.mark.parametrize("axis", ["X", "Y"])
 @pytest.mark.parametrize("factor", [0.5, 1.0, 1.5])
-def test_lateral_slope_shift_and_peak_are_the_formula_s(chrono, factor):
+def test_slope_shifts_and_peak_are_the_formula_s(chrono, axis, factor):
+    """Fx0(kappa) and Fy0(tan alpha): slope K at x = slip + S_H = 0, value S_V there, peaks S_V +- D."""
     v, fz = chrono.value, factor * chrono.nominal_load
     fz0, dfz = load_terms(chrono, fz)
     mf = MagicFormula(chrono)
-    shift = (v("PHY1") + v("PHY2") * dfz) * v("LHY")                     # S_Hy (4.E27)
-    vertical = fz * (v("PVY1") + v("PVY2") * dfz) * v("LVY") * v("LMUY")  # S_Vy (4.E29)
-    ky = v("PKY1") * fz0 * math.sin(2.0 * math.atan(fz / (v("PKY2") * fz0))) * v("LKY")   # 4.E25, PKY4 = 2
-    assert ky < 0.0                                                       # ISO: positive alpha, negative Fy
-    slope = (fy_of_tan(mf, fz, -shift + H) - fy_of_tan(mf, fz, -shift - H)) / (2 * H)
-    assert slope == pytest.approx(ky, rel=1e-6)
-    assert mf.cornering_stiffness(fz) == pytest.approx(ky, rel=1e-12)
-    assert fy_of_tan(mf, fz, -shift) == pytest.approx(vertical, abs=1e-9 * fz)
-    tan_alpha = np.linspace(-1.0, 1.0, 200_001)
-    peak = (v("PDY1") + v("PDY2") * dfz) * v("LMUY") * fz                # D_y = mu_y Fz (4.E22, 4.E23)
-    assert np.max(np.abs(fy_of_tan(mf, fz, tan_alpha) - vertical)) == pytest.approx(peak, rel=1e-6)
+    force = fx if axis == "X" else fy_of_tan
+    shift = (v(f"PH{axis}1") + v(f"PH{axis}2") * dfz) * v(f"LH{axis}")                           # 4.E17, 4.E27
+    vertical = fz * (v(f"PV{axis}1") + v(f"PV{axis}2") * dfz) * v(f"LV{axis}") * v(f"LMU{axis}")  # 4.E18, 4.E29
+    stiffness = STIFFNESS[axis](v, fz, fz0, dfz)
+    slope = (force(mf, fz, -shift + H) - force(mf, fz, -shift - H)) / (2 * H)
+    assert slope == pytest.approx(stiffness, rel=1e-6)
+    assert force(mf, fz, -shift) == pytest.approx(vertical, abs=1e-9 * fz)
+    peak = (v(f"PD{axis}1") + v(f"PD{axis}2") * dfz) * v(f"LMU{axis}") * fz                      # D = mu Fz
+    values = force(mf, fz, np.linspace(-1.0, 1.0, 200_001)) - vertical
+    assert np.max(values) == pytest.approx(peak, rel=1e-6) and np.min(values) == pytest.approx(-peak, rel=1e-6)
+    if axis == "Y":
+        assert stiffness < 0.0 and mf.cornering_stiffness(fz) == pytest.approx(stiffness, rel=1e-12)   # ISO signs
 
 
 def test_trail_and_residual_moment_at_their_own_zero_slip_are_their_peaks(chrono):
@@ -128,7 +121,8 @@ def test_effective_rolling_radius_is_the_mf_tyre_formula_and_the_free_radius_wit
 
 
 @pytest.mark.parametrize("name, value, check", [
-    ("LKX", "2", lambda base, scaled: scaled.longitudinal(4000.0).slip_stiffness / base.longitudinal(4000.0).slip_stiffness),
+    ("LKX", "2", lambda base, scaled: scaled.longitudinal(4000.0).slip_stiffness /
+     base.longitudinal(4000.0).slip_stiffness),
     ("LKY", "1.5", lambda base, scaled: scaled.cornering_stiffness(4000.0) / base.cornering_stiffness(4000.0)),
     ("LMUX", "0.5", lambda base, scaled: scaled.longitudinal(4000.0).peak / base.longitudinal(4000.0).peak),
     ("LMUY", "0.8", lambda base, scaled: scaled.lateral(4000.0).peak / base.lateral(4000.0).peak),
@@ -156,7 +150,7 @@ def test_units_section_is_honoured(tmp_path):
     for name in ("UNLOADED_RADIUS", "FNOMIN", "FZMIN", "FZMAX", "LONGVL", "VERTICAL_STIFFNESS"):
         assert other.values[name] == pytest.approx(si.values[name], rel=1e-12), name
     kappa, alpha = np.linspace(-0.3, 0.3, 7), np.radians(np.linspace(-12.0, 12.0, 7))
-    for a, b in zip(MagicFormula(si).pure(3000.0, kappa, alpha, 20.0), MagicFormula(other).pure(3000.0, kappa, alpha, 20.0)):
+    for a, b in zip(*(MagicFormula(tire).pure(3000.0, kappa, alpha, 20.0) for tire in (si, other))):
         np.testing.assert_allclose(a, b, rtol=1e-12)
     assert other.rolling_radius(3000.0).value == pytest.approx(si.rolling_radius(3000.0).value, rel=1e-12)
 

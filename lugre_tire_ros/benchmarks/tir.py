@@ -44,8 +44,8 @@ def tir_table() -> Table:
                 table.rows.append([path.name, fitted.tire.format, wall, cpu, fitted.result.evaluations, row.factor,
                                    *row.pure, *combined])
     if not files:
-        table.rows.append(["no .tir files (set LUGRE_TIRE_TIR_DIR, or put them in shared/data/tir beside the checkout)", "", "", "",
-                           "", "", "", "", "", "", "", ""])
+        table.rows.append(["no .tir files (set LUGRE_TIRE_TIR_DIR, or put them in shared/data/tir beside the "
+                           "checkout)"] + [""] * (len(table.columns) - 1))
     table.notes += ["fit: `lugre-tire fit TIRE.tir` in process, default free set (sigma0 per axis, mu_k, mu_s, "
                     "stribeck_velocity), at FNOMIN and LONGVL, |kappa| <= 0.3 and |alpha| <= 12 deg; the times "
                     "repeat on every row of a file",

@@ -122,19 +122,26 @@ class MagicFormula:
         star = scale / (1.0 + self.tire.value("LMUV") * np.asarray(slip_speed, float) / reference)
         return star, A_MU * star / (1.0 + (A_MU - 1.0) * star)
 
+    def _curve(self, axis: str, load: float, slip_speed, stiffness, curvature, curvature_sign_factor) -> Curve:
+        """A pure-slip curve of the given slope and curvature, its shape, peak and shifts those whose names
+        have `axis` X or Y (4.E11-4.E13, 4.E17, 4.E18; 4.E21-4.E23, 4.E27, 4.E29)."""
+        v, p = self.tire.value, self.load_point(load)
+        star, prime = self._friction_scales(f"LMU{axis}", slip_speed)
+        shape = v(f"PC{axis}1") * v(f"LC{axis}")
+        pressure = 1.0 + v(f"PP{axis}3") * p.dpi + v(f"PP{axis}4") * p.dpi ** 2
+        peak = (v(f"PD{axis}1") + v(f"PD{axis}2") * p.dfz) * pressure * star * p.fz
+        return Curve(stiffness / (shape * peak + EPSILON), shape, peak, curvature, curvature_sign_factor,
+                     (v(f"PH{axis}1") + v(f"PH{axis}2") * p.dfz) * v(f"LH{axis}"),
+                     p.fz * (v(f"PV{axis}1") + v(f"PV{axis}2") * p.dfz) * v(f"LV{axis}") * prime, float(stiffness))
+
     def longitudinal(self, load: float, slip_speed=0.0) -> Curve:
         """Fx0(kappa), pure longitudinal slip (4.E9-4.E18)."""
         v, p = self.tire.value, self.load_point(load)
-        star, prime = self._friction_scales("LMUX", slip_speed)
         dfz, dpi = p.dfz, p.dpi
-        shape = v("PCX1") * v("LCX")
-        peak = (v("PDX1") + v("PDX2") * dfz) * (1.0 + v("PPX3") * dpi + v("PPX4") * dpi ** 2) * star * p.fz
         stiffness = (p.fz * (v("PKX1") + v("PKX2") * dfz) * np.exp(v("PKX3") * dfz)
                      * (1.0 + v("PPX1") * dpi + v("PPX2") * dpi ** 2) * v("LKX"))
-        return Curve(stiffness / (shape * peak + EPSILON), shape, peak,
-                     (v("PEX1") + v("PEX2") * dfz + v("PEX3") * dfz ** 2) * v("LEX"), v("PEX4"),
-                     (v("PHX1") + v("PHX2") * dfz) * v("LHX"),
-                     p.fz * (v("PVX1") + v("PVX2") * dfz) * v("LVX") * prime, float(stiffness))
+        return self._curve("X", load, slip_speed, stiffness, (v("PEX1") + v("PEX2") * dfz + v("PEX3") * dfz ** 2)
+                           * v("LEX"), v("PEX4"))
 
     def cornering_stiffness(self, load: float) -> float:
         """K_y alpha = PKY1 Fz0' (1 + PPY1 dpi) sin(PKY4 arctan(Fz / (PKY2 (1 + PPY2 dpi) Fz0'))) LKY
@@ -145,15 +152,9 @@ class MagicFormula:
 
     def lateral(self, load: float, slip_speed=0.0) -> Curve:
         """Fy0(tan alpha), pure lateral slip (4.E19-4.E30)."""
-        v, p = self.tire.value, self.load_point(load)
-        star, prime = self._friction_scales("LMUY", slip_speed)
-        dfz, dpi = p.dfz, p.dpi
-        shape = v("PCY1") * v("LCY")
-        peak = (v("PDY1") + v("PDY2") * dfz) * (1.0 + v("PPY3") * dpi + v("PPY4") * dpi ** 2) * star * p.fz
-        stiffness = self.cornering_stiffness(load)
-        return Curve(stiffness / (shape * peak + EPSILON), shape, peak, (v("PEY1") + v("PEY2") * dfz) * v("LEY"),
-                     v("PEY3"), (v("PHY1") + v("PHY2") * dfz) * v("LHY"),
-                     p.fz * (v("PVY1") + v("PVY2") * dfz) * v("LVY") * prime, stiffness)
+        v, dfz = self.tire.value, self.load_point(load).dfz
+        return self._curve("Y", load, slip_speed, self.cornering_stiffness(load), (v("PEY1") + v("PEY2") * dfz)
+                           * v("LEY"), v("PEY3"))
 
     def aligning(self, load: float, slip_speed=0.0) -> AligningTerms:
         """The trail and residual moment's factors (4.E31-4.E49)."""
