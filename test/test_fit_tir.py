@@ -58,13 +58,14 @@ def test_steady_forces_are_the_model_s_steady_state(tmp_path):
     np.testing.assert_allclose(forces[-1], np.column_stack(steady), rtol=1e-7, atol=1e-6)
 
 
-def rms_lines(stdout: str) -> dict[float, list[float]]:
-    """The printed differences: load factor -> [Fx, Fy, Mz, (combined Fx, Fy, Mz)] %."""
+def rms_lines(stdout: str) -> dict[tuple[float, float], list[float]]:
+    """The printed differences: (load factor, speed factor) -> [Fx, Fy, Mz, (combined Fx, Fy, Mz)] %."""
     rows = {}
     for line in stdout.splitlines():
-        match = re.match(r"\s+Fz\s+\d+ N \(([\d.]+)x\): (.*)", line)
+        match = re.match(r"\s+Fz\s+\d+ N \(([\d.]+)x\),\s+V\s+[\d.]+ m/s \(([\d.]+)x\):\s+(.*)", line)
         if match:
-            rows[float(match.group(1))] = [float(x) for x in re.findall(r"(?:Fx|Fy|Mz)\s+([\d.]+)", match.group(2))]
+            rows[float(match.group(1)), float(match.group(2))] = [
+                float(x) for x in re.findall(r"(?:Fx|Fy|Mz)\s+([\d.]+)", match.group(3))]
     return rows
 
 
@@ -86,10 +87,11 @@ def test_fitted_fx_and_fy_follow_the_shared_files_within_3_percent_of_the_peak(t
     assert rms.fx <= 3.0 and rms.fy <= 3.0, rms
     assert rms.mz > MZ_RMS_ABOVE                                           # what LuGre does not follow
     printed = rms_lines(result.stdout)
-    assert sorted(printed) == [0.5, 1.0, 1.5]
-    assert len(printed[1.0]) == (6 if tire.has_combined_slip else 3)
-    np.testing.assert_allclose(printed[1.0][:3], rms, atol=0.006)          # printed with two decimals
-    assert all(max(printed[f][:2]) > 3.0 for f in (0.5, 1.5))              # the MF's friction falls with load
+    assert sorted(printed) == [(0.5, 1.0), (1.0, 0.5), (1.0, 1.0), (1.0, 2.0), (1.5, 1.0)]
+    assert len(printed[1.0, 1.0]) == (6 if tire.has_combined_slip else 3)
+    np.testing.assert_allclose(printed[1.0, 1.0][:3], rms, atol=0.006)     # printed with two decimals
+    off = [(0.5, 1.0), (1.5, 1.0), (1.0, 0.5), (1.0, 2.0)]                  # the MF's friction falls with load;
+    assert all(max(printed[point][:2]) > 3.0 for point in off)             # the fitted g(v_r) bends with speed
     for default in ("sigma0[0]", "sigma0[1]", "mu_k", "mu_s", "stribeck_velocity"):
         assert re.search(rf"^{re.escape(default)}\s", result.stdout, re.M), default
     assert 10_000 < plot.stat().st_size < 100_000
@@ -143,7 +145,7 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
 
 
 def test_bench_tir_section_has_a_row_per_file_and_load(tmp_path):
-    """`lugre-tire bench --only tir` on a folder of one synthetic file: its three rows, figures finite
+    """`lugre-tire bench --only tir` on a folder of one synthetic file: a row per operating point, figures finite
     (the time is printed, not judged here)."""
     folder = tmp_path / "tires"
     folder.mkdir()
@@ -155,7 +157,8 @@ def test_bench_tir_section_has_a_row_per_file_and_load(tmp_path):
     assert "### Fit of a Magic Formula tire" in result.stdout
     with (tmp_path / "out" / "tir.csv").open() as handle:
         rows = list(csv.DictReader(handle))
-    assert [(r["file"], float(r["load_factor"])) for r in rows] == [("tire.tir", f) for f in (0.5, 1.0, 1.5)]
+    assert [(r["file"], float(r["load_factor"]), float(r["speed_factor"])) for r in rows] == [
+        ("tire.tir", *point) for point in fit_tir.OPERATING_FACTORS]
     for row in rows:
         assert all(math.isfinite(float(row[k])) and float(row[k]) > 0.0
                    for k in ("fit_wall_s", "model_runs", "rms_fx_pct", "rms_fy_pct", "rms_mz_pct"))

@@ -38,8 +38,10 @@ POINTS = 61
 #: The default free set: the stiffness per axis (the slopes at the origin, Kx and Ky, which MF
 #: gives per axis) and the friction curve g(v_r) (the peaks and the fall beyond them).
 DEFAULT_FREE = "sigma0[0],sigma0[1],mu_k,mu_s,stribeck_velocity"
-#: The loads of the reported differences, as fractions of the fitting load.
-LOAD_FACTORS = (0.5, 1.0, 1.5)
+#: The operating points of the reported differences: (load, speed) as fractions of the fitting ones. The
+#: model's forces scale with the load, where the MF's friction and stiffness do not; its fitted friction
+#: curve g(v_r) makes its curves depend on the speed, where a PAC2002 / MF 5.2 tire's do not.
+OPERATING_FACTORS = ((0.5, 1.0), (1.0, 1.0), (1.5, 1.0), (1.0, 0.5), (1.0, 2.0))
 #: The combined-slip grid of the reported differences: kappa x alpha, both ranges.
 COMBINED_KAPPAS = 13
 COMBINED_ALPHAS = 9
@@ -72,11 +74,13 @@ class ChannelRms(NamedTuple):
 
 @dataclass(frozen=True)
 class Deviation:
-    """The fitted set's difference from the MF at one load: pure sweeps, and the combined grid
-    (None where the file has no combined-slip coefficients)."""
+    """The fitted set's difference from the MF at one load and speed: pure sweeps, and the combined
+    grid (None where the file has no combined-slip coefficients)."""
 
     load: float                   # N
-    factor: float                 # of the fitting load
+    speed: float                  # m/s
+    load_factor: float            # of the fitting load
+    speed_factor: float           # of the fitting speed
     pure: ChannelRms
     combined: ChannelRms | None
 
@@ -140,20 +144,20 @@ def rms_percent(model: Forces | Curves, reference: Forces | Curves, peaks: Curve
 
 
 def deviations(mf: MagicFormula, params: dict, load: float, speed: float) -> list[Deviation]:
-    """The fitted set's RMS differences from the MF at LOAD_FACTORS x load (the model's normal_force
-    the load, as the node's input would be)."""
+    """The fitted set's RMS differences from the MF at the OPERATING_FACTORS of load and speed (the
+    model's normal_force input the load, as the node's would be)."""
     rows = []
-    for factor in LOAD_FACTORS:
-        at = factor * load
-        reference = mf_curves(mf, at, speed)
-        pure = rms_percent(lugre_curves(params, at, speed), reference, reference)
+    for load_factor, speed_factor in OPERATING_FACTORS:
+        at, going = load_factor * load, speed_factor * speed
+        reference = mf_curves(mf, at, going)
+        pure = rms_percent(lugre_curves(params, at, going), reference, reference)
         combined = None
         if mf.tire.has_combined_slip:
             kappa, alpha = np.meshgrid(np.linspace(-KAPPA_MAX, KAPPA_MAX, COMBINED_KAPPAS),
                                        np.radians(np.linspace(-ALPHA_MAX_DEG, ALPHA_MAX_DEG, COMBINED_ALPHAS)))
-            combined = rms_percent(steady_forces(params, kappa.ravel(), alpha.ravel(), speed, at),
-                                   mf.combined(at, kappa.ravel(), alpha.ravel(), speed), reference)
-        rows.append(Deviation(at, factor, pure, combined))
+            combined = rms_percent(steady_forces(params, kappa.ravel(), alpha.ravel(), going, at),
+                                   mf.combined(at, kappa.ravel(), alpha.ravel(), going), reference)
+        rows.append(Deviation(at, going, load_factor, speed_factor, pure, combined))
     return rows
 
 
@@ -244,12 +248,13 @@ def fitted_text(fitted: TirFit) -> str:
 
 
 def deviation_lines(fitted: TirFit) -> list[str]:
-    """The RMS differences from the MF, one line per load."""
+    """The RMS differences from the MF, one line per operating point."""
     lines = [f"RMS difference from the Magic Formula, % of its peak (|kappa| <= {KAPPA_MAX:g}, "
              f"|alpha| <= {ALPHA_MAX_DEG:g} deg):"]
     for row in fitted.deviations:
-        text = (f"  Fz {row.load:7.0f} N ({row.factor:g}x): pure Fx {row.pure.fx:5.2f}  Fy {row.pure.fy:5.2f}  "
-                f"Mz {row.pure.mz:6.2f}")
+        loads, speeds = f"({row.load_factor:g}x),", f"({row.speed_factor:g}x):"
+        text = (f"  Fz {row.load:6.0f} N {loads:<8} V {row.speed:5.1f} m/s {speeds:<8} "
+                f"pure Fx {row.pure.fx:5.2f}  Fy {row.pure.fy:5.2f}  Mz {row.pure.mz:6.2f}")
         if row.combined is not None:
             text += (f"   combined Fx {row.combined.fx:5.2f}  Fy {row.combined.fy:5.2f}  "
                      f"Mz {row.combined.mz:6.2f}")
@@ -267,8 +272,8 @@ def report_text(fitted: TirFit) -> str:
 
 
 def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> None:
-    """Fx(kappa), Fy(alpha), Mz(alpha): the MF and the fitted model at each LOAD_FACTORS load, the
-    start at the fitting load."""
+    """Fx(kappa), Fy(alpha), Mz(alpha): the MF and the fitted model at the OPERATING_FACTORS loads at the
+    fitting speed, the start at the fitting load."""
     try:
         import matplotlib
     except ImportError:
@@ -280,7 +285,8 @@ def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> No
     figure, axes = plt.subplots(1, 3, figsize=(10.5, 3.3))
     panels = (("fx (N)", "slip ratio kappa", kappa), ("fy (N)", "slip angle alpha (deg)", alpha),
               ("mz (N m)", "slip angle alpha (deg)", alpha))
-    for row, color in zip(fitted.deviations, ("tab:blue", "tab:green", "tab:red")):
+    at_speed = [row for row in fitted.deviations if row.speed_factor == 1.0]
+    for row, color in zip(at_speed, ("tab:blue", "tab:green", "tab:red")):
         reference, model = mf_curves(mf, row.load, fitted.speed), lugre_curves(fitted.result.params, row.load,
                                                                                  fitted.speed)
         for k, (axis, (label, xlabel, x)) in enumerate(zip(axes, panels)):

@@ -27,11 +27,11 @@ def tir_files() -> list[Path]:
 def tir_table() -> Table:
     """Per file: wall and CPU time (the Jacobian's worker processes included) of the fit in process at
     FNOMIN and LONGVL with the default free set, its model runs and the RMS differences (% of peak)
-    at 0.5, 1 and 1.5 x FNOMIN (--quick or not: one fit takes seconds)."""
+    at api.fit_tir.OPERATING_FACTORS of FNOMIN and LONGVL (--quick or not: one fit takes seconds)."""
     from ..api.fit_tir import run_tir_fit
 
     table = Table("tir", "Fit of a Magic Formula tire (issue 25 target: <= 10 s)",
-                  ["file", "format", "fit_wall_s", "fit_cpu_s", "model_runs", "load_factor", "rms_fx_pct",
+                  ["file", "format", "fit_wall_s", "fit_cpu_s", "model_runs", "load_factor", "speed_factor", "rms_fx_pct",
                    "rms_fy_pct", "rms_mz_pct", "combined_rms_fx_pct", "combined_rms_fy_pct", "combined_rms_mz_pct"])
     files = tir_files()
     with tempfile.TemporaryDirectory(prefix="lugre_tire_tir_") as tmp:
@@ -41,7 +41,8 @@ def tir_table() -> Table:
             wall, cpu = time.perf_counter() - wall, _cpu_with_children() - cpu
             for row in fitted.deviations:
                 combined = list(row.combined) if row.combined is not None else ["", "", ""]
-                table.rows.append([path.name, fitted.tire.format, wall, cpu, fitted.result.evaluations, row.factor,
+                table.rows.append([path.name, fitted.tire.format, wall, cpu, fitted.result.evaluations, row.load_factor,
+                                   row.speed_factor,
                                    *row.pure, *combined])
     if not files:
         table.rows.append(["no .tir files (set LUGRE_TIRE_TIR_DIR, or put them in shared/data/tir beside the "
@@ -50,6 +51,6 @@ def tir_table() -> Table:
                     "stribeck_velocity), at FNOMIN and LONGVL, |kappa| <= 0.3 and |alpha| <= 12 deg; the times "
                     "repeat on every row of a file",
                     "rms_*_pct: RMS difference of the fitted model's steady state from the MF, % of the MF's peak, "
-                    "at load_factor x FNOMIN (combined: a 13 x 9 kappa-alpha grid, where the file has the "
+                    "at load_factor x FNOMIN and speed_factor x LONGVL (combined: a 13 x 9 kappa-alpha grid, where the file has the "
                     "coefficients)"]
     return table
