@@ -5,8 +5,9 @@ one load (default FNOMIN) and forward speed V (default LONGVL), camber 0: Fx ove
 |kappa| <= KAPPA_MAX at alpha = 0, and Fy over the slip angle |alpha| <= ALPHA_MAX_DEG at kappa = 0,
 POINTS each. The model's curves are its own steady state (TVS 2004, sec. 4.4: the model's
 initialize() at held inputs, then output()), all slip points of both sweeps as the tires of one
-model run. identification.fit fits them (each channel divided by its MF peak); Mz is not fitted
-(no free parameter of the default set shapes it apart from Fy) but its difference is reported.
+model run. identification.fit fits them (each channel divided by its MF peak). Mz is not fitted: the
+model's cannot follow the MF's (doc/tir.md), and weighing it in would pull sigma0[1] off Fy; its
+difference is reported, as are those at other loads and speeds.
 
 Slip to the package's inputs (wheel frame, REP 103, which are the ISO W axes of the .tir files:
 x forward, y left, z up): vx = V, vy = V tan(alpha), omega = V (1 + kappa) / r. So v_rx = omega r -
@@ -27,7 +28,7 @@ from ..identification.fit import FitResult, fit, free_parameters, table_text, wi
 from ..identification.magic_formula import Forces, MagicFormula
 from ..identification.tir import TireProperties, WheelRadius, read_tir
 from ..model import TireInputs
-from ..params import validate
+from ..params import model_wheel_radius, validate
 from .fit import fitted_file_text
 from .tables import write_atomically
 
@@ -115,7 +116,7 @@ def slip_inputs(kappa, alpha, speed: float, radius: float, load: float) -> TireI
 
 def steady_forces(params: dict, kappa, alpha, speed: float, load: float) -> Forces:
     """The model's steady-state forces (sec. 4.4) at each (kappa, alpha), one model run for all."""
-    inputs = slip_inputs(kappa, alpha, speed, float(np.mean(params["wheel_radius"])), load)
+    inputs = slip_inputs(kappa, alpha, speed, model_wheel_radius(params), load)
     model = TireForceEstimator(params, n=len(inputs.omega)).model
     model.initialize(inputs)
     out = model.output(inputs)
