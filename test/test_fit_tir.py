@@ -102,8 +102,8 @@ def test_fitted_file_writes_floats_as_floats_and_only_the_free_ones_change(tmp_p
     result = cli("fit", str(path), "-o", str(out), "--free", "mu_k", "--load", "3000", "--speed", "15")
     assert result.returncode == 0, result.stderr
     values = yaml.safe_load(out.read_text())["lugre_tire"]["ros__parameters"]
-    floats = [name for name, spec in schema.SPECS.items() if spec.kind == "float"]
-    assert all(isinstance(values[name], float) for name in floats)
+    floats = [name for name, spec in schema.SPECS.items() if spec.kind == "float" and name in values]
+    assert len(floats) > 20 and all(isinstance(values[name], float) for name in floats)
     fitted, defaults = schema.load_file(out), schema.defaults()
     changed = {name for name in defaults if fitted[name] != defaults[name]}
     assert changed == {"mu_k", "normal_force", "wheel_radius"}
@@ -111,7 +111,8 @@ def test_fitted_file_writes_floats_as_floats_and_only_the_free_ones_change(tmp_p
     assert "at Fz = 3000 N, V = 15 m/s" in out.read_text() and "V = 15 m/s" in result.stdout
 
 
-@pytest.mark.parametrize("case", ["missing", "format", "load_high", "load_low", "speed", "free", "csv_load"])
+@pytest.mark.parametrize("case", ["missing", "format", "load_high", "load_low", "speed", "free", "log_option",
+                                  "csv_load"])
 def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
     arguments, changes = [], {}
     if case == "missing":
@@ -126,6 +127,8 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
         arguments = ["--speed", "0"]
     elif case == "free":
         arguments = ["--free", "sigma0,grip"]
+    elif case == "log_option":
+        arguments = ["--holdout", "0.2"]
     if case == "csv_load":
         path = tmp_path / "log.csv"
         path.write_text("t,omega,vx,vy,fx\n0,60,20,0,-100\n")
@@ -139,7 +142,7 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
         result.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
     expected = {"missing": "needs PKY1", "format": "FITTYP 52", "load_high": "FZMIN..FZMAX (200..8000 N)",
-                "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'",
+                "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'", "log_option": "are for a log, not a .tir",
                 "csv_load": "for a .tir input only"}[case]
     assert expected in result.stderr
 

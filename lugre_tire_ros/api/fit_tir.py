@@ -24,12 +24,11 @@ import numpy as np
 
 from ..errors import UserError
 from ..estimator import TireForceEstimator
-from ..identification.fit import FitResult, fit, free_parameters, table_text, with_values
+from ..identification.fit import FitResult, Verdict, fit, free_parameters, table_text, with_values
 from ..identification.magic_formula import Forces, MagicFormula
 from ..identification.tir import TireProperties, WheelRadius, read_tir
 from ..model import TireInputs
-from ..params import model_wheel_radius, validate
-from .fit import fitted_file_text
+from ..params import NODE_NAME, model_wheel_radius, validate
 from .tables import write_atomically
 
 #: The fitted ranges: |kappa| <= KAPPA_MAX, |alpha| <= ALPHA_MAX_DEG, POINTS slip points each.
@@ -88,13 +87,15 @@ class Deviation:
 
 @dataclass(frozen=True)
 class TirFit:
-    """A fit of one .tir: the file, the operating point, the radius written, the fit and the differences."""
+    """A fit of one .tir: the file, the operating point, the radius written, the fit, each free
+    parameter's verdict and the differences."""
 
     tire: TireProperties
     load: float                   # N
     speed: float                  # m/s
     radius: WheelRadius
     result: FitResult
+    verdicts: list[Verdict]
     deviations: list[Deviation]
 
 
@@ -232,7 +233,7 @@ def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, loa
         return np.column_stack([curves.fx, curves.fy])
 
     result = fit(start, free, model_forces, np.column_stack([measured.fx, measured.fy]))
-    fitted = TirFit(tire, load, speed, radius, result, deviations(mf, result.params, load, speed))
+    fitted = TirFit(tire, load, speed, radius, result, result.verdicts(), deviations(mf, result.params, load, speed))
     if plot:
         plot_tir_fit(plot, fitted, mf, start)
     write_atomically(output, lambda handle: handle.write(fitted_text(fitted)))
@@ -240,12 +241,20 @@ def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, loa
 
 
 def fitted_text(fitted: TirFit) -> str:
-    """FITTED.yaml: fit's parameter file, under a header of the tire, operating point and radius."""
-    header = [f"# from {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = {fitted.load:g} N, "
-              f"V = {fitted.speed:g} m/s, camber 0",
+    """FITTED.yaml: the parameters with the fitted values as a node parameter file, under a header of
+    the tire, operating point, radius, free parameters' verdicts and differences from the MF."""
+    import yaml
+
+    result = fitted.result
+    header = [f"# lugre-tire fit of {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = {fitted.load:g} N, "
+              f"V = {fitted.speed:g} m/s, camber 0: {', '.join(p.name for p in result.free)}",
               f"# wheel_radius: {fitted.radius.source}"]
+    header += [f"# {p.name}: {v.status}: {v.reason}" for p, v in zip(result.free, fitted.verdicts) if v.reason]
     header += [f"# {line}" for line in deviation_lines(fitted)]
-    return "\n".join(header) + "\n" + fitted_file_text(fitted.result.params, fitted.result, fitted.tire.source)
+    values = {name: list(value) if isinstance(value, tuple) else value for name, value in result.params.items()
+              if value is not None}
+    body = yaml.safe_dump({NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None)
+    return "\n".join(header) + "\n" + body
 
 
 def deviation_lines(fitted: TirFit) -> list[str]:
@@ -266,7 +275,7 @@ def deviation_lines(fitted: TirFit) -> list[str]:
 
 
 def report_text(fitted: TirFit) -> str:
-    return "\n".join([table_text(fitted.result),
+    return "\n".join([table_text(fitted.result, fitted.verdicts),
                       f"fitted at Fz = {fitted.load:g} N, V = {fitted.speed:g} m/s ({fitted.tire.format}); "
                       f"wheel_radius {fitted.radius.value:.4g} m: {fitted.radius.source}",
                       *deviation_lines(fitted), f"model runs: {fitted.result.evaluations}"])
