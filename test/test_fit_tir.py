@@ -112,7 +112,7 @@ def test_fitted_file_writes_floats_as_floats_and_only_the_free_ones_change(tmp_p
 
 
 @pytest.mark.parametrize("case", ["missing", "format", "load_high", "load_low", "speed", "free", "log_option",
-                                  "csv_load"])
+                                  "axle_free", "axle_params", "csv_load"])
 def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
     arguments, changes = [], {}
     if case == "missing":
@@ -129,6 +129,12 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
         arguments = ["--free", "sigma0,grip"]
     elif case == "log_option":
         arguments = ["--holdout", "0.2"]
+    elif case == "axle_free":
+        arguments = ["--free", "front.sigma0"]
+    elif case == "axle_params":
+        (tmp_path / "car.yaml").write_text("lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n"
+                                           "      sigma0: [300.0, 300.0]\n")
+        arguments = ["--params", str(tmp_path / "car.yaml")]
     if case == "csv_load":
         path = tmp_path / "log.csv"
         path.write_text("t,omega,vx,vy,fx\n0,60,20,0,-100\n")
@@ -140,9 +146,10 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("lugre-tire fit: error:"), \
         result.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name] + ["car.yaml"] * (case == "axle_params"))
     expected = {"missing": "needs PKY1", "format": "FITTYP 52", "load_high": "FZMIN..FZMAX (200..8000 N)",
                 "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'", "log_option": "are for a log, not a .tir",
+                "axle_free": "a .tir is one tire", "axle_params": "a .tir is one tire",
                 "csv_load": "for a .tir input only"}[case]
     assert expected in result.stderr
 

@@ -28,7 +28,7 @@ from ..identification.fit import FitResult, Verdict, fit, free_parameters, table
 from ..identification.magic_formula import Forces, MagicFormula
 from ..identification.tir import TireProperties, WheelRadius, read_tir
 from ..model import TireInputs
-from ..params import NODE_NAME, model_wheel_radius, validate
+from ..params import AXLES, NODE_NAME, has_axle_tires, model_wheel_radius, validate
 from .tables import write_atomically
 
 #: The fitted ranges: |kappa| <= KAPPA_MAX, |alpha| <= ALPHA_MAX_DEG, POINTS slip points each.
@@ -222,6 +222,9 @@ def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, loa
     tire = read_tir(path)
     load, speed = operating_point(tire, load, speed)
     free = free_parameters(free_text or DEFAULT_FREE)
+    if has_axle_tires(params) or any(p.parameter.split(".")[0] in AXLES for p in free):
+        raise UserError("a .tir is one tire: fit it with the shared tire parameters (no front.* or rear.*), then "
+                        "put the fitted values under front: or rear: of a car whose axles differ")
     mf = MagicFormula(tire)
     radius = tire.rolling_radius(load)
     start = start_values(validate({"normal_force": load, "wheel_radius": radius.value}, base=params), free, mf,
