@@ -146,9 +146,11 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("lugre-tire fit: error:"), \
         result.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name] + ["car.yaml"] * (case == "axle_params"))
+    inputs = [path.name] + ["car.yaml"] * (case == "axle_params")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(inputs)
     expected = {"missing": "needs PKY1", "format": "FITTYP 52", "load_high": "FZMIN..FZMAX (200..8000 N)",
-                "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'", "log_option": "are for a log, not a .tir",
+                "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'",
+                "log_option": "are for a log, not a .tir",
                 "axle_free": "a .tir is one tire", "axle_params": "a .tir is one tire",
                 "csv_load": "for a .tir input only"}[case]
     assert expected in result.stderr

@@ -12,7 +12,7 @@ HELP = ("fit tire parameters to a log with measured forces (CSV or bag; vehicle 
 def add_arguments(parser) -> None:
     parser.add_argument("input", metavar="INPUT", help="CSV (t, omega, vx, vy[, normal_force] and any of fx, fy, mz) "
                                                        "or a bag (with --measured, or vehicle mode with an "
-                                                       "acceleration_source), or a Magic Formula property file TIRE.tir")
+                                                       "acceleration_source), or a Magic Formula tire file TIRE.tir")
     parser.add_argument("--params", metavar="P.yaml", help="ROS 2 parameter file: the start and the fixed values")
     parser.add_argument("--free", metavar="NAMES",
                         help="comma-separated parameters to fit, e.g. sigma0,mu_k,mu_s,stribeck_velocity or "
