@@ -11,6 +11,8 @@ import re
 import subprocess
 import sys
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import yaml
@@ -111,48 +113,38 @@ def test_fitted_file_writes_floats_as_floats_and_only_the_free_ones_change(tmp_p
     assert "at Fz = 3000 N, V = 15 m/s" in out.read_text() and "V = 15 m/s" in result.stdout
 
 
-@pytest.mark.parametrize("case", ["missing", "format", "load_high", "load_low", "speed", "free", "log_option",
-                                  "axle_free", "axle_params", "csv_load"])
-def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case):
-    arguments, changes = [], {}
-    if case == "missing":
-        changes = {"PKY1": None}
-    elif case == "format":
-        changes = {"FITTYP": "52"}
-    elif case == "load_high":
-        arguments = ["--load", "8000.5"]
-    elif case == "load_low":
-        arguments = ["--load", "100"]
-    elif case == "speed":
-        arguments = ["--speed", "0"]
-    elif case == "free":
-        arguments = ["--free", "sigma0,grip"]
-    elif case == "log_option":
-        arguments = ["--holdout", "0.2"]
-    elif case == "axle_free":
-        arguments = ["--free", "front.sigma0"]
-    elif case == "axle_params":
-        (tmp_path / "car.yaml").write_text("lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n"
-                                           "      sigma0: [300.0, 300.0]\n")
-        arguments = ["--params", str(tmp_path / "car.yaml")]
-    if case == "csv_load":
+#: Bad input: (changes to the synthetic file, arguments, what the one line says). car.yaml: a car with
+#: per-axle tires; csv: a log, not a .tir.
+BAD = {
+    "missing": ({"PKY1": None}, [], "needs PKY1"),
+    "format": ({"FITTYP": "52"}, [], "FITTYP 52"),
+    "load_high": ({}, ["--load", "8000.5"], "FZMIN..FZMAX (200..8000 N)"),
+    "load_low": ({}, ["--load", "100"], "--load 100 N is outside"),
+    "speed": ({}, ["--speed", "0"], "speed must be > 0"),
+    "free": ({}, ["--free", "sigma0,grip"], "'grip'"),
+    "log_option": ({}, ["--holdout", "0.2"], "are for a log, not a .tir"),
+    "axle_free": ({}, ["--free", "front.sigma0"], "a .tir is one tire"),
+    "axle_params": ({}, ["--params", "car.yaml"], "a .tir is one tire"),
+    "csv_load": (None, ["--free", "mu_k", "--load", "3000"], "for a .tir input only"),
+}
+CAR = "lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n      sigma0: [300.0, 300.0]\n"
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case, monkeypatch):
+    changes, arguments, expected = BAD[case]
+    monkeypatch.chdir(tmp_path)
+    Path("car.yaml").write_text(CAR)
+    if changes is None:
         path = tmp_path / "log.csv"
         path.write_text("t,omega,vx,vy,fx\n0,60,20,0,-100\n")
-        arguments = ["--free", "mu_k", "--load", "3000"]
     else:
         path = write_tir(tmp_path, **changes)
-    out, plot = tmp_path / "FITTED.yaml", tmp_path / "fit.png"
-    result = cli("fit", str(path), "-o", str(out), "--plot", str(plot), *arguments)
+    result = cli("fit", str(path), "-o", "FITTED.yaml", "--plot", "fit.png", *arguments)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("lugre-tire fit: error:"), \
         result.stderr
-    inputs = [path.name] + ["car.yaml"] * (case == "axle_params")
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(inputs)
-    expected = {"missing": "needs PKY1", "format": "FITTYP 52", "load_high": "FZMIN..FZMAX (200..8000 N)",
-                "load_low": "--load 100 N is outside", "speed": "speed must be > 0", "free": "'grip'",
-                "log_option": "are for a log, not a .tir",
-                "axle_free": "a .tir is one tire", "axle_params": "a .tir is one tire",
-                "csv_load": "for a .tir input only"}[case]
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([path.name, "car.yaml"])
     assert expected in result.stderr
 
 
