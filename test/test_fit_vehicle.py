@@ -86,7 +86,8 @@ def test_calibrate_finds_the_steering_offset_and_unit_wheel_speed_scales(car):
 def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_matters(car):
     """The defects' sizes come back from the log alone: sideslip noise as lateral velocity (20 m/s tan 0.3 deg,
     less while braking), the gyro's, the IMU's, the wheel speeds' quantisation (0.05 km/h / sqrt(12)); the
-    sideslip noise is worth smoothing (a few Hz, above the slalom's band), the quiet log's is not."""
+    sideslip noise is worth a remedy (fusing the lateral velocity: the car has an a_y accelerometer and a
+    gyro), the quiet log's is not."""
     _, _, summaries = car
     defects = LogDefects()
 
@@ -99,8 +100,7 @@ def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_ma
     assert noise(hard, "yaw rate") == pytest.approx(defects.yaw_rate_noise, rel=0.1)
     assert noise(hard, "acceleration y") == pytest.approx(defects.accel_noise, rel=0.1)
     assert noise(hard, "wheel speed") == pytest.approx(defects.wheel_speed_step / np.sqrt(12.0), rel=0.1)
-    suggested = float(hard.split("--smooth-inputs ")[1].split()[0])
-    assert 1.0 <= suggested <= 5.0
+    assert "suggestion: fit with --fuse-sideslip 0.2" in hard      # an a_y accelerometer and a gyro: fuse
     assert noise(quiet, "body vy") < 1e-4 and "suggestion" not in quiet
 
 
@@ -126,37 +126,40 @@ def test_front_and_rear_stiffness_within_5_percent_through_quantised_biased_nois
         assert holdout_rms(result.stdout, channel, "fitted") <= 0.5 * holdout_rms(result.stdout, channel, "start")
 
 
-def test_sideslip_noise_biases_the_stiffness_and_smoothing_the_inputs_tames_it(car, tmp_path):
-    """0.3 deg of sideslip noise is slip noise, answered by the bristle damping at every sample: fitted on
-    the raw inputs the stiffness is uncertain (an interval over 5 % of its value); on inputs smoothed at
-    2 Hz (zero phase) it is determined within 5 %, front below rear as in the truth, within 20 % of it, and
-    the held-out error is below half the default tire's."""
+def test_sideslip_noise_biases_the_fit_and_the_fused_lateral_velocity_removes_it(car, tmp_path):
+    """0.3 deg of sideslip noise is slip noise, answered by the bristle damping at every sample (errors in
+    variables): fitted on the raw inputs the stiffness is off by more than 5 %, and smoothing the inputs
+    (zero phase, 3 Hz) trades it for a bias of its own; on the lateral velocity fused from the
+    accelerometer and gyro (--fuse-sideslip 0.2), as calibrate suggests, front and rear sigma0 are
+    within 5 % (the acceptance) and the held-out error is below half the default tire's."""
     _, logs, _ = car
     log, calibrated = logs["hard"]
-    widths, values = {}, {}
-    for smoothing in ("0", "2"):
+    truth = np.array([log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]])
+    errors = {}
+    for label, option in (("raw", []), ("smoothed", ["--smooth-inputs", "3"]), ("fused", ["--fuse-sideslip", "0.2"])):
+        out = tmp_path / f"F_{label}.yaml"
         result = cli("fit", str(log.path), "--params", str(calibrated), "--free", FOUR, "--holdout", "0.25",
-                     "--smooth-inputs", smoothing, "-o", str(tmp_path / f"F{smoothing}.yaml"), "--force")
-        print(result.stdout)
+                     *option, "-o", str(out), "--force")
+        print(label, result.stdout)
         assert result.returncode == 0, result.stderr
-        rows = rows_of(result.stdout)
-        values[smoothing] = [float(rows[name][1]) for name in ("front.sigma0[1]", "rear.sigma0[1]")]
-        widths[smoothing] = [half_width(rows[name]) for name in ("front.sigma0[1]", "rear.sigma0[1]")]
-        if smoothing == "2":
+        p = fitted_of(out)
+        errors[label] = np.array([p["front.sigma0"][1], p["rear.sigma0"][1]]) / truth - 1.0
+        if label == "fused":
             assert holdout_rms(result.stdout, "fy_body", "fitted") <= 0.5 * holdout_rms(result.stdout, "fy_body",
                                                                                        "start")
-    print(values, widths)
-    truth = [log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]]
-    assert max(widths["0"]) > 0.05 and max(widths["2"]) < 0.05
-    assert values["2"][0] < values["2"][1]
-    assert np.allclose(values["2"], truth, rtol=0.2)
+            assert log.truth["mu_k"] < p["mu_k"] <= p["mu_s"] < log.truth["mu_s"]
+    print(errors)
+    assert np.max(np.abs(errors["raw"])) > 0.05 and np.max(np.abs(errors["smoothed"])) > 0.05
+    assert np.max(np.abs(errors["fused"])) < 0.05
 
 
 def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_without_force(car, tmp_path):
+    """Driven only to 0.25 g the tires stay far from their limit: mu_k and mu_s are not determined (exit 1,
+    nothing written), the stiffness still is, within 10 %."""
     _, logs, _ = car
     log, calibrated = logs["gentle"]
     out = tmp_path / "FITTED.yaml"
-    args = ["fit", str(log.path), "--params", str(calibrated), "--smooth-inputs", "2", "--free", FOUR, "-o", str(out)]
+    args = ["fit", str(log.path), "--params", str(calibrated), "--fuse-sideslip", "0.2", "--free", FOUR, "-o", str(out)]
     result = cli(*args)
     print(result.stdout)
     assert result.returncode == 1 and not out.exists()
@@ -166,15 +169,13 @@ def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_withou
     assert "not written" in result.stderr
     forced = cli(*args, "--force")
     assert forced.returncode == 0 and out.exists() and "written anyway" in forced.stderr
-    lone = cli("fit", str(log.path), "--params", str(calibrated), "--smooth-inputs", "2", "--free",
-               "front.sigma0[1],rear.sigma0[1]", "-o", str(tmp_path / "S.yaml"))
-    assert lone.returncode == 0, lone.stdout                        # the stiffness alone: determined at 0.25 g
-    assert np.allclose([fitted_of(tmp_path / "S.yaml")[f"{axle}.sigma0"][1] for axle in ("front", "rear")],
-                       [log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]], rtol=0.2)
+    for axle in ("front", "rear"):                                 # the stiffness: determined within 10 %
+        assert rows[f"{axle}.sigma0[1]"][-1] == "determined"
+        assert fitted_of(out)[f"{axle}.sigma0"][1] == pytest.approx(log.truth[f"{axle}.sigma0"][1], rel=0.1)
 
 
 @pytest.mark.parametrize("case", ["no_acceleration", "bad_free", "holdout_too_large", "holdout_too_little",
-                                  "free_radius"])
+                                  "free_radius", "fuse_without_yaw"])
 def test_bad_vehicle_fits_are_one_line_exit_2_and_no_file(car, tmp_path, case):
     _, logs, _ = car
     log, calibrated = logs["gentle"]
@@ -189,6 +190,9 @@ def test_bad_vehicle_fits_are_one_line_exit_2_and_no_file(car, tmp_path, case):
         args += ["--holdout", "0.1", "--duration", "3.0"]
     elif case == "free_radius":
         args[5] = "wheel_radius"
+    elif case == "fuse_without_yaw":
+        args[3] = str(write_params(tmp_path / "p.yaml", kinematic_yaw_rate=True))
+        args += ["--fuse-sideslip", "0.2"]
     result = cli(*args)
     assert result.returncode == 2, result.stdout + result.stderr
     assert len(result.stderr.strip().splitlines()) == 1 and result.stderr.startswith("lugre-tire fit: error:"), \

@@ -16,8 +16,11 @@ It also reports each signal's white noise, sigma = 1.4826 MAD(second differences
 own samples (a smooth signal's second differences are its noise's, whose variance is 6 sigma^2), and
 the slip-velocity noise they make, sqrt(sigma_vy^2 + sigma_wheel^2). Answered by the bristle damping
 at every sample, that noise is sigma1 sigma_v per unit load in the force: above NOISY_DAMPING the
-report suggests smoothing the inputs for fit (--smooth-inputs) at SMOOTHING_FACTOR times the frequency
-below which 95 % of the sideslip's and the steering's variance lies, within SMOOTHING_RANGE.
+report suggests a remedy for fit: where the lateral velocity's noise is most of it and an accelerometer
+measures a_y and the yaw rate is measured, fusing the lateral velocity from them (--fuse-sideslip
+FUSION_HZ, a complementary filter that is exact for the signal); else smoothing the inputs
+(--smooth-inputs) at SMOOTHING_FACTOR times the frequency below which 95 % of the sideslip's and the
+steering's variance lies, within SMOOTHING_RANGE.
 """
 from __future__ import annotations
 
@@ -40,6 +43,10 @@ MIN_SECONDS = 2.0           # s
 #: Slip-velocity noise times sigma1 above this share of the load is worth smoothing for fit.
 NOISY_DAMPING = 0.05
 SMOOTHING_FACTOR = 4.0
+#: The complementary filter's crossover (Hz): below it the twist's lateral velocity, above it the
+#: accelerometer's and gyro's; its noise is the sensor's low-passed there (0.1 m/s -> about 0.011 m/s
+#: at 50 Hz), the accelerometer's bias after calibration a constant error of bias / (2 pi f).
+FUSION_HZ = 0.2
 #: A periodogram bin counts as signal above this many times the white noise's level (its bins scatter
 #: exponentially about sigma^2: above 3 sigma^2 a noise bin leaves e^-3 of its power).
 NOISE_FLOOR_MARGIN = 3.0
@@ -67,6 +74,7 @@ class Noise:
     slip_velocity: float
     damping_share: float
     smoothing_hz: float | None
+    fusion_hz: float | None = None           # suggested --fuse-sideslip (then smoothing_hz is None)
 
 
 @dataclass(frozen=True)
@@ -110,6 +118,10 @@ class Calibration:
                 f"{name} {sigma:.3g} {unit}" for name, (sigma, unit) in noise.signals.items()))
             lines.append(f"slip-velocity noise {noise.slip_velocity:.3g} m/s: the bristle damping makes "
                          f"{100 * noise.damping_share:.2g} % of the load of it at every sample")
+            if noise.fusion_hz is not None:
+                lines.append(f"suggestion: fit with --fuse-sideslip {noise.fusion_hz:g}: the lateral velocity from the "
+                             f"accelerometer and gyro above {noise.fusion_hz:g} Hz and the twist's below (most of the "
+                             "slip noise is the twist's lateral velocity's)")
             if noise.smoothing_hz is not None:
                 lines.append(f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, for fitting); "
                              f"input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's forces too, at a lag "
@@ -219,9 +231,11 @@ def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noi
                "yaw rate": (series("body_twist", lambda v: v[2]), "rad/s"),
                "steering": (series("steering_wheel_angle", lambda v: v[0]) or series("road_wheel_angle",
                                                                                       lambda v: v[0]), "rad")}
-    if "imu" in raw:
-        for axis in params["imu_axes"]:
+    for axis in params["imu_axes"]:
+        if "imu" in raw:
             streams[f"acceleration {axis}"] = (series("imu", lambda v, k="xy".index(axis): v[k]), "m/s^2")
+        elif f"acceleration_{axis}" in raw:
+            streams[f"acceleration {axis}"] = (series(f"acceleration_{axis}", lambda v: v[0]), "m/s^2")
     signals, bands = {}, []
     for name, (found, unit) in streams.items():
         if found is None:
@@ -236,10 +250,15 @@ def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noi
     slip = float(np.hypot(signals.get("body vy", (0.0, ""))[0], signals.get("wheel speed", (0.0, ""))[0]))
     share = slip * max(params["sigma1"])
     known = [band for band in bands if band is not None]
-    smoothing = None
-    if share > NOISY_DAMPING and known:
+    smoothing = fusion = None
+    lateral = signals.get("body vy", (0.0, ""))[0]
+    fusable = ("acceleration y" in signals and "y" in params["imu_axes"] and not params["kinematic_yaw_rate"]
+               and params["acceleration_source"] in ("imu", "topics"))
+    if share > NOISY_DAMPING and fusable and lateral ** 2 > 0.5 * slip ** 2:
+        fusion = FUSION_HZ
+    elif share > NOISY_DAMPING and known:
         smoothing = float(np.clip(np.ceil(2.0 * SMOOTHING_FACTOR * max(known)) / 2.0, *SMOOTHING_RANGE))
-    return Noise(signals, slip, share, smoothing)
+    return Noise(signals, slip, share, smoothing, fusion)
 
 
 def calibrated_file_text(path: str, changes: dict, node_name: str) -> str:

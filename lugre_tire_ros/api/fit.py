@@ -201,15 +201,73 @@ def smoothed(held, cutoff_hz: float, rate_hz: float):
     return dataclasses.replace(held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in both_ways)))
 
 
+def fused_sideslip(held, params: dict, cutoff_hz: float):
+    """The HeldLog with its wheels' velocities from a lateral velocity fused from the accelerometer and
+    the gyro above cutoff_hz and the twist's below it: a complementary filter, exact for the signal
+    (its two paths carry the same signal and their gains add to one) and cutting the sideslip sensor's
+    noise to what passes a first-order low-pass at cutoff_hz.
+
+    At the twist samples, at the CG: dvy/dt = a_y - r vx - b, with b the accelerometer's bias over the
+    log, (integral of (a_y - r vx) dt - (vy_end - vy_start)) / duration; the estimate runs
+    y_k = alpha (y_(k-1) + dt dvy/dt) + (1 - alpha) vy_k, alpha = exp(-2 pi f dt), forward and backward in
+    time, averaged (each end's start-up transient halved). Its difference from the twist's vy, held as
+    the twist is (linearly with input_hold linear), moves each wheel's velocity by its steering angle
+    delta: vx_w += sin(delta) d, vy_w += cos(delta) d."""
+    import dataclasses
+
+    from ..vehicle import WHEELS
+
+    stamps = held.twist_ns
+    vx_ref, vy_ref, rate = held.twist.T
+    reference_x, reference_y = params["reference_point"]
+    vx, vy = vx_ref + rate * reference_y, vy_ref - rate * reference_x          # at the CG
+    lateral = held.acceleration_axes[:, 1]
+    a_y = np.interp(stamps, held.acceleration_ns[lateral], held.acceleration[lateral, 1])
+    dt = np.diff(stamps) / NS
+    predicted = a_y - rate * vx
+    increments = 0.5 * (predicted[1:] + predicted[:-1]) * dt
+    duration = float(dt.sum())
+    bias = (increments.sum() - (vy[-1] - vy[0])) / duration
+    increments = increments - bias * dt
+    alpha = np.exp(-2.0 * math.pi * cutoff_hz * dt)
+
+    def run(measured, steps, gains):
+        out = np.empty_like(measured)
+        out[0] = measured[0]
+        for k in range(1, len(measured)):
+            out[k] = gains[k - 1] * (out[k - 1] + steps[k - 1]) + (1.0 - gains[k - 1]) * measured[k]
+        return out
+
+    forward = run(vy, increments, alpha)
+    backward = run(vy[::-1], -increments[::-1], alpha[::-1])[::-1]
+    correction = 0.5 * (forward + backward) - vy
+    at_steps = np.interp(held.stamps_ns, stamps, correction) if params["input_hold"] == "linear" else \
+        correction[np.clip(np.searchsorted(stamps, held.stamps_ns, side="right") - 1, 0, len(stamps) - 1)]
+    delta = held.steer[:, :len(WHEELS)]
+    inputs = held.inputs._replace(vx=held.inputs.vx + np.sin(delta) * at_steps[:, None],
+                                  vy=held.inputs.vy + np.cos(delta) * at_steps[:, None])
+    return dataclasses.replace(held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in inputs)))
+
+
 def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: dict[str, str] | None = None,
-            start_offset: float = 0.0, duration: float | None = None, smoothing_hz: float = 0.0) -> FitLog:
+            start_offset: float = 0.0, duration: float | None = None, smoothing_hz: float = 0.0,
+            sideslip_hz: float = 0.0) -> FitLog:
     """A bag's FitLog: wheel mode against a measured WrenchStamped topic, vehicle mode against mass
-    times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs smoothed()."""
+    times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs smoothed();
+    sideslip_hz > 0: the lateral velocity fused_sideslip() (before smoothing)."""
     from ..bag import BagError, open_bag
     from .replay import held_log
 
     try:
         held = held_log(open_bag(path), params, remaps, start_offset, duration)
+        if sideslip_hz > 0.0:
+            if params["mode"] != "vehicle" or "y" not in params["imu_axes"] or \
+                    params["acceleration_source"] not in ("imu", "topics") or not held.yaw_measured:
+                raise UserError("--fuse-sideslip needs vehicle mode with a measured yaw rate and an accelerometer's "
+                                "a_y (acceleration_source imu or topics, imu_axes with y)")
+            if not held.acceleration_axes[:, 1].any() or len(held.twist_ns) < 3:
+                raise UserError(f"{path}: --fuse-sideslip: too few a_y or body twist samples")
+            held = fused_sideslip(held, params, sideslip_hz)
         if smoothing_hz > 0.0:
             held = smoothed(held, smoothing_hz, params["rate_hz"])
         if params["mode"] == "vehicle":
@@ -285,10 +343,10 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
         at, gains = _derived(stamps, steps, cutoff) if source == "twist" else (step_of(steps, stamps / NS), None)
         streams.append(_Stream(channel, stamps, params["mass"] * held.acceleration[rows, axis], at, gains))
     channels = [BODY_CHANNELS[axis] for axis in measured_axes(params)]
-    if params["yaw_inertia"] > 0.0 and held.yaw_rate_ns is not None and len(held.yaw_rate_ns) > 2:
+    if params["yaw_inertia"] > 0.0 and held.yaw_measured and len(held.twist_ns) > 2:
         inertia = params["yaw_inertia"]
-        rows = held.yaw_rate_ns >= held.stamps_ns[0]
-        stamps, rate = held.yaw_rate_ns[rows], held.yaw_rate[rows]
+        rows = held.twist_ns >= held.stamps_ns[0]
+        stamps, rate = held.twist_ns[rows], held.twist[rows, 2]
         quotient = np.diff(rate, prepend=rate[0]) / np.maximum(np.diff(stamps, prepend=stamps[0]) / NS, 1e-9)
         at, gains = _derived(stamps, steps, cutoff)
         streams.append(_Stream(len(channels), stamps, inertia * _low_passed_samples(quotient[:, None], gains)[:, 0],
@@ -507,7 +565,7 @@ def report_text(outcome: FitOutcome) -> str:
 def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: str, measured_topic: str | None = None,
             plot: str | None = None, *, remaps: dict[str, str] | None = None, start_offset: float = 0.0,
             duration: float | None = None, holdout: float | None = None, force: bool = False,
-            smoothing_hz: float = 0.0) -> FitOutcome:
+            smoothing_hz: float = 0.0, sideslip_hz: float = 0.0) -> FitOutcome:
     """Fit, then write FITTED.yaml (and the plot) if every free parameter is determined (or force):
     nothing is written if the input is bad."""
     for path in filter(None, (output, plot)):
@@ -523,13 +581,14 @@ def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: st
         raise UserError(f"--free: {fixed[0]} is set by the car in vehicle mode (loads from mass and geometry, "
                         "wheel speeds through the radius); free the tire's parameters")
     is_csv = Path(input_path).suffix.lower() == ".csv"
-    if is_csv and (vehicle or remaps or start_offset or duration is not None or smoothing_hz):
-        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap, the window and "
-                        "--smooth-inputs take a bag)")
-    if not 0.0 <= smoothing_hz <= 0.5 * params["rate_hz"]:
-        raise UserError(f"--smooth-inputs must be in [0, rate_hz / 2 = {0.5 * params['rate_hz']:g}] Hz")
+    if is_csv and (vehicle or remaps or start_offset or duration is not None or smoothing_hz or sideslip_hz):
+        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap, the window, "
+                        "--smooth-inputs and --fuse-sideslip take a bag)")
+    for option, value in (("--smooth-inputs", smoothing_hz), ("--fuse-sideslip", sideslip_hz)):
+        if not 0.0 <= value <= 0.5 * params["rate_hz"]:
+            raise UserError(f"{option} must be in [0, rate_hz / 2 = {0.5 * params['rate_hz']:g}] Hz")
     log = csv_log(input_path, params) if is_csv else bag_log(input_path, params, measured_topic, remaps, start_offset,
-                                                     duration, smoothing_hz)
+                                                     duration, smoothing_hz, sideslip_hz)
     held_out = None if holdout is None else holdout_rows(log.t, holdout)
     check_log(input_path, log, free, None if held_out is None else ~held_out)
     if held_out is not None and int(held_out.sum()) < SAMPLES_PER_PARAMETER:

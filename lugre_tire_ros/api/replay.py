@@ -249,8 +249,9 @@ class HeldLog:
     ns, held inputs (T, n), vehicle mode's road-wheel angles (T, 4) and airspeeds (T,)), the log's
     first message time (ns), and in vehicle mode the body acceleration the adapter held after each
     acceleration sample (imu, acceleration_x / _y, or the body twist for acceleration_source twist):
-    its stamps (S,) ns, values (S, 2) m/s^2 and which axes (S, 2) that sample measured; and the yaw
-    rate of each body twist, stamps (Y,) ns and rad/s (None if not measured: kinematic_yaw_rate)."""
+    its stamps (S,) ns, values (S, 2) m/s^2 and which axes (S, 2) that sample measured; and each body
+    twist as the adapter uses it, stamps (Y,) ns and (vx, vy, yaw rate) (Y, 3), whether the yaw rate
+    is measured (not kinematic_yaw_rate)."""
 
     stamps_ns: np.ndarray
     inputs: TireInputs
@@ -260,8 +261,9 @@ class HeldLog:
     acceleration_ns: np.ndarray | None = None
     acceleration: np.ndarray | None = None
     acceleration_axes: np.ndarray | None = None
-    yaw_rate_ns: np.ndarray | None = None
-    yaw_rate: np.ndarray | None = None
+    twist_ns: np.ndarray | None = None
+    twist: np.ndarray | None = None
+    yaw_measured: bool = False
 
 
 def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str, str] | None = None,
@@ -297,9 +299,9 @@ def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str,
     if vehicle is None:
         return log
     stamps, values, axes = samples.accelerations()
-    yaw_ns, yaw_rate = samples.yaw_rates()
+    twist_ns, twist = samples.twists()
     return dataclasses.replace(log, acceleration_ns=stamps, acceleration=values, acceleration_axes=axes,
-                               yaw_rate_ns=yaw_ns, yaw_rate=yaw_rate)
+                               twist_ns=twist_ns, twist=twist, yaw_measured=not params["kinematic_yaw_rate"])
 
 
 def _in_window(block: MessageBlock, window, start_offset: float, duration: float | None):
@@ -544,7 +546,7 @@ class _VehicleSamples(_Samples):
         self._changing = [set() for _ in range(6)]       # sample_rows: the sources known to change each input
         self._acceleration_axes: dict[str, tuple[bool, bool]] | None = None   # record_accelerations: by route
         self._accelerations: list[tuple[int, tuple[float, float], tuple[bool, bool]]] = []
-        self._yaw_rates: list[tuple[int, float]] = []      # (log ns, yaw rate rad/s) of the body twists
+        self._twists: list[tuple[int, tuple[float, float, float]]] = []   # (log ns, body_twist) of the twists
 
     def record_accelerations(self) -> None:
         """From now on record the body acceleration held after each acceleration sample (accelerations())."""
@@ -557,13 +559,13 @@ class _VehicleSamples(_Samples):
                                        "acceleration_y": (False, True)}
         self._accelerations = []
 
-    def yaw_rates(self) -> tuple[np.ndarray, np.ndarray] | tuple[None, None]:
-        """The recorded body twists' stamps (S,) ns and yaw rates (S,) rad/s; (None, None) when the yaw rate
-        is not measured (kinematic_yaw_rate)."""
-        if self.estimator.params["kinematic_yaw_rate"] or not self._yaw_rates:
-            return None, None
-        stamps, rates = zip(*self._yaw_rates)
-        return np.array(stamps, dtype=np.int64), np.array(rates, float)
+    def twists(self) -> tuple[np.ndarray, np.ndarray]:
+        """The recorded body twists' stamps (S,) ns and values (S, 3): vx, vy (m/s), yaw rate (rad/s), as the
+        adapter uses them (VehicleInputs.body_twist)."""
+        if not self._twists:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        stamps, values = zip(*self._twists)
+        return np.array(stamps, dtype=np.int64), np.array(values, float)
 
     def accelerations(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The recorded samples: stamps (S,) ns, the held acceleration (S, 2) m/s^2, the axes measured (S, 2)."""
@@ -584,7 +586,7 @@ class _VehicleSamples(_Samples):
                 self._accelerations.append((int(block.log_time_ns[row]), self.vehicle.acceleration,
                                             self._acceleration_axes[route.topic]))
             if self._acceleration_axes is not None and route.topic == "body_twist":
-                self._yaw_rates.append((int(block.log_time_ns[row]), self.vehicle.yaw_rate))
+                self._twists.append((int(block.log_time_ns[row]), self.vehicle.body_twist))
             if self.level is not None:             # the body acceleration, whatever its source
                 self.level.hold_signal(block.log_time_ns[row], self.vehicle.acceleration)
             if self.estimator.ready:

@@ -11,8 +11,8 @@ from ..api.car_log import CAR_PARAMETERS, TRUE_TIRES, Manoeuvre, write_car_log
 from .tables import Table
 
 FREE = "front.sigma0[1],rear.sigma0[1],mu_k,mu_s"
-#: The smoothing of the inputs calibrate suggests for the log's sideslip noise (Hz).
-SMOOTHING_HZ = 3.0
+#: The lateral-velocity fusion calibrate suggests for the log's sideslip noise (Hz).
+SIDESLIP_HZ = 0.2
 
 
 def vehicle_fit_table(quick: bool = False) -> Table:
@@ -41,7 +41,7 @@ def vehicle_fit_table(quick: bool = False) -> Table:
         calibrated_s = time.perf_counter() - began
         began = time.perf_counter()
         outcome = run_fit(str(log.path), schema.load_file(calibrated), free_parameters(FREE),
-                          str(Path(tmp, "FITTED.yaml")), force=True, smoothing_hz=SMOOTHING_HZ)
+                          str(Path(tmp, "FITTED.yaml")), force=True, sideslip_hz=SIDESLIP_HZ)
         fit_s = time.perf_counter() - began
     table.rows += [["log s", duration], ["messages", log.messages], ["generation wall s (exact plant)", generated],
                    ["calibrate wall s", calibrated_s], ["fit wall s", fit_s],
@@ -50,6 +50,6 @@ def vehicle_fit_table(quick: bool = False) -> Table:
              "mu_k": TRUE_TIRES["mu_k"], "mu_s": TRUE_TIRES["mu_s"]}
     for parameter, value, verdict in zip(outcome.result.free, outcome.result.values, outcome.verdicts):
         table.rows.append([f"{parameter.name} (truth {truth[parameter.name]:g})", f"{value:.4g}: {verdict.status}"])
-    table.notes.append(f"free {FREE}, --smooth-inputs {SMOOTHING_HZ:g}, start at the default tire; target fit <= 10 s "
+    table.notes.append(f"free {FREE}, --fuse-sideslip {SIDESLIP_HZ:g}, start at the default tire; target fit <= 10 s "
                        "wall")
     return table

@@ -137,6 +137,15 @@ class VehicleInputs:
         return self._twist[2]
 
     @property
+    def body_twist(self) -> tuple[float, float, float]:
+        """The held twist at reference_point as the wheel velocities use it: vx, vy (m/s; vy 0 with
+        kinematic_yaw_rate) and the yaw rate (rad/s); zeros before one."""
+        if self._twist is None:
+            return 0.0, 0.0, 0.0
+        vx, vy, _ = self._twist
+        return vx, 0.0 if self.params["kinematic_yaw_rate"] else vy, self.yaw_rate
+
+    @property
     def steering_input(self) -> float:
         """The held steering input in its own units before steering_offset (the mean of the two joints
         for joints); NaN before one."""

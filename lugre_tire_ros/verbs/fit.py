@@ -1,5 +1,5 @@
 """lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--remap ...]
-[--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ] [--force] [--plot fit.png]
+[--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ] [--fuse-sideslip HZ] [--force] [--plot fit.png]
 lugre-tire fit TIRE.tir -o FITTED.yaml [--params P.yaml] [--load FZ] [--speed V] [--free NAMES] [--plot fit.png]"""
 from __future__ import annotations
 
@@ -32,6 +32,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--smooth-inputs", type=float, default=0.0, metavar="HZ",
                         help="fit on the held inputs low-passed at HZ forward and backward (zero phase): cuts the "
                              "inputs' noise (quantised wheel speeds, a noisy sideslip), which biases the fit")
+    parser.add_argument("--fuse-sideslip", type=float, default=0.0, metavar="HZ",
+                        help="vehicle mode: fit on a lateral velocity from the accelerometer and gyro above HZ and the "
+                             "twist's below it (a complementary filter): cuts a sideslip sensor's noise, e.g. 0.2")
     parser.add_argument("--force", action="store_true",
                         help="write FITTED.yaml even when a free parameter is not determined by the log")
     parser.add_argument("--plot", metavar="fit.png", help="plot measured against fitted forces")
@@ -53,9 +56,9 @@ def run(args) -> int:
         from ..api.fit_tir import report_text as tir_report, run_tir_fit
 
         if args.measured or args.remap or args.start_offset or args.duration is not None or args.holdout is not None \
-                or args.smooth_inputs:
-            raise UserError("--measured, --remap, --start-offset, --duration, --holdout and --smooth-inputs are for a "
-                            "log, not a .tir")
+                or args.smooth_inputs or args.fuse_sideslip:
+            raise UserError("--measured, --remap, --start-offset, --duration, --holdout, --smooth-inputs and "
+                            "--fuse-sideslip are for a log, not a .tir")
         print(tir_report(run_tir_fit(args.input, params, args.free, args.output, args.load, args.speed, args.plot)))
         return 0
     if args.free is None:
@@ -65,7 +68,8 @@ def run(args) -> int:
     free = free_parameters(args.free)
     outcome = run_fit(args.input, params, free, args.output, args.measured, args.plot,
                       remaps=parse_remaps(args.remap), start_offset=args.start_offset, duration=args.duration,
-                      holdout=args.holdout, force=args.force, smoothing_hz=args.smooth_inputs)
+                      holdout=args.holdout, force=args.force, smoothing_hz=args.smooth_inputs,
+                      sideslip_hz=args.fuse_sideslip)
     print(report_text(outcome))
     if outcome.determined:
         return 0
