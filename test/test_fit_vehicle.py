@@ -213,7 +213,7 @@ def test_the_fit_log_runs_on_time_from_the_log_start_over_the_window(car):
 
 @pytest.mark.skipif(not RAV4.exists(), reason="../shared/data/comma2k19 is absent")
 def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp_path):
-    """The real RAV4 log: topics remapped, the phone IMU's x axis as the longitudinal measurement."""
+    """The real RAV4 log: topics remapped, the window, the phone IMU's x axis as the longitudinal measurement."""
     config = Path(__file__).resolve().parents[1] / "config" / "rav4_2018.yaml"
     params = tmp_path / "rav4.yaml"
     params.write_text(config.read_text().replace("acceleration_source: none",
@@ -222,5 +222,6 @@ def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp
                  "--remap", "/vehicle/wheel_speeds:=/joint_states", "/vehicle/twist:=/body_twist",
                  "/vehicle/steering_wheel_angle:=/steering_wheel_angle", "--start-offset", "5", "--duration", "30")
     print(result.stdout, result.stderr)
-    assert result.returncode in (0, 1), result.stderr
     assert [line.split()[2] for line in result.stdout.splitlines() if line.startswith("residual RMS")] == ["fx_body:"]
+    # a highway cruise with a phone's IMU: the tires explain almost none of its a_x, and fit says so
+    assert result.returncode == 1 and "this log does not measure the tire" in result.stdout

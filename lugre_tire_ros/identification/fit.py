@@ -37,6 +37,9 @@ IDENTIFIABLE_HALF_WIDTH = 0.5
 #: A 95 % half-width below this fraction of the value is of zero width: no noise could make it so, only
 #: an active bound or a kink of the model (the friction bound, mu_s = mu_k) that the Jacobian sits on.
 ZERO_WIDTH = 1e-9
+#: Fitted forces that explain less than this share of every channel's sum of squares (against the zero-force
+#: predictor) are no measurement of the tire: every free parameter is then not determined.
+EXPLAINED_MIN = 0.5
 #: A log the model reproduces to this fraction of its sum of squares has no noise to give an interval.
 EXACT_FIT = 1e-12
 #: A value within this fraction of a bound's distance scale (max(|bound|, 1)) is at the bound.
@@ -161,13 +164,19 @@ class FitResult:
                 if math.isfinite(self.correlation[i, j]) and abs(self.correlation[i, j]) > CORRELATION_WARNING]
 
     def verdicts(self, clamped: dict[str, str] | None = None) -> list[Verdict]:
-        """Each free parameter's verdict, the first that applies of: at a bound of the schema; an
+        """Each free parameter's verdict: not determined, all of them, when the fitted forces explain less
+        than EXPLAINED_MIN of every channel; else the first that applies of: at a bound of the schema; an
         unbounded interval; an interval of zero width (a bound or a kink of the model reached); an
         interval wider than the value; clamped[name] (a reason the caller found, e.g. friction acting
         as a clamp); a correlation above CORRELATION_WARNING with another free parameter and an
         interval wider than CORRELATED_HALF_WIDTH of the value."""
         clamped = clamped or {}
         exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))   # no noise: a zero width is the truth's
+        best = float(np.max(self.explained_after))
+        if best < EXPLAINED_MIN:
+            return [Verdict(NOT_DETERMINED, f"the fitted forces explain {100 * max(best, 0.0):.0f} % of the measured "
+                                            "signal (against zero force): this log does not measure the tire")
+                    for _ in self.free]
         partners = {}
         for first, second, rho in self.correlated_pairs():
             partners.setdefault(first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart")
