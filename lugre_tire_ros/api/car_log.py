@@ -70,14 +70,14 @@ class Manoeuvre:
         return float(sum(self.phases))
 
     def targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lateral, longitudinal) acceleration targets (m/s^2) at t (s)."""
-        straight, slalom, _, braking, _ = self.phases
-        g = G
+        """(lateral, longitudinal) acceleration targets (m/s^2) at t (s): the slalom's sine, the braking's
+        ramp over its first 40 % and hold."""
+        straight, slalom, between, braking, _ = self.phases
         inside = (t >= straight) & (t < straight + slalom)
-        lateral = np.where(inside, self.peak_g * g * np.sin(2.0 * math.pi * 2.0 * (t - straight) / slalom), 0.0)
-        start = straight + slalom + self.phases[2]
+        lateral = np.where(inside, self.peak_g * G * np.sin(2.0 * math.pi * 2.0 * (t - straight) / slalom), 0.0)
+        start = straight + slalom + between
         ramp = np.clip((t - start) / (0.4 * braking), 0.0, 1.0) * ((t >= start) & (t < start + braking))
-        return lateral, -self.braking_g * g * ramp
+        return lateral, -self.braking_g * G * ramp
 
 
 @dataclass(frozen=True)
