@@ -24,7 +24,7 @@ class ForceSample(NamedTuple):
     stamp_ns: int
     step: int
     forces: np.ndarray          # (n, 3)
-    substeps: int               # sub-steps from this step to the next (model.step: exact pieces, RK4 sub-steps)
+    substeps: int               # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
 
 
 class TireForceEstimator:
@@ -297,6 +297,8 @@ class TireForceEstimator:
                 self.model.bounded = new["friction_bound"]
             if hasattr(self.model, "kappa") and self.model.kappa is not None:
                 self.model.kappa = new["kappa"]
+            if hasattr(self.model, "integrator"):
+                self.model.integrator = new["integrator"]
         if "normal_force" in changed:
             self.hold_normal_force(new["normal_force"])
         self.params = new

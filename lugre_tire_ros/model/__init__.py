@@ -29,7 +29,7 @@ def build(params: dict, n: int = 1):
     common = (law, load, float(np.mean(params["wheel_radius"])), 1.0 / params["rate_hz"], n)
     kind = params["model"]
     if kind == "exact":
-        return ExactLumpedModel(*common, history_s=params["closure_history"])
+        return ExactLumpedModel(*common, history_s=params["closure_history"], integrator=params["integrator"])
     if kind == "kappa":
         return ApproximateLumpedModel(*common, kappa=params["kappa"])
     if kind == "kappa_ss":

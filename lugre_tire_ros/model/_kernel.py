@@ -10,12 +10,14 @@ and the kappa / kappa_ss models (eqs. 29-33).
 
 The moment ODEs are linear with C0 and |omega r| held over a step, and the closure gives their
 boundary values z(t, b) in closed form: a sum of exponentials in t between the kinks where the
-characteristic reaching b changes record. So the exact model's step is the variation of
-constants on each piece, exact to rounding (ExactKernel._integrate), and the fixed-rate RK4 of
-the design, its sub-steps and their errors, remain only for the approximate models, whose
-z~_y is driven by z_y: the exponential RK4 (ETDRK4, Cox & Matthews 2002; classical RK4 where
-C0 = 0) takes each state's decay exactly and sub-steps for the coupling |omega r| / L.
-A step from Python is one method call; `run` holds the whole time loop of a series.
+characteristic reaching b changes record. So the exact model's step is, by default, the variation
+of constants on each piece, exact to rounding (ExactKernel._integrate, _propagate); its other
+integrator (integrator rk4) is the design's classical RK4 on the same pieces, z(t, b) from the
+same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l leave its stability
+region (ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by z_y, take the
+exponential RK4 (ETDRK4, Cox & Matthews 2002), each state's decay exactly, sub-stepped for the
+coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one stage code for both
+(LumpedKernel._rk4). A step from Python is one method call; `run` holds the whole time loop of a series.
 
 Sign conventions (model/friction.py): v_r = [omega r - vx, -vy]; outputs are the force and
 moment of the road on the tire, REP 103 (-F, -M_z of the paper).
@@ -28,9 +30,11 @@ from cython.cimports.libc.math import ceil, exp, expm1, hypot
 
 COMPILED = cython.compiled
 
-#: Largest h * (rate) per sub-step of the rates the exponential RK4 does not take exactly (the
-#: coupling |omega r| / L of the approximate models; 0.5 keeps a sub-step's transient error below
-#: 3e-4), and the most sub-steps of a step.
+#: Largest h * (rate) per sub-step of the rates an RK4 samples rather than takes exactly (the
+#: coupling |omega r| / L of the approximate models; the decay C0 and the transport |omega r| / l of
+#: the exact model's classical RK4, l its shortest load segment): 0.5 keeps a sub-step's transient
+#: error below 3e-4 (RK4's 1 - x + x^2/2 - x^3/6 + x^4/24 against exp(-x): 2.4e-4 at x = 0.5, well
+#: inside its stability interval [-2.785, 0]); and the most sub-steps of a step.
 STEP_RATE_LIMIT = cython.declare(cython.double, 0.5)
 MAX_SUBSTEPS = cython.declare(cython.int, 100000)
 #: Where the moment ODEs could amplify round-off more than RESYNC_GROWTH times (ExactKernel.resync_damping)
@@ -122,13 +126,19 @@ class LumpedKernel:
     decay: cython.double[:, ::1]       # (n, 2) exp(-C0 period)
     w: cython.double[::1]              # (n,) |omega r|, m/s
     roll: cython.double[::1]           # (n,) +1 rolling forward, -1 backward
-    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact: pieces; else RK4 sub-steps)
+    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact closed form: pieces; else RK4 sub-steps)
     state: cython.double[:, ::1]       # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
     forces: cython.double[:, ::1]      # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
     forces_array: object
     entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
     relax_moments: cython.double[::1]     # (terms,) F_k
     reciprocals: cython.double[::1]       # RECIPROCALS
+    stage: cython.double[:, ::1]          # (7, S) _rk4's rows N_u, N_a, N_b, N_c, trial state, state, stage a of the S states it steps
+    row_class: cython.int[::1]            # (S,) the class of each of those states: which rate of linear it decays at
+    linear: cython.double[:, ::1]         # (n, C) the rate of each class the exponential RK4 takes exactly, 1/s (0: classical RK4)
+    weights: cython.double[:, ::1]        # (C, 6) _set_weights of each class for a sub-step
+    weights_of: cython.double[:, ::1]     # (C, 2) the rate and sub-step the weights are of
+    series: cython.double[:, ::1]         # PHI_SERIES
 
     def __init__(self, n: cython.Py_ssize_t, period: cython.double, radius: cython.double,
                  length: cython.double):
@@ -144,6 +154,7 @@ class LumpedKernel:
         self.forces = self.forces_array
         self.entry_moments, self.relax_moments = np.zeros((1, 0)), np.zeros(0)
         self.reciprocals = RECIPROCALS
+        self._set_rk4_states(np.zeros(0, dtype=np.intc), 0)
 
     # --- held inputs and friction law (Python API)
     def set_law(self, sigma0, sigma1, sigma2, mu_k: cython.double, mu_s: cython.double,
@@ -361,6 +372,106 @@ class LumpedKernel:
             for k in range(count):
                 self.relax_moments[k] = (self.reciprocals[k + 1] - self.entry_moments[row, k]) * inverse
         return tail
+
+    @cython.cfunc
+    def _set_rk4_states(self, row_class, classes: cython.Py_ssize_t):
+        """The states _rk4 steps, row_class (S,) the class of each (the rate of linear it decays at), and
+        their stage rows."""
+        self.row_class = row_class
+        self.stage = np.zeros((7, len(row_class)))
+        self.linear = np.zeros((self.n, classes))
+        self.weights, self.weights_of = np.zeros((classes, 6)), np.full((classes, 2), -1.0)
+        self.series = PHI_SERIES
+
+    @cython.cfunc
+    @cython.exceptval(check=False)
+    def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
+        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
+        of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
+        exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
+        phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by their series (PHI_SERIES, Horner)
+        below x = 1 (the last term < 1e-17), else by phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the
+        step is classical RK4."""
+        x: cython.double = rate * hs
+        half: cython.double
+        phi1: cython.double
+        phi2: cython.double
+        phi3: cython.double
+        n: cython.int
+        if x == 0.0:                                   # classical RK4
+            self.weights[c, 0] = self.weights[c, 2] = 1.0
+            self.weights[c, 1] = 0.5 * hs
+            self.weights[c, 3] = self.weights[c, 4] = self.weights[c, 5] = hs / 6.0
+            return
+        half = expm1(-0.5 * x)                         # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
+        self.weights[c, 0] = half + 1.0
+        self.weights[c, 1] = 0.5 * hs * (-half / (0.5 * x) if x > TINY else 1.0)
+        self.weights[c, 2] = self.weights[c, 0] * self.weights[c, 0]
+        if x < 1.0:
+            phi1 = self.series[0, PHI_TERMS - 1]
+            phi2 = self.series[1, PHI_TERMS - 1]
+            phi3 = self.series[2, PHI_TERMS - 1]
+            for n in range(PHI_TERMS - 2, -1, -1):
+                phi1 = phi1 * -x + self.series[0, n]
+                phi2 = phi2 * -x + self.series[1, n]
+                phi3 = phi3 * -x + self.series[2, n]
+        else:
+            phi1 = -(half * (half + 2.0)) / x
+            phi2 = (1.0 - phi1) / x
+            phi3 = (0.5 - phi2) / x
+        self.weights[c, 3] = hs * (phi1 - 3.0 * phi2 + 4.0 * phi3)
+        self.weights[c, 4] = hs * (phi2 - 2.0 * phi3)
+        self.weights[c, 5] = hs * (4.0 * phi3 - phi2)
+
+    @cython.cfunc
+    def _rk4(self, i: cython.Py_ssize_t, hs: cython.double):
+        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's states stage[5]: those of
+        class c decay at linear[i, c], taken exactly, and the rest N of their rate (_rate) is sampled at the
+        sub-step's start (N_u), middle (N_a, N_b) and end (N_c), as in classical RK4, which it is where
+        linear is 0."""
+        self._prepare_weights(i, hs)
+        self._rate(i, 5, 0)
+        self._stage(6, 5, 0)                 # a = E2 u + P N_u
+        self._rate(i, 6, 1)
+        self._stage(4, 5, 1)                 # b = E2 u + P N_a
+        self._rate(i, 4, 2)
+        for r in range(self.stage.shape[1]):
+            self.stage[4, r] = 2.0 * self.stage[2, r] - self.stage[0, r]
+        self._stage(4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
+        self._rate(i, 4, 3)
+        self._stage(5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
+
+    @cython.cfunc
+    def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
+        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
+        for c in range(self.weights.shape[0]):
+            if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
+                continue
+            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # x and y alike (isotropic sigma0)
+                for m in range(6):
+                    self.weights[c, m] = self.weights[c - 1, m]
+            else:
+                self._set_weights(c, self.linear[i, c], hs)
+            self.weights_of[c, 0], self.weights_of[c, 1] = self.linear[i, c], hs
+
+    @cython.cfunc
+    def _stage(self, out: cython.Py_ssize_t, base: cython.Py_ssize_t, rate: cython.Py_ssize_t):
+        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights of its class), or (rate < 0)
+        the sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
+        c: cython.Py_ssize_t
+        for r in range(self.stage.shape[1]):
+            c = self.row_class[r]
+            if rate < 0:
+                self.stage[out, r] = (self.weights[c, 2] * self.stage[base, r] + self.weights[c, 3] * self.stage[0, r]
+                                      + 2.0 * self.weights[c, 4] * (self.stage[1, r] + self.stage[2, r])
+                                      + self.weights[c, 5] * self.stage[3, r])
+            else:
+                self.stage[out, r] = self.weights[c, 0] * self.stage[base, r] + self.weights[c, 1] * self.stage[rate, r]
+
+    @cython.cfunc
+    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
+        """The rate of the states at stage[at] but for the decays linear takes exactly, into stage[out]."""
+        pass
 
     @cython.cfunc
     def _held(self, i: cython.Py_ssize_t):
@@ -660,7 +771,8 @@ class ExactKernel(LumpedKernel):
     E segment ends. dM_r/dt = source_r v_r,d - C0_d M_r + |omega r| shift_r M_(r-1)
     - |omega r| z_d(t, b) [+ |omega r| z_d(t, a) for p = 0 past the first segment] (eqs. 11-12):
     linear, with C0 and |omega r| held over a step and the z(t, .) of the closure (sec. 3.1) in
-    closed form, so a step is integrated exactly, piece by piece between the kinks of z(t, .).
+    closed form, so a step is integrated exactly, piece by piece between the kinks of z(t, .); or
+    (integrator rk4, set_integrator) by classical RK4 on the same pieces.
     """
 
     size: cython.Py_ssize_t
@@ -689,6 +801,9 @@ class ExactKernel(LumpedKernel):
     kinks: cython.double[::1]               # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
     scratch: cython.double[::1]             # (K,) moments of a re-derivation
     steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
+    rk4: cython.bint                        # integrator rk4: classical RK4 (_rk4) instead of _propagate
+    transport_scale: cython.double          # 1 / the shortest load segment, 1/m: |omega r| times it is the RK4's transport rate
+    nodes: cython.double[:, :, ::1]         # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's start, middle and end (_node_values)
 
     def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
                  segment_start, segment_stop, output_weights, source_output, viscous):
@@ -722,6 +837,14 @@ class ExactKernel(LumpedKernel):
         self.kinks = np.zeros(self.ends_count * (self.history.capacity + 2 + PARTICLE_KINKS) + 2)
         self.scratch = np.zeros(self.moments)
         self.steady = np.zeros((n, 2))
+        self.rk4 = False
+        self.transport_scale = 1.0 / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
+        self.nodes = np.zeros((3, 2, self.ends_count))
+        self._set_rk4_states(np.zeros(self.moments, dtype=np.intc), 1)     # the moments, no decay taken exactly
+
+    def set_integrator(self, rk4: cython.bint):
+        """Closed form (False) or classical RK4 (True) from the next step on, the state kept."""
+        self.rk4 = rk4
 
     def resync_count(self) -> cython.long:
         """Re-derivations of the moments so far, all tires."""
@@ -789,34 +912,99 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     @cython.exceptval(-1)
     def _integrate(self, i: cython.Py_ssize_t) -> cython.int:
-        """Tire i's moments and z at the ends over one step, exactly (to rounding). Per direction eqs. 11-12
-        are M' = A M + f(t), A = -C0 + |omega r| S held over the step (S the p / l couplings), and the
-        forcing f holds the boundary values z(t, b), which the closure gives in closed form between the
-        step's kinks (_kinks): each piece is propagated by the variation of constants (_propagate). Without
-        transport (a locked wheel) the state relaxes in place. Returns the pieces."""
+        """Tire i's moments and z at the ends over one step. Per direction eqs. 11-12 are M' = A M + f(t),
+        A = -C0 + |omega r| S held over the step (S the p / l couplings), and the forcing f holds the
+        boundary values z(t, b), which the closure gives in closed form between the step's kinks (_kinks).
+        Closed form: each piece is propagated exactly (to rounding) by the variation of constants
+        (_propagate); without transport (a locked wheel) the state relaxes in place. rk4: each piece in
+        equal sub-steps (_rk4_substeps), each by classical RK4 (_rk4) with z(t, b) from the closure at its
+        stages' times (_node_values). z at the ends is the closure's either way. Returns the pieces, or
+        the RK4 sub-steps."""
         K: cython.Py_ssize_t = self.moments
         E: cython.Py_ssize_t = self.ends_count
         pieces: cython.Py_ssize_t
+        parts: cython.int
+        total: cython.int = 0
         start: cython.double
-        if self.w[i] == 0.0:
+        span: cython.double
+        if self.w[i] == 0.0 and not self.rk4:
             self._relax_in_place(i)
             return 1
         pieces = self._kinks(i)
+        if self.rk4:
+            for r in range(K):
+                self.stage[5, r] = self.state[i, r]
         for piece in range(pieces):
             start = self.kinks[piece]
-            self._boundary_terms(i, start, self.kinks[piece + 1] - start)
-            self._propagate(i, self.kinks[piece + 1] - start)
+            parts = self._rk4_substeps(i, self.kinks[piece + 1] - start) if self.rk4 else 1
+            span = (self.kinks[piece + 1] - start) / parts
+            for m in range(parts):
+                self._boundary_terms(i, start + m * span, span)
+                if self.rk4:
+                    self._node_values(i, span)
+                    self._rk4(i, span)
+                else:
+                    self._propagate(i, span)
+            total += parts
+        if self.rk4:
+            for r in range(K):
+                self.state[i, r] = self.stage[5, r]
         for d in range(2):                       # z(t + h, b): the last piece's terms at its end
             for e in range(E):
                 self.state[i, K + d * E + e] = self.boundary[0, d, e] + self.boundary[1, d, e] + self.boundary[3, d, e]
-        return cython.cast(cython.int, pieces)
+        return total
+
+    @cython.cfunc
+    @cython.exceptval(check=False)
+    def _rk4_substeps(self, i: cython.Py_ssize_t, span: cython.double) -> cython.int:
+        """Equal RK4 sub-steps of a piece of span s: hs rate <= STEP_RATE_LIMIT, hs = span / count, for the rates
+        RK4 samples, the decay C0 and the transport |omega r| / l (l the shortest load segment)."""
+        return substeps(span, max(self.c0[i, 0], self.c0[i, 1], self.w[i] * self.transport_scale))
+
+    @cython.cfunc
+    def _node_values(self, i: cython.Py_ssize_t, hs: cython.double):
+        """z_d(t, b_e) at an RK4 sub-step's start, middle and end into nodes[0 .. 2, d, e], from the closure's
+        terms of the sub-step as a piece (_boundary_terms: u = hs, hs / 2, 0 before its end)."""
+        half: cython.double
+        fading: cython.double
+        for d in range(2):
+            half = exp(0.5 * self.c0[i, d] * hs)                 # exp(C0 hs / 2)
+            for e in range(self.ends_count):
+                fading = exp(-0.5 * self.inflow_decay[d, e]) if self.boundary[3, d, e] != 0.0 else 0.0
+                self.nodes[2, d, e] = self.boundary[0, d, e] + self.boundary[1, d, e] + self.boundary[3, d, e]
+                self.nodes[1, d, e] = self.boundary[0, d, e] + half * (self.boundary[1, d, e] - 0.5 * self.boundary[2, d, e]
+                                                                       + fading * self.boundary[3, d, e])
+                self.nodes[0, d, e] = self.boundary[0, d, e] + half * half * (
+                    self.boundary[1, d, e] - self.boundary[2, d, e] + fading * fading * self.boundary[3, d, e])
+
+    @cython.cfunc
+    def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
+        """dM/dt of eqs. 11-12 at the moments stage[at], into stage[out], with z(t, b) at the time of that stage
+        row's node (nodes: row 0 N_u the sub-step's start, rows 1, 2 its middle, row 3 its end; _rk4)."""
+        node: cython.Py_ssize_t = 0 if out == 0 else (2 if out == 3 else 1)
+        w: cython.double = self.w[i]
+        c0: cython.double
+        vr: cython.double
+        outflow: cython.double
+        first: cython.Py_ssize_t
+        for d in range(2):
+            c0, vr = self.c0[i, d], self.vr[i, d]
+            for sg in range(self.segment_start.shape[0]):
+                first = self.row_first[d, sg]
+                outflow = w * self.nodes[node, d, sg]
+                self.stage[out, first] = self.source[first] * vr - c0 * self.stage[at, first] - outflow
+                if sg > 0:
+                    self.stage[out, first] += w * self.nodes[node, d, sg - 1]
+                for r in range(first + 1, first + self.row_count[d, sg]):
+                    self.stage[out, r] = (self.source[r] * vr - c0 * self.stage[at, r]
+                                          + w * self.shift[r] * self.stage[at, r - 1] - outflow)
 
     @cython.cfunc
     def _boundary_terms(self, i: cython.Py_ssize_t, start: cython.double, span: cython.double):
         """z_d(t_n + start + sigma, b_e), 0 <= sigma <= span, t_n the step's start, on a piece within which
         each characteristic reaching b_e keeps its origin, as
 
-            held + exp(C0 u) (decaying - ramp u / span) + exp(-beta u) inflow,   u = span - sigma,
+            held + exp(C0 u) (decaying - ramp u / span + exp(-beta u) inflow),   u = span - sigma,
 
         into boundary[0 .. 3, d, e] (values at the piece's end) and beta span into inflow_decay[d, e]
         (sec. 3.1, eq. 19; y(t) = steady + exp(-C0 t) (y_n - steady) in the step):
@@ -1121,11 +1309,6 @@ class ApproximateKernel(LumpedKernel):
     moment_terms: cython.double[:, ::1]     # (S, TERMS) the same of xi fn (dimensionless)
     force_rate: cython.double[:, ::1]       # (n, 2) kappa_i |omega r| / L, 1/s
     torque_rate: cython.double[::1]         # (n,) kappa~ |omega r| / L
-    stage: cython.double[:, ::1]            # (7, 3) RK4 rates N_u, N_a, N_b, N_c, trial state, state, stage a
-    linear: cython.double[:, ::1]           # (n, 3) the rates taken exactly by the exponential RK4 (decays of eqs. 29, 32), 1/s
-    weights: cython.double[:, ::1]          # (3, 6) _set_weights of each state for a sub-step
-    weights_of: cython.double[:, ::1]       # (3, 2) the rate and sub-step the weights are of
-    series: cython.double[:, ::1]           # PHI_SERIES
 
     def __init__(self, n, period, radius, length, kappa, first_moment, segment_start, segment_length,
                  load_terms, moment_terms):
@@ -1134,10 +1317,8 @@ class ApproximateKernel(LumpedKernel):
         self.segment_start, self.segment_length = segment_start, segment_length
         self.load_terms, self.moment_terms = load_terms, moment_terms
         self.entry_moments, self.relax_moments = np.zeros((1, load_terms.shape[1])), np.zeros(load_terms.shape[1])
-        self.series = PHI_SERIES
         self.state, self.force_rate, self.torque_rate = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros(n)
-        self.stage = np.zeros((7, 3))
-        self.linear, self.weights, self.weights_of = np.zeros((n, 3)), np.zeros((3, 6)), np.full((3, 2), -1.0)
+        self._set_rk4_states(np.arange(3, dtype=np.intc), 3)     # z_x, z_y, z~_y, each its own decay (linear)
 
     def set_kappa(self, kappa: cython.double):
         """Constant kappa (> 0), or <= 0 for kappa_ss."""
@@ -1222,88 +1403,6 @@ class ApproximateKernel(LumpedKernel):
         for c in range(3):
             self.state[i, c] = self.stage[5, c]
         return count
-
-    @cython.cfunc
-    @cython.exceptval(check=False)
-    def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
-        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
-        of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
-        exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
-        phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by their series (PHI_SERIES, Horner)
-        below x = 1 (the last term < 1e-17), else by phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the
-        step is classical RK4."""
-        x: cython.double = rate * hs
-        half: cython.double
-        phi1: cython.double
-        phi2: cython.double
-        phi3: cython.double
-        n: cython.int
-        if x == 0.0:                                   # classical RK4
-            self.weights[c, 0] = self.weights[c, 2] = 1.0
-            self.weights[c, 1] = 0.5 * hs
-            self.weights[c, 3] = self.weights[c, 4] = self.weights[c, 5] = hs / 6.0
-            return
-        half = expm1(-0.5 * x)                         # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
-        self.weights[c, 0] = half + 1.0
-        self.weights[c, 1] = 0.5 * hs * (-half / (0.5 * x) if x > TINY else 1.0)
-        self.weights[c, 2] = self.weights[c, 0] * self.weights[c, 0]
-        if x < 1.0:
-            phi1 = self.series[0, PHI_TERMS - 1]
-            phi2 = self.series[1, PHI_TERMS - 1]
-            phi3 = self.series[2, PHI_TERMS - 1]
-            for n in range(PHI_TERMS - 2, -1, -1):
-                phi1 = phi1 * -x + self.series[0, n]
-                phi2 = phi2 * -x + self.series[1, n]
-                phi3 = phi3 * -x + self.series[2, n]
-        else:
-            phi1 = -(half * (half + 2.0)) / x
-            phi2 = (1.0 - phi1) / x
-            phi3 = (0.5 - phi2) / x
-        self.weights[c, 3] = hs * (phi1 - 3.0 * phi2 + 4.0 * phi3)
-        self.weights[c, 4] = hs * (phi2 - 2.0 * phi3)
-        self.weights[c, 5] = hs * (4.0 * phi3 - phi2)
-
-    @cython.cfunc
-    def _rk4(self, i: cython.Py_ssize_t, hs: cython.double):
-        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's state stage[5]: state c
-        decays at linear[i, c], taken exactly, and the rest N of its rate (_rate) is sampled at the
-        sub-step's start, middle and end, as in classical RK4."""
-        self._prepare_weights(i, hs)
-        self._rate(i, 5, 0)
-        self._stage(6, 5, 0)                 # a = E2 u + P N_u
-        self._rate(i, 6, 1)
-        self._stage(4, 5, 1)                 # b = E2 u + P N_a
-        self._rate(i, 4, 2)
-        for c in range(3):
-            self.stage[4, c] = 2.0 * self.stage[2, c] - self.stage[0, c]
-        self._stage(4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
-        self._rate(i, 4, 3)
-        self._stage(5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
-
-    @cython.cfunc
-    def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
-        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
-        for c in range(self.weights.shape[0]):
-            if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
-                continue
-            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # x and y alike (isotropic sigma0)
-                for m in range(6):
-                    self.weights[c, m] = self.weights[c - 1, m]
-            else:
-                self._set_weights(c, self.linear[i, c], hs)
-            self.weights_of[c, 0], self.weights_of[c, 1] = self.linear[i, c], hs
-
-    @cython.cfunc
-    def _stage(self, out: cython.Py_ssize_t, base: cython.Py_ssize_t, rate: cython.Py_ssize_t):
-        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights[c]), or (rate < 0) the
-        sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
-        for c in range(3):
-            if rate < 0:
-                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c] + self.weights[c, 3] * self.stage[0, c]
-                                      + 2.0 * self.weights[c, 4] * (self.stage[1, c] + self.stage[2, c])
-                                      + self.weights[c, 5] * self.stage[3, c])
-            else:
-                self.stage[out, c] = self.weights[c, 0] * self.stage[base, c] + self.weights[c, 1] * self.stage[rate, c]
 
     @cython.cfunc
     def _output_tire(self, i: cython.Py_ssize_t):

@@ -97,11 +97,16 @@ class MomentLayout:
                    boundary.reshape(size, 2 * n_seg), force_weights, torque_weights, torque_viscous)
 
 
+#: The exact model's integrators (params `integrator`): the closed-form step, or classical RK4.
+INTEGRATORS = ("closed_form", "rk4")
+
+
 class ExactLumpedModel(KernelModel):
-    """Exact aggregate LuGre model for n tires, stepped at a fixed period (exactly: model/_kernel.py)."""
+    """Exact aggregate LuGre model for n tires, stepped at a fixed period (model/_kernel.py): in closed form
+    (exactly), or by classical RK4 on the moment ODEs."""
 
     def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
-                 period: float, n: int = 1, history_s: float = 2.0):
+                 period: float, n: int = 1, history_s: float = 2.0, integrator: str = "closed_form"):
         self.layout = layout = MomentLayout.of(load)
         shift = np.concatenate([[0.0], np.diag(layout.shift, -1)]) * (layout.power > 0)
         breakpoints = np.asarray(load.breakpoints, float)
@@ -113,6 +118,20 @@ class ExactLumpedModel(KernelModel):
             np.ascontiguousarray(layout.source_output), np.array([1.0, 1.0, layout.torque_viscous]))
         super().__init__(law, load, wheel_radius, period, n, kernel)
         self.history = kernel.closure_history()     # records, size, anchored, fields_of(i)
+        self.integrator = integrator
+
+    @property
+    def integrator(self) -> str:
+        """closed_form or rk4 (INTEGRATORS); a change takes effect from the next step on, the state kept (both
+        step the same moments, z at the ends and closure history)."""
+        return self._integrator
+
+    @integrator.setter
+    def integrator(self, name: str) -> None:
+        if name not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {name!r}")
+        self._integrator = name
+        self.kernel.set_integrator(name == "rk4")
 
     @property
     def n_states(self) -> int:

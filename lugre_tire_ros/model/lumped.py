@@ -93,7 +93,7 @@ class KernelModel(TireModel):
 
     def step(self, inputs: TireInputs) -> int:
         """Advance one period with the inputs held; returns the largest sub-step count (the exact model's
-        pieces between the kinks of its inflow, the approximate models' RK4 sub-steps)."""
+        pieces between the kinks of its inflow, or its RK4 sub-steps; the approximate models' RK4 sub-steps)."""
         self._hold(inputs)
         self.last_substeps = self.kernel.step()
         return self.last_substeps
