@@ -32,10 +32,12 @@ def short_series(steps: int, creep: bool) -> TireInputs:
     return TireInputs(*(np.stack([a, b], axis=1) for a, b in zip(first, slow)), np.full((steps, 2), 4000.0))
 
 
-@pytest.mark.parametrize("model_name, distribution", [("exact", "quartic"), ("exact", "trapezoidal"),
-                                                      ("kappa_ss", "quartic"), ("kappa", "uniform")])
-def test_uncompiled_source_equals_the_extension(model_name, distribution, pure_kernel, monkeypatch):
-    p = params.validate({"model": model_name, "distribution": distribution, "closure_history": 0.01})
+@pytest.mark.parametrize("model_name, distribution, integrator", [
+    ("exact", "quartic", "closed_form"), ("exact", "trapezoidal", "closed_form"), ("exact", "trapezoidal", "rk4"),
+    ("kappa_ss", "quartic", "closed_form"), ("kappa", "uniform", "closed_form")])
+def test_uncompiled_source_equals_the_extension(model_name, distribution, integrator, pure_kernel, monkeypatch):
+    p = params.validate({"model": model_name, "distribution": distribution, "closure_history": 0.01,
+                         "integrator": integrator})
     inputs = short_series(30, creep=model_name == "exact")
     compiled = model.build(p, n=2)
     expected, expected_counts = compiled.run(inputs)
