@@ -360,7 +360,8 @@ def streaming_table(directory: Path, bag_s: float) -> Table:
 
 
 #: The node section's runs (benchmarks.node.run keywords), full and quick: step_batch 10 only in full.
-NODE_RUNS = {"step_batch 1 (default)": {}, "step_batch 10": {"step_batch": 10}, "vehicle, 4 tires": {"mode": "vehicle"}}
+NODE_RUNS = {"step_batch 1 (default)": {}, "step_batch 10": {"step_batch": 10}, "vehicle, 4 tires": {"mode": "vehicle"},
+             "integrator rk4": {"extra_params": "    integrator: rk4\n"}}
 
 
 def node_table(quick: bool = False) -> Table:

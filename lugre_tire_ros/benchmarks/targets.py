@@ -23,6 +23,8 @@ from ..estimator import TireForceEstimator
 from .tables import Table
 
 RATE_HZ = 1000.0
+#: The parameters of the exact model's RK4 rows (issue 24).
+RK4 = {"integrator": "rk4"}
 
 
 def drive(duration_s: float, rate_hz: float = RATE_HZ):
@@ -51,11 +53,11 @@ def best_of(job, repeats: int, clock=time.thread_time) -> float:
     return min(times)
 
 
-def tick_us(model_name: str, n: int, steps: int, repeats: int) -> float:
+def tick_us(parameters: dict, n: int, steps: int, repeats: int) -> float:
     """Best-of CPU µs of estimator.tick() (the node's step) with new wheel speeds every 4th step
-    (250 Hz sensors at 1 kHz), on the drive excitation."""
+    (250 Hz sensors at 1 kHz), on the drive excitation; parameters over the defaults."""
     t, omega, vx, vy = drive(steps / RATE_HZ)
-    x = TireForceEstimator(schema.validate({"model": model_name}), n)
+    x = TireForceEstimator(schema.validate(parameters), n)
     x.hold_spin(np.full(n, omega[0]))
     x.hold_velocity(np.full(n, vx[0]), np.full(n, vy[0]))
     x.start(0)
@@ -68,12 +70,12 @@ def tick_us(model_name: str, n: int, steps: int, repeats: int) -> float:
     return 1e6 * best_of(job, repeats) / steps
 
 
-def series_s(model_name: str, inputs, repeats: int) -> float:
-    """Best-of CPU s of model.run over (t, omega, vx, vy) of one tire."""
+def series_s(parameters: dict, inputs, repeats: int) -> float:
+    """Best-of CPU s of model.run over (t, omega, vx, vy) of one tire; parameters over the defaults."""
     t, omega, vx, vy = inputs
     series = models.TireInputs(omega[:, None].copy(), vx[:, None].copy(), vy[:, None].copy(),
                                np.full((len(t), 1), schema.defaults()["normal_force"]))
-    p = schema.validate({"model": model_name})
+    p = schema.validate(parameters)
     return best_of(lambda: models.build(p).run(series), repeats, time.process_time)
 
 
@@ -135,17 +137,24 @@ def targets_table(quick: bool = False) -> Table:
     repeats = 3 if quick else 7
     live_steps = 2000 if quick else 10000
     duration = 60.0
-    table = Table("targets", "Targets of issue 12 (measured)", ["what", "figure", "target"])
+    table = Table("targets", "Targets of issues 12 and 24 (measured)", ["what", "figure", "target"])
     rows = table.rows
-    live = {(m, n): tick_us(m, n, live_steps, repeats) for m, n in
+    live = {(m, n): tick_us({"model": m}, n, live_steps, repeats) for m, n in
             (("exact", 1), ("exact", 4), ("kappa", 1), ("kappa_ss", 1))}
+    live["rk4", 1] = tick_us(RK4, 1, live_steps, repeats)
     rows.append(["live step from Python (estimator.tick), exact quartic, 1 wheel", f"{live['exact', 1]:.2f} µs",
                  "≤ 10 µs (stretch 3)"])
     rows.append(["same, 4 wheels", f"{live['exact', 4]:.2f} µs", "≤ 20 µs"])
     rows.append(["κ_ss step (estimator.tick)", f"{live['kappa_ss', 1]:.2f} µs", "≤ 3 µs"])
+    rows.append(["live step, exact quartic, integrator rk4, 1 wheel (closed_form: the first row)",
+                 f"{live['rk4', 1]:.2f} µs: {live['rk4', 1] / live['exact', 1]:.2f}× closed_form", "≤ 10 µs"])
     inputs = {"drive": drive(duration), "braking loop": braking_loop(duration)}
-    series = {(m, name): series_s(m, inputs[name], 1 if quick else 3)
+    series = {(m, name): series_s({"model": m}, inputs[name], 1 if quick else 3)
               for m in ("exact", "kappa", "kappa_ss") for name in inputs}
+    series.update({("rk4", name): series_s(RK4, inputs[name], 1 if quick else 3) for name in inputs})
+    rows.append(["integrator rk4 / closed_form, series in process (model.run, 60 s, exact quartic)",
+                 "; ".join(f"{name} {series['rk4', name]:.3f} s / {series['exact', name]:.3f} s CPU = "
+                           f"{series['rk4', name] / series['exact', name]:.2f}" for name in inputs), "(reported)"])
     rows.append(["exact / κ_ss cost, series in process (model.run, 60 s)",
                  "; ".join(f"{name} {series['exact', name] / series['kappa_ss', name]:.2f}" for name in inputs),
                  "≤ 3 (stretch 2)"])
