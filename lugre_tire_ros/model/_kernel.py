@@ -13,8 +13,8 @@ boundary values z(t, b) in closed form: a sum of exponentials in t between the k
 characteristic reaching b changes record. So the exact model's step is, by default, the variation
 of constants on each piece, exact to rounding (ExactKernel._integrate, _propagate); its other
 integrator (integrator rk4) is the design's classical RK4 on the same pieces, z(t, b) from the
-same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l leave its stability
-region (ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by z_y, take the
+same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l exceed STEP_RATE_LIMIT
+(ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by z_y, take the
 exponential RK4 (ETDRK4, Cox & Matthews 2002), each state's decay exactly, sub-stepped for the
 coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one stage code for both
 (LumpedKernel._rk4). A step from Python is one method call; `run` holds the whole time loop of a series.
@@ -134,10 +134,9 @@ class LumpedKernel:
     relax_moments: cython.double[::1]     # (terms,) F_k
     reciprocals: cython.double[::1]       # RECIPROCALS
     stage: cython.double[:, ::1]          # (7, S) _rk4's rows N_u, N_a, N_b, N_c, trial state, state, stage a of the S states it steps
-    row_class: cython.int[::1]            # (S,) the class of each of those states: which rate of linear it decays at
-    linear: cython.double[:, ::1]         # (n, C) the rate of each class the exponential RK4 takes exactly, 1/s (0: classical RK4)
-    weights: cython.double[:, ::1]        # (C, 6) _set_weights of each class for a sub-step
-    weights_of: cython.double[:, ::1]     # (C, 2) the rate and sub-step the weights are of
+    linear: cython.double[:, ::1]         # (n, S) the decay rate of each the exponential RK4 takes exactly, 1/s (0: classical RK4)
+    weights: cython.double[:, ::1]        # (S, 6) _set_weights of each for a sub-step
+    weights_of: cython.double[:, ::1]     # (S, 2) the rate and sub-step the weights are of
     series: cython.double[:, ::1]         # PHI_SERIES
 
     def __init__(self, n: cython.Py_ssize_t, period: cython.double, radius: cython.double,
@@ -154,7 +153,7 @@ class LumpedKernel:
         self.forces = self.forces_array
         self.entry_moments, self.relax_moments = np.zeros((1, 0)), np.zeros(0)
         self.reciprocals = RECIPROCALS
-        self._set_rk4_states(np.zeros(0, dtype=np.intc), 0)
+        self._set_rk4_states(0)
 
     # --- held inputs and friction law (Python API)
     def set_law(self, sigma0, sigma1, sigma2, mu_k: cython.double, mu_s: cython.double,
@@ -374,15 +373,14 @@ class LumpedKernel:
         return tail
 
     @cython.cfunc
-    def _set_rk4_states(self, row_class, classes: cython.Py_ssize_t):
-        """The states _rk4 steps, row_class (S,) the class of each (the rate of linear it decays at), and
-        their stage rows."""
-        self.row_class = row_class
-        self.stage = np.zeros((7, len(row_class)))
-        self.linear = np.zeros((self.n, classes))
-        self.weights, self.weights_of = np.zeros((classes, 6)), np.full((classes, 2), -1.0)
+    def _set_rk4_states(self, count: cython.Py_ssize_t):
+        """Room for the count states _rk4 steps: their stage rows, decay rates (linear, 0 until set) and weights."""
+        self.stage = np.zeros((7, count))
+        self.linear = np.zeros((self.n, count))
+        self.weights, self.weights_of = np.zeros((count, 6)), np.full((count, 2), -1.0)
         self.series = PHI_SERIES
 
+    @cython.final
     @cython.cfunc
     @cython.exceptval(check=False)
     def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
@@ -423,10 +421,11 @@ class LumpedKernel:
         self.weights[c, 4] = hs * (phi2 - 2.0 * phi3)
         self.weights[c, 5] = hs * (4.0 * phi3 - phi2)
 
+    @cython.final
     @cython.cfunc
     def _rk4(self, i: cython.Py_ssize_t, hs: cython.double):
-        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's states stage[5]: those of
-        class c decay at linear[i, c], taken exactly, and the rest N of their rate (_rate) is sampled at the
+        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's states stage[5]: state c
+        decays at linear[i, c], taken exactly, and the rest N of its rate (_rate) is sampled at the
         sub-step's start (N_u), middle (N_a, N_b) and end (N_c), as in classical RK4, which it is where
         linear is 0."""
         self._prepare_weights(i, hs)
@@ -435,38 +434,38 @@ class LumpedKernel:
         self._rate(i, 6, 1)
         self._stage(4, 5, 1)                 # b = E2 u + P N_a
         self._rate(i, 4, 2)
-        for r in range(self.stage.shape[1]):
-            self.stage[4, r] = 2.0 * self.stage[2, r] - self.stage[0, r]
+        for c in range(self.stage.shape[1]):
+            self.stage[4, c] = 2.0 * self.stage[2, c] - self.stage[0, c]
         self._stage(4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
         self._rate(i, 4, 3)
         self._stage(5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
 
+    @cython.final
     @cython.cfunc
     def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
         """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
         for c in range(self.weights.shape[0]):
             if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
                 continue
-            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # x and y alike (isotropic sigma0)
+            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # alike (x and y of isotropic sigma0)
                 for m in range(6):
                     self.weights[c, m] = self.weights[c - 1, m]
             else:
                 self._set_weights(c, self.linear[i, c], hs)
             self.weights_of[c, 0], self.weights_of[c, 1] = self.linear[i, c], hs
 
+    @cython.final
     @cython.cfunc
     def _stage(self, out: cython.Py_ssize_t, base: cython.Py_ssize_t, rate: cython.Py_ssize_t):
-        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights of its class), or (rate < 0)
-        the sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
-        c: cython.Py_ssize_t
-        for r in range(self.stage.shape[1]):
-            c = self.row_class[r]
+        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights[c]), or (rate < 0) the
+        sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
+        for c in range(self.stage.shape[1]):
             if rate < 0:
-                self.stage[out, r] = (self.weights[c, 2] * self.stage[base, r] + self.weights[c, 3] * self.stage[0, r]
-                                      + 2.0 * self.weights[c, 4] * (self.stage[1, r] + self.stage[2, r])
-                                      + self.weights[c, 5] * self.stage[3, r])
+                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c] + self.weights[c, 3] * self.stage[0, c]
+                                      + 2.0 * self.weights[c, 4] * (self.stage[1, c] + self.stage[2, c])
+                                      + self.weights[c, 5] * self.stage[3, c])
             else:
-                self.stage[out, r] = self.weights[c, 0] * self.stage[base, r] + self.weights[c, 1] * self.stage[rate, r]
+                self.stage[out, c] = self.weights[c, 0] * self.stage[base, c] + self.weights[c, 1] * self.stage[rate, c]
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
@@ -840,7 +839,7 @@ class ExactKernel(LumpedKernel):
         self.rk4 = False
         self.transport_scale = 1.0 / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
         self.nodes = np.zeros((3, 2, self.ends_count))
-        self._set_rk4_states(np.zeros(self.moments, dtype=np.intc), 1)     # the moments, no decay taken exactly
+        self._set_rk4_states(self.moments)      # the moments, no decay taken exactly: classical RK4
 
     def set_integrator(self, rk4: cython.bint):
         """Closed form (False) or classical RK4 (True) from the next step on, the state kept."""
@@ -1318,7 +1317,7 @@ class ApproximateKernel(LumpedKernel):
         self.load_terms, self.moment_terms = load_terms, moment_terms
         self.entry_moments, self.relax_moments = np.zeros((1, load_terms.shape[1])), np.zeros(load_terms.shape[1])
         self.state, self.force_rate, self.torque_rate = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros(n)
-        self._set_rk4_states(np.arange(3, dtype=np.intc), 3)     # z_x, z_y, z~_y, each its own decay (linear)
+        self._set_rk4_states(3)                 # z_x, z_y, z~_y, their decays in linear (_held)
 
     def set_kappa(self, kappa: cython.double):
         """Constant kappa (> 0), or <= 0 for kappa_ss."""
