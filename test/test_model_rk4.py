@@ -12,7 +12,7 @@ from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.api.replay import replay
 from lugre_tire_ros.benchmarks.targets import drive
 from lugre_tire_ros.estimator import TireForceEstimator
-from lugre_tire_ros.model import FrictionLaw, Kinematics, TireInputs, _kernel
+from lugre_tire_ros.model import FrictionLaw, Kinematics, TireInputs, _kernel, exact
 
 from model_runs import NORMAL_FORCE, acceptance_pair, peak_relative_error, run
 from test_model_exact import CASES
@@ -172,3 +172,4 @@ def test_simulate_replay_and_the_verb_take_the_integrator(tmp_path):
     assert 1e-4 < peak_relative_error(columns[0], columns[1]).max() <= 2e-3
     with pytest.raises(ValueError, match="integrator"):
         lugre_tire_ros.simulate(*rows.T, integrator="euler")
+    assert params.SPECS["integrator"].choices == exact.INTEGRATORS
