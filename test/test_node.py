@@ -310,6 +310,26 @@ def test_parameter_change_moves_to_the_new_steady_state(node, bench):
         assert_forces(bench.wait_for_forces(10), expected)
 
 
+def test_the_integrator_changes_at_run_time_and_its_substeps_reach_the_diagnostics(node, bench):
+    """integrator rk4 set live: the state kept (the same steady state), and the diagnostics' sub-steps are
+    RK4's (C0 h = 1.8 at 200 Hz: sub-steps per piece) instead of the closed form's pieces."""
+    def substeps(**changes) -> int:
+        estimator = TireForceEstimator({**TEST_PARAMS, **changes})
+        estimator.hold_spin(OMEGA)
+        estimator.hold_velocity(VX, VY)
+        estimator.start(0)
+        return [estimator.tick().substeps for _ in range(20)][-1]
+
+    closed, rk4 = substeps(), substeps(integrator="rk4")
+    assert rk4 > closed
+    bench.wait_for(lambda: bench.status is not None and int(bench.diagnostics()["substeps (last)"]) == closed,
+                   "the closed form's sub-steps")
+    result = bench.set_parameters(integrator="rk4")
+    assert result.successful, result.reason
+    bench.wait_for(lambda: int(bench.diagnostics()["substeps (last)"]) == rk4, "RK4's sub-steps in the diagnostics")
+    assert_forces(bench.wait_for_forces(10), steady_state())
+
+
 def test_invalid_parameter_change_is_refused(node, bench):
     result = bench.set_parameters(sigma0=[-5.0, 500.0])
     assert not result.successful
