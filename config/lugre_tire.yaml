@@ -122,6 +122,40 @@ lugre_tire:
     # Type: float. Unit: s. Range: [0.01, 60]. On change: re-initialise.
     closure_history: 2.0
 
+    # --- vehicle mode, per axle: the front and rear tires' own values (unset: the shared ones; types, units and ranges as theirs)
+    # front.sigma0: [500.0, 500.0]
+    # front.sigma1: [4.9487, 4.9487]
+    # front.sigma2: [0.0018, 0.0018]
+    # front.mu_k: 0.5
+    # front.mu_s: 0.9
+    # front.stribeck_velocity: 12.5
+    # front.stribeck_exponent: 0.5
+    # front.patch_length: 0.25
+    # front.distribution: quartic
+    # front.trapezoid_a: 0.05
+    # front.trapezoid_b: 0.15
+    # front.quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
+    # front.load_breakpoints: [0.0, 0.05, 0.15, 0.25]
+    # front.load_degree: 1
+    # front.load_coefficients: [0.0, 1.0, 1.0, 0.0, 1.0, -1.0]
+    # front.load_continuous: true
+    # rear.sigma0: [500.0, 500.0]
+    # rear.sigma1: [4.9487, 4.9487]
+    # rear.sigma2: [0.0018, 0.0018]
+    # rear.mu_k: 0.5
+    # rear.mu_s: 0.9
+    # rear.stribeck_velocity: 12.5
+    # rear.stribeck_exponent: 0.5
+    # rear.patch_length: 0.25
+    # rear.distribution: quartic
+    # rear.trapezoid_a: 0.05
+    # rear.trapezoid_b: 0.15
+    # rear.quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
+    # rear.load_breakpoints: [0.0, 0.05, 0.15, 0.25]
+    # rear.load_degree: 1
+    # rear.load_coefficients: [0.0, 1.0, 1.0, 0.0, 1.0, -1.0]
+    # rear.load_continuous: true
+
     # --- vehicle mode: four tires from car signals
     # wheel: one tire from joint_states + wheel_velocity; vehicle: four tires from wheel speeds,
     # body twist, steering and (optionally) an IMU.
@@ -208,6 +242,12 @@ lugre_tire:
     # Vehicle mode: rear track width.
     # Type: float. Unit: m. Range: [0.1, 10]. On change: next step.
     track_rear: 1.55
+    # Vehicle mode: yaw moment of inertia about the CG. Given (> 0), fit adds the yaw balance
+    # (yaw_inertia times the yaw acceleration of the measured yaw rate equals the tires' yaw
+    # moment about the CG), which tells the front tires from the rear ones; 0: not used (m a b,
+    # a radius of gyration of sqrt(a b), is a first guess).
+    # Type: float. Unit: kg m^2. Range: [0, 1e+07]. On change: next step.
+    yaw_inertia: 0.0
     # Vehicle mode: CG height (load transfer).
     # Type: float. Unit: m. Range: [0, 10]. On change: next step.
     cg_height: 0.55

@@ -13,7 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import model as models
-from .params import REINITIALISES, SPECS, model_wheel_radius, validate
+from .model.groups import TireGroups
+from .params import REINITIALISES, SPECS, model_wheel_radius, tire_groups, validate
 
 NS = 1_000_000_000
 
@@ -43,13 +44,17 @@ class TireForceEstimator:
         self._k = 0
 
     def _build(self, params: dict):
-        """The model, with params friction_bound its outputs bounded by the kernel (the bristle force
-        within theta mu_s Fn: no weight-sized damping spikes from held-input jumps or reversals at
-        rest); the reference models have no bound."""
-        model = models.build(params, self.n)
-        if hasattr(model, "bounded"):
-            model.bounded = params["friction_bound"]
-        return model
+        """The model: one for the n tires, or with per-axle tire parameters a TireGroups of one per
+        axle (params.tire_groups)."""
+        groups = tire_groups(params, self.n)
+        if len(groups) == 1:
+            return _bounded(models.build(params, self.n), params)
+        return TireGroups([(group.tires, _bounded(models.build(group.params, group.tires.stop - group.tires.start),
+                                                  group.params)) for group in groups])
+
+    def _group_models(self) -> list:
+        """The model of each of tire_groups(params), in order."""
+        return self.model.models if isinstance(self.model, TireGroups) else [self.model]
 
     @property
     def params(self) -> dict[str, Any]:
@@ -282,7 +287,8 @@ class TireForceEstimator:
         changed = [name for name in changes if new[name] != self.params[name]]
         if not changed:
             return "unchanged"
-        reinitialise = any(SPECS[name].on_change == REINITIALISES for name in changed)
+        regrouped = len(tire_groups(new, self.n)) != len(tire_groups(self.params, self.n))
+        reinitialise = regrouped or any(SPECS[name].on_change == REINITIALISES for name in changed)
         if reinitialise:
             fresh = self._build(new)
             if self.running:
@@ -291,18 +297,33 @@ class TireForceEstimator:
                     self._t0_ns, self._k = self.step_time_ns(self._k), 0
             self.model = fresh
         else:
-            self.model.law = models.FrictionLaw.from_params(new)
-            self.model.wheel_radius = model_wheel_radius(new)
-            if hasattr(self.model, "bounded"):
-                self.model.bounded = new["friction_bound"]
-            if hasattr(self.model, "kappa") and self.model.kappa is not None:
-                self.model.kappa = new["kappa"]
-            if hasattr(self.model, "integrator"):
-                self.model.integrator = new["integrator"]
+            for model, group in zip(self._group_models(), tire_groups(new, self.n)):
+                _retuned(model, group.params)
         if "normal_force" in changed:
             self.hold_normal_force(new["normal_force"])
         self.params = new
         return REINITIALISES if reinitialise else "next step"
+
+
+def _bounded(model, params: dict):
+    """The model, with params friction_bound its outputs bounded by the kernel (the bristle force
+    within theta mu_s Fn: no weight-sized damping spikes from held-input jumps or reversals at
+    rest); the reference models have no bound."""
+    if hasattr(model, "bounded"):
+        model.bounded = params["friction_bound"]
+    return model
+
+
+def _retuned(model, params: dict) -> None:
+    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa,
+    the exact model's integrator."""
+    model.law = models.FrictionLaw.from_params(params)
+    model.wheel_radius = model_wheel_radius(params)
+    _bounded(model, params)
+    if getattr(model, "kappa", None) is not None:
+        model.kappa = params["kappa"]
+    if hasattr(model, "integrator"):
+        model.integrator = params["integrator"]
 
 
 def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None) -> np.ndarray:
@@ -347,10 +368,16 @@ class LinearHold:
         return int(now_ns) if now_ns - self.latest_ns >= self.MAX_GAP_NS else self.latest_ns
 
     def add(self, stamps_ns: np.ndarray, values: np.ndarray, sampled=None) -> None:
-        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples."""
+        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples.
+        Of knots at one time only the last is kept: an input derived from several signals (vehicle mode's
+        wheel velocities from the twist and the steering) is recomputed by each of their messages, and
+        the value once all those of an instant are in is the sample there (the first, with the others
+        still held from before, would pull the interpolation towards a stale mix)."""
         rows = slice(None) if sampled is None else np.asarray(sampled, dtype=bool)
-        self.times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
-        self.values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])
+        times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
+        values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])
+        last = np.r_[times[1:] != times[:-1], True]
+        self.times, self.values = times[last], values[last]
 
     def at(self, steps_ns: np.ndarray) -> np.ndarray:
         """(T, m) at steps_ns (T,), increasing, none before the last step asked for: between the
