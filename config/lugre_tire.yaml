@@ -27,9 +27,9 @@ lugre_tire:
     model: exact
     # Integrator of the exact model: closed_form steps the moment ODEs exactly, piece by piece
     # between the kinks of their boundary values (no step-size error); rk4 is classical fourth-
-    # order Runge-Kutta on the same pieces, sub-stepped where C0 h or |omega r| h / l exceed 0.5
-    # (l the shortest load segment), as a fixed-step RK4 model would step them. The approximate
-    # models keep their exponential RK4. A change keeps the state.
+    # order Runge-Kutta on the same pieces, sub-stepped where C0 h or the patch speed times h /
+    # l exceed 0.5 (l the shortest load segment), as a fixed-step RK4 model would step them. The
+    # approximate models keep their exponential RK4. A change keeps the state.
     # Type: str. One of: closed_form, rk4. On change: next step.
     integrator: closed_form
     # Constant kappa of the approximate lumped model (eq. 29), for forces and aligning torque;

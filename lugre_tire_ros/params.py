@@ -143,9 +143,9 @@ SCHEMA: tuple[ParamSpec, ...] = (
           choices=("exact", "kappa", "kappa_ss", "distributed"), on_change=REINITIALISES),
     _spec("integrator", "str", "closed_form", "", "Integrator of the exact model: closed_form steps the moment "
           "ODEs exactly, piece by piece between the kinks of their boundary values (no step-size error); rk4 is "
-          "classical fourth-order Runge-Kutta on the same pieces, sub-stepped where C0 h or |omega r| h / l exceed "
-          "0.5 (l the shortest load segment), as a fixed-step RK4 model would step them. The approximate models "
-          "keep their exponential RK4. A change keeps the state.", choices=("closed_form", "rk4")),
+          "classical fourth-order Runge-Kutta on the same pieces, sub-stepped where C0 h or the patch speed times "
+          "h / l exceed 0.5 (l the shortest load segment), as a fixed-step RK4 model would step them. The "
+          "approximate models keep their exponential RK4. A change keeps the state.", choices=("closed_form", "rk4")),
     _spec("kappa", "float", 1.2, "", "Constant kappa of the approximate lumped model (eq. 29), for forces and "
           "aligning torque; used with model = kappa.", minimum=0.1, maximum=10.0),
     _spec("distribution", "str", "quartic", "", "Normal-load distribution along the patch (TVS 2004, sec. 4); "

@@ -126,15 +126,15 @@ class LumpedKernel:
     decay: cython.double[:, ::1]       # (n, 2) exp(-C0 period)
     w: cython.double[::1]              # (n,) |omega r|, m/s
     roll: cython.double[::1]           # (n,) +1 rolling forward, -1 backward
-    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact closed form: pieces; else RK4 sub-steps)
+    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact closed form: pieces)
     state: cython.double[:, ::1]       # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
     forces: cython.double[:, ::1]      # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
     forces_array: object
     entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
     relax_moments: cython.double[::1]     # (terms,) F_k
     reciprocals: cython.double[::1]       # RECIPROCALS
-    stage: cython.double[:, ::1]          # (7, S) _rk4's rows N_u, N_a, N_b, N_c, trial state, state, stage a of the S states it steps
-    linear: cython.double[:, ::1]         # (n, S) the decay rate of each the exponential RK4 takes exactly, 1/s (0: classical RK4)
+    stage: cython.double[:, ::1]          # (7, S) _rk4's N_u, N_a, N_b, N_c, trial state, state, stage a of S states
+    linear: cython.double[:, ::1]         # (n, S) each one's decay the exponential RK4 takes exactly, 1/s (0: classical)
     weights: cython.double[:, ::1]        # (S, 6) _set_weights of each for a sub-step
     weights_of: cython.double[:, ::1]     # (S, 2) the rate and sub-step the weights are of
     series: cython.double[:, ::1]         # PHI_SERIES
