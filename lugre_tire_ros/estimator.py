@@ -25,7 +25,7 @@ class ForceSample(NamedTuple):
     stamp_ns: int
     step: int
     forces: np.ndarray          # (n, 3)
-    substeps: int               # sub-steps from this step to the next (model.step: exact pieces, RK4 sub-steps)
+    substeps: int               # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
 
 
 class TireForceEstimator:
@@ -315,12 +315,15 @@ def _bounded(model, params: dict):
 
 
 def _retuned(model, params: dict) -> None:
-    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa."""
+    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa,
+    the exact model's integrator."""
     model.law = models.FrictionLaw.from_params(params)
     model.wheel_radius = model_wheel_radius(params)
     _bounded(model, params)
     if getattr(model, "kappa", None) is not None:
         model.kappa = params["kappa"]
+    if hasattr(model, "integrator"):
+        model.integrator = params["integrator"]
 
 
 def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None) -> np.ndarray:
