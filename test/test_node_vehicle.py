@@ -9,6 +9,8 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 
 from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -31,8 +33,9 @@ def expected(params: dict = PARAMS) -> np.ndarray:
     return output_values(estimator.tick().forces, vehicle)
 
 
-def published(ros_env, params_file: str, node_name: str) -> dict[str, list]:
-    """The node on params_file fed the car's signals every 10 ms: its messages on each output, 20 or more."""
+def published(ros_env, params_file: str, node_name: str, changes: dict | None = None) -> dict[str, list]:
+    """The node on params_file fed the car's signals every 10 ms: its messages on each output, 20 or more
+    (with changes: 20 or more after one set_parameters request of them, which must succeed)."""
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node(node_name, context=context)
@@ -50,11 +53,27 @@ def published(ros_env, params_file: str, node_name: str) -> dict[str, list]:
         twist.publish(message)
         steering.publish(Float64(data=STEER))
 
-    with beside_the_node(context, node, feed, 0.01, params_file, ros_env):
+    def wait_for(count: int) -> None:
         deadline = time.monotonic() + 2 * TIMEOUT
-        while min(len(v) for v in received.values()) < 20:
+        while min(len(v) for v in received.values()) < count:
             assert time.monotonic() < deadline, {k: len(v) for k, v in received.items()}
             time.sleep(0.05)
+
+    with beside_the_node(context, node, feed, 0.01, params_file, ros_env):
+        wait_for(20)
+        if changes:
+            client = node.create_client(SetParameters, "/lugre_tire/set_parameters")
+            assert client.wait_for_service(timeout_sec=TIMEOUT)
+            future = client.call_async(SetParameters.Request(parameters=[
+                Parameter(name, value=value).to_parameter_msg() for name, value in changes.items()]))
+            deadline = time.monotonic() + TIMEOUT
+            while not future.done():
+                assert time.monotonic() < deadline, "set_parameters response"
+                time.sleep(0.02)
+            assert all(result.successful for result in future.result().results), future.result().results
+            for messages in received.values():
+                messages.clear()
+            wait_for(20)
         return {wheel: list(messages) for wheel, messages in received.items()}
 
 
@@ -78,3 +97,16 @@ def test_per_axle_tires_from_a_nested_parameter_file(ros_env, tmp_path):
     received = published(ros_env, path, "lugre_tire_axles_test")
     for i, wheel in enumerate(WHEELS):
         np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)
+
+
+def test_per_axle_tires_change_at_run_time_through_set_parameters(ros_env, tmp_path):
+    """rear.sigma0, unset at start (the shared tire's), set through the node's set_parameters service: the
+    rear tires publish the new tire's forces, the front ones keep theirs."""
+    changed = dict(PARAMS, **{"rear.sigma0": [300.0, 300.0]})
+    want = expected(changed)
+    received = published(ros_env, write_params(tmp_path / "v.yaml", PARAMS), "lugre_tire_axles_live_test",
+                         changes={"rear.sigma0": [300.0, 300.0]})
+    for i, wheel in enumerate(WHEELS):
+        np.testing.assert_allclose(wrench_forces(received[wheel][-1]), want[i], rtol=1e-6, atol=1e-6)
+    assert not np.allclose(want[2], expected()[2])
+    np.testing.assert_allclose(want[0], expected()[0], rtol=1e-12)
