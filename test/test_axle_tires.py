@@ -90,3 +90,15 @@ def test_the_generated_config_lists_the_overrides_commented_out():
     text = schema.parameter_file_text()
     for axle in schema.AXLES:
         assert f"    # {axle}.sigma0: [500.0, 500.0]\n" in text
+
+
+def test_calibrate_keeps_a_files_axle_sections(tmp_path):
+    """calibrate writes its estimates into the user's file: the front and rear sections stay as they were."""
+    from lugre_tire_ros.api.calibrate import calibrated_file_text
+
+    path = tmp_path / "car.yaml"
+    path.write_text("lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n      sigma0: [210.0, 210.0]\n")
+    out = tmp_path / "calibrated.yaml"
+    out.write_text(calibrated_file_text(str(path), {"steering_offset": 0.2}, schema.NODE_NAME))
+    p = schema.load_file(out)
+    assert p["front.sigma0"] == (210.0, 210.0) and p["steering_offset"] == 0.2 and p["rear.sigma0"] is None
