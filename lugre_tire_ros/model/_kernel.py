@@ -53,6 +53,25 @@ ANCHOR_CAPACITY = cython.declare(cython.int, 8192)
 PARTICLE_KINKS = cython.declare(cython.int, 64)
 
 #: Read-only inputs (n,) and series (T, n).
+#: Rows of ExactKernel.boundary: z_d(t, b_e) over a piece as held + exp(C0 u) (decaying - ramp u / span +
+#: exp(-beta u) inflow) (_boundary_terms).
+HELD = cython.declare(cython.int, 0)
+DECAYING = cython.declare(cython.int, 1)
+RAMP = cython.declare(cython.int, 2)
+INFLOW = cython.declare(cython.int, 3)
+#: Rows of ExactKernel.nodes: z_d(t, b_e) at an RK4 sub-step's start, middle and end (_node_values).
+NODE_START = cython.declare(cython.int, 0)
+NODE_MIDDLE = cython.declare(cython.int, 1)
+NODE_END = cython.declare(cython.int, 2)
+#: Rows of LumpedKernel.stage (_rk4): the rates N_u, N_a, N_b, N_c at the sub-step's start, middle (twice)
+#: and end, the trial state a stage is evaluated at, the state u, and stage a.
+RATE_START = cython.declare(cython.int, 0)
+RATE_MIDDLE_A = cython.declare(cython.int, 1)
+RATE_MIDDLE_B = cython.declare(cython.int, 2)
+RATE_END = cython.declare(cython.int, 3)
+TRIAL = cython.declare(cython.int, 4)
+STATE = cython.declare(cython.int, 5)
+STAGE_A = cython.declare(cython.int, 6)
 Inputs = cython.typedef(cython.const[cython.double][:])
 Series = cython.typedef(cython.const[cython.double][:, :])
 
@@ -133,7 +152,7 @@ class LumpedKernel:
     entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
     relax_moments: cython.double[::1]     # (terms,) F_k
     reciprocals: cython.double[::1]       # RECIPROCALS
-    stage: cython.double[:, ::1]          # (7, S) _rk4's N_u, N_a, N_b, N_c, trial state, state, stage a of S states
+    stage: cython.double[:, ::1]          # (7, S) _rk4's rows RATE_START .. STAGE_A of S states
     linear: cython.double[:, ::1]         # (n, S) each one's decay the exponential RK4 takes exactly, 1/s (0: classical)
     weights: cython.double[:, ::1]        # (S, 6) _set_weights of each for a sub-step
     weights_of: cython.double[:, ::1]     # (S, 2) the rate and sub-step the weights are of
@@ -429,16 +448,16 @@ class LumpedKernel:
         sub-step's start (N_u), middle (N_a, N_b) and end (N_c), as in classical RK4, which it is where
         linear is 0."""
         self._prepare_weights(i, hs)
-        self._rate(i, 5, 0)
-        self._stage(6, 5, 0)                 # a = E2 u + P N_u
-        self._rate(i, 6, 1)
-        self._stage(4, 5, 1)                 # b = E2 u + P N_a
-        self._rate(i, 4, 2)
+        self._rate(i, STATE, RATE_START)
+        self._stage(STAGE_A, STATE, RATE_START)          # a = E2 u + P N_u
+        self._rate(i, STAGE_A, RATE_MIDDLE_A)
+        self._stage(TRIAL, STATE, RATE_MIDDLE_A)         # b = E2 u + P N_a
+        self._rate(i, TRIAL, RATE_MIDDLE_B)
         for c in range(self.stage.shape[1]):
-            self.stage[4, c] = 2.0 * self.stage[2, c] - self.stage[0, c]
-        self._stage(4, 6, 4)                 # c = E2 a + P (2 N_b - N_u)
-        self._rate(i, 4, 3)
-        self._stage(5, 5, -1)                # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
+            self.stage[TRIAL, c] = 2.0 * self.stage[RATE_MIDDLE_B, c] - self.stage[RATE_START, c]
+        self._stage(TRIAL, STAGE_A, TRIAL)               # c = E2 a + P (2 N_b - N_u)
+        self._rate(i, TRIAL, RATE_END)
+        self._stage(STATE, STATE, -1)                    # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
 
     @cython.final
     @cython.cfunc
@@ -461,9 +480,11 @@ class LumpedKernel:
         sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
         for c in range(self.stage.shape[1]):
             if rate < 0:
-                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c] + self.weights[c, 3] * self.stage[0, c]
-                                      + 2.0 * self.weights[c, 4] * (self.stage[1, c] + self.stage[2, c])
-                                      + self.weights[c, 5] * self.stage[3, c])
+                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c]
+                                      + self.weights[c, 3] * self.stage[RATE_START, c]
+                                      + 2.0 * self.weights[c, 4] * (self.stage[RATE_MIDDLE_A, c]
+                                                                    + self.stage[RATE_MIDDLE_B, c])
+                                      + self.weights[c, 5] * self.stage[RATE_END, c])
             else:
                 self.stage[out, c] = self.weights[c, 0] * self.stage[base, c] + self.weights[c, 1] * self.stage[rate, c]
 
@@ -792,7 +813,7 @@ class ExactKernel(LumpedKernel):
     resync_damping: cython.double           # C0 L / |omega r| at and below which the moments are re-derived
     resyncs: cython.long
     history: History
-    boundary: cython.double[:, :, ::1]      # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): held, decaying, ramp, inflow
+    boundary: cython.double[:, :, ::1]      # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): rows HELD .. INFLOW
     inflow_decay: cython.double[:, ::1]     # (2, E) the inflow part's rate times the piece's span
     inverse_factorial: cython.double[::1]   # (P + 1,) 1 / m!, P the largest power
     horner: cython.double[::1]              # (K,) _propagate's sum; _moments_from_profile's terms
@@ -802,7 +823,7 @@ class ExactKernel(LumpedKernel):
     steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
     rk4: cython.bint                        # integrator rk4: classical RK4 (_rk4) instead of _propagate
     transport_scale: cython.double          # 1 / the shortest load segment, 1/m: |omega r| times it is the RK4's transport rate
-    nodes: cython.double[:, :, ::1]         # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's start, middle and end (_node_values)
+    nodes: cython.double[:, :, ::1]         # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's NODE_START, _MIDDLE, _END
 
     def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
                  segment_start, segment_stop, output_weights, source_output, viscous):
@@ -932,7 +953,7 @@ class ExactKernel(LumpedKernel):
         pieces = self._kinks(i)
         if self.rk4:
             for r in range(K):
-                self.stage[5, r] = self.state[i, r]
+                self.stage[STATE, r] = self.state[i, r]
         for piece in range(pieces):
             start = self.kinks[piece]
             parts = self._rk4_substeps(i, self.kinks[piece + 1] - start) if self.rk4 else 1
@@ -947,10 +968,11 @@ class ExactKernel(LumpedKernel):
             total += parts
         if self.rk4:
             for r in range(K):
-                self.state[i, r] = self.stage[5, r]
+                self.state[i, r] = self.stage[STATE, r]
         for d in range(2):                       # z(t + h, b): the last piece's terms at its end
             for e in range(E):
-                self.state[i, K + d * E + e] = self.boundary[0, d, e] + self.boundary[1, d, e] + self.boundary[3, d, e]
+                self.state[i, K + d * E + e] = (self.boundary[HELD, d, e] + self.boundary[DECAYING, d, e]
+                                                + self.boundary[INFLOW, d, e])
         return total
 
     @cython.cfunc
@@ -962,25 +984,28 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _node_values(self, i: cython.Py_ssize_t, hs: cython.double):
-        """z_d(t, b_e) at an RK4 sub-step's start, middle and end into nodes[0 .. 2, d, e], from the closure's
-        terms of the sub-step as a piece (_boundary_terms: u = hs, hs / 2, 0 before its end)."""
+        """z_d(t, b_e) at an RK4 sub-step's start, middle and end into nodes[NODE_START .. NODE_END, d, e], from
+        the closure's terms of the sub-step as a piece (_boundary_terms: u = hs, hs / 2, 0 before its end)."""
         half: cython.double
         fading: cython.double
         for d in range(2):
             half = exp(0.5 * self.c0[i, d] * hs)                 # exp(C0 hs / 2)
             for e in range(self.ends_count):
-                fading = exp(-0.5 * self.inflow_decay[d, e]) if self.boundary[3, d, e] != 0.0 else 0.0
-                self.nodes[2, d, e] = self.boundary[0, d, e] + self.boundary[1, d, e] + self.boundary[3, d, e]
-                self.nodes[1, d, e] = self.boundary[0, d, e] + half * (self.boundary[1, d, e] - 0.5 * self.boundary[2, d, e]
-                                                                       + fading * self.boundary[3, d, e])
-                self.nodes[0, d, e] = self.boundary[0, d, e] + half * half * (
-                    self.boundary[1, d, e] - self.boundary[2, d, e] + fading * fading * self.boundary[3, d, e])
+                fading = exp(-0.5 * self.inflow_decay[d, e]) if self.boundary[INFLOW, d, e] != 0.0 else 0.0
+                self.nodes[NODE_END, d, e] = (self.boundary[HELD, d, e] + self.boundary[DECAYING, d, e]
+                                              + self.boundary[INFLOW, d, e])
+                self.nodes[NODE_MIDDLE, d, e] = self.boundary[HELD, d, e] + half * (
+                    self.boundary[DECAYING, d, e] - 0.5 * self.boundary[RAMP, d, e]
+                    + fading * self.boundary[INFLOW, d, e])
+                self.nodes[NODE_START, d, e] = self.boundary[HELD, d, e] + half * half * (
+                    self.boundary[DECAYING, d, e] - self.boundary[RAMP, d, e]
+                    + fading * fading * self.boundary[INFLOW, d, e])
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
         """dM/dt of eqs. 11-12 at the moments stage[at], into stage[out], with z(t, b) at the time of that stage
-        row's node (nodes: row 0 N_u the sub-step's start, rows 1, 2 its middle, row 3 its end; _rk4)."""
-        node: cython.Py_ssize_t = 0 if out == 0 else (2 if out == 3 else 1)
+        row's node (N_u at the sub-step's start, N_a and N_b at its middle, N_c at its end; _rk4)."""
+        node: cython.Py_ssize_t = NODE_START if out == RATE_START else (NODE_END if out == RATE_END else NODE_MIDDLE)
         w: cython.double = self.w[i]
         c0: cython.double
         vr: cython.double
@@ -1005,7 +1030,7 @@ class ExactKernel(LumpedKernel):
 
             held + exp(C0 u) (decaying - ramp u / span + exp(-beta u) inflow),   u = span - sigma,
 
-        into boundary[0 .. 3, d, e] (values at the piece's end) and beta span into inflow_decay[d, e]
+        into boundary[HELD .. INFLOW, d, e] (values at the piece's end) and beta span into inflow_decay[d, e]
         (sec. 3.1, eq. 19; y(t) = steady + exp(-C0 t) (y_n - steady) in the step):
         - entered in this step: held = relax(v_r, C0, b / |omega r|);
         - entered in record j: z = y + exp(lam_j - lam) (q_j - y_j - q_j exp(alpha_j reach)) (History.closed_form),
@@ -1034,7 +1059,7 @@ class ExactKernel(LumpedKernel):
                 self.inflow_decay[d, e] = 0.0
             if w * (start + 0.5 * span) >= self.ends[e]:
                 for d in range(2):
-                    self.boundary[0, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
+                    self.boundary[HELD, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
                 continue
             s_query = (now + w * end) - self.ends[e]          # the characteristic at b_e at the piece's end
             anchored = hist.anchor_count[i] > 0 and s_query - 0.5 * w * span < hist.anchor_s[i]
@@ -1044,18 +1069,18 @@ class ExactKernel(LumpedKernel):
             for d in range(2):
                 decay_end = decay_x if d == 0 else decay_y
                 rest = hist.y[i, last, d] - self.steady[i, d]
-                self.boundary[0, d, e] = self.steady[i, d]
+                self.boundary[HELD, d, e] = self.steady[i, d]
                 if anchored:
                     carry = exp(hist.anchor_lam[i, d] - hist.lam[i, last, d])
                     profile_end = hist.anchor_value(i, hist.anchor_s[i] - s_query, d)
                     rest += carry * (profile_end - hist.anchor_y[i, d])
-                    self.boundary[2, d, e] = decay_end * carry * (profile_end - hist.anchor_value(
+                    self.boundary[RAMP, d, e] = decay_end * carry * (profile_end - hist.anchor_value(
                         i, hist.anchor_s[i] - s_query + w * span, d))
                 else:
                     rest += hist.parts[d, 0]
-                    self.boundary[3, d, e] = decay_end * hist.parts[d, 1]
+                    self.boundary[INFLOW, d, e] = decay_end * hist.parts[d, 1]
                     self.inflow_decay[d, e] = hist.alpha[i, j, d] * (w * span)
-                self.boundary[1, d, e] = decay_end * rest
+                self.boundary[DECAYING, d, e] = decay_end * rest
 
     @cython.cfunc
     def _propagate(self, i: cython.Py_ssize_t, span: cython.double):
@@ -1087,7 +1112,7 @@ class ExactKernel(LumpedKernel):
             if decay_row == d:                           # else y decays as x: decay and E_m as x's
                 decay = self._exponential_moments(self.c0[i, d] * span, d, False)
             for e in range(E):
-                if self.boundary[3, d, e] != 0.0 and self._inflow_row(d, e) == 2 + d * E + e:
+                if self.boundary[INFLOW, d, e] != 0.0 and self._inflow_row(d, e) == 2 + d * E + e:
                     self._exponential_moments(self.inflow_decay[d, e], 2 + d * E + e, False)
             for sg in range(self.segment_start.shape[0]):
                 first, count = self.row_first[d, sg], self.row_count[d, sg]
@@ -1097,16 +1122,16 @@ class ExactKernel(LumpedKernel):
                 for m in range(count - 1, -1, -1):
                     # the forcing: -|omega r| z(t, b) into every power, + |omega r| z(t, a) into power 0 past the first segment
                     forced = self.entry_moments[decay_row, m] * self.vr[i, d]
-                    common = -w * (self.entry_moments[decay_row, m] * self.boundary[0, d, sg]
-                                   + self.reciprocals[m + 1] * self.boundary[1, d, sg]
-                                   - self.reciprocals[m + 2] * self.boundary[2, d, sg]
-                                   + self.entry_moments[outflow_row, m] * self.boundary[3, d, sg])
+                    common = -w * (self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg]
+                                   + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg]
+                                   - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg]
+                                   + self.entry_moments[outflow_row, m] * self.boundary[INFLOW, d, sg])
                     entering = 0.0
                     if sg > 0:
-                        entering = w * (self.entry_moments[decay_row, m] * self.boundary[0, d, sg - 1]
-                                        + self.reciprocals[m + 1] * self.boundary[1, d, sg - 1]
-                                        - self.reciprocals[m + 2] * self.boundary[2, d, sg - 1]
-                                        + self.entry_moments[inflow_row, m] * self.boundary[3, d, sg - 1])
+                        entering = w * (self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg - 1]
+                                        + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg - 1]
+                                        - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg - 1]
+                                        + self.entry_moments[inflow_row, m] * self.boundary[INFLOW, d, sg - 1])
                     kept, gain = self.inverse_factorial[m] * decay, self.inverse_factorial[m] * span
                     for r in range(first + count - 1 - m, first, -1):     # descending: N reads row r - 1 first
                         self.horner[r] = (kept * self.state[i, r] + gain * (forced * self.source[r] + common)
@@ -1121,7 +1146,7 @@ class ExactKernel(LumpedKernel):
     @cython.exceptval(check=False)
     def _inflow_row(self, d: cython.Py_ssize_t, e: cython.Py_ssize_t) -> cython.Py_ssize_t:
         """The entry_moments row of E_m(beta span) of direction d's inflow at end e (_propagate; y shares x's)."""
-        if d == 1 and self.inflow_decay[1, e] == self.inflow_decay[0, e] and self.boundary[3, 0, e] != 0.0:
+        if d == 1 and self.inflow_decay[1, e] == self.inflow_decay[0, e] and self.boundary[INFLOW, 0, e] != 0.0:
             return 2 + e
         return 2 + d * self.ends_count + e
 
@@ -1396,11 +1421,11 @@ class ApproximateKernel(LumpedKernel):
         """Exponential RK4, sub-steps for the coupling |omega r| / L of z_y into z~_y."""
         count: cython.int = substeps(self.period, self.w[i] / self.length)
         for c in range(3):
-            self.stage[5, c] = self.state[i, c]
+            self.stage[STATE, c] = self.state[i, c]
         for m in range(count):
             self._rk4(i, self.period / count)
         for c in range(3):
-            self.state[i, c] = self.stage[5, c]
+            self.state[i, c] = self.stage[STATE, c]
         return count
 
     @cython.cfunc
@@ -1408,13 +1433,14 @@ class ApproximateKernel(LumpedKernel):
         """Fn (sigma0 z + sigma1 dz/dt + sigma2 v_r) and the aligning moment of eq. 33."""
         L: cython.double = self.length
         for d in range(3):
-            self.stage[4, d] = self.state[i, d]
-        self._rate(i, 4, 0)
+            self.stage[TRIAL, d] = self.state[i, d]
+        self._rate(i, TRIAL, RATE_START)             # dz/dt: the rate, with the decays linear takes
         for c in range(3):
-            self.stage[0, c] -= self.linear[i, c] * self.state[i, c]
+            self.stage[RATE_START, c] -= self.linear[i, c] * self.state[i, c]
         for d in range(2):
-            self.forces[i, d] = self.fn[i] * (self.sigma0[d] * self.state[i, d] + self.sigma1[d] * self.stage[0, d]
+            self.forces[i, d] = self.fn[i] * (self.sigma0[d] * self.state[i, d]
+                                              + self.sigma1[d] * self.stage[RATE_START, d]
                                               + self.sigma2[d] * self.vr[i, d])
         self.forces[i, 2] = self.fn[i] * L * (self.sigma0[1] * (0.5 * self.state[i, 1] - self.state[i, 2])
-                                   + self.sigma1[1] * (0.5 * self.stage[0, 1] - self.stage[0, 2])
+                                   + self.sigma1[1] * (0.5 * self.stage[RATE_START, 1] - self.stage[RATE_START, 2])
                                    + self.sigma2[1] * self.vr[i, 1] * (0.5 - self.first_moment / L)) * self.roll[i]

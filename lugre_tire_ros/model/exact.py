@@ -111,11 +111,14 @@ class ExactLumpedModel(KernelModel):
         shift = np.concatenate([[0.0], np.diag(layout.shift, -1)]) * (layout.power > 0)
         breakpoints = np.asarray(load.breakpoints, float)
         kernel = _kernel.ExactKernel(
-            n, float(period), float(wheel_radius), float(load.patch_length), int(round(history_s / period)),
-            layout.direction.astype(np.intc), layout.segment.astype(np.intc), layout.power.astype(np.intc),
-            np.ascontiguousarray(shift), np.ascontiguousarray(layout.source, float), layout.ends.astype(float),
-            breakpoints[:-1].copy(), breakpoints[1:].copy(), np.ascontiguousarray(layout.state_output_weights),
-            np.ascontiguousarray(layout.source_output), np.array([1.0, 1.0, layout.torque_viscous]))
+            n=n, period=float(period), radius=float(wheel_radius), length=float(load.patch_length),
+            history_steps=int(round(history_s / period)), direction=layout.direction.astype(np.intc),
+            segment=layout.segment.astype(np.intc), power=layout.power.astype(np.intc),
+            shift=np.ascontiguousarray(shift), source=np.ascontiguousarray(layout.source, float),
+            ends=layout.ends.astype(float), segment_start=breakpoints[:-1].copy(), segment_stop=breakpoints[1:].copy(),
+            output_weights=np.ascontiguousarray(layout.state_output_weights),
+            source_output=np.ascontiguousarray(layout.source_output),
+            viscous=np.array([1.0, 1.0, layout.torque_viscous]))
         super().__init__(law, load, wheel_radius, period, n, kernel)
         self.history = kernel.closure_history()     # records, size, anchored, fields_of(i)
         self.integrator = integrator
