@@ -1106,7 +1106,6 @@ class ExactKernel(LumpedKernel):
         entering: cython.double
         kept: cython.double
         gain: cython.double
-        value: cython.double
         for d in range(2):
             decay_row = 0 if d == 1 and self.c0[i, 1] == self.c0[i, 0] else d
             if decay_row == d:                           # else y decays as x: decay and E_m as x's
