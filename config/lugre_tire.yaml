@@ -34,8 +34,9 @@ lugre_tire:
     # Type: str. One of: uniform, trapezoidal, quartic, piecewise. On change: re-initialise.
     distribution: quartic
     # Total normal load Fn on the tire (eq. 14); the load shape is scaled so that its integral
-    # equals it.
-    # Type: float. Unit: N. Range: (0, 100000]. On change: next step.
+    # equals it. Range: from 1 N (less is no tire on a road; the model divides by Fn) to 1e5 N
+    # (a heavy truck tire's rated load is about 4e4 N).
+    # Type: float. Unit: N. Range: [1, 100000]. On change: next step.
     normal_force: 4000.0
     # Contact patch length L.
     # Type: float. Unit: m. Range: [0.01, 2]. On change: re-initialise.
@@ -52,8 +53,9 @@ lugre_tire:
     trapezoid_b: 0.15
     # Quartic load shape c0..c4 of fn(xi) = sum c_k xi^k, xi in m (eq. 23); scaled to
     # normal_force, must be >= 0 on [0, L]. Default: same Fn and pneumatic trail as the default
-    # trapezoid.
-    # Type: float[]. Unit: shape. On change: re-initialise.
+    # trapezoid. Range: each within +-1e6 (the shape is scaled to normal_force: larger terms
+    # cancel to rounding).
+    # Type: float[]. Unit: shape. Range: [-1e+06, 1e+06]. On change: re-initialise.
     quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
     # Piecewise load: the segment ends xi_0 = 0 < xi_1 < ... < xi_S = patch_length, from the
     # leading edge.
@@ -72,8 +74,10 @@ lugre_tire:
     # 1e-6 of the peak); false allows the load to jump there.
     # Type: bool. On change: re-initialise.
     load_continuous: true
-    # Bristle stiffness [x, y] (eq. 2).
-    # Type: float[]. Unit: 1/m. Range: (0, 100000]. On change: next step.
+    # Bristle stiffness [x, y] (eq. 2). Range: 1-1e5 1/m (tires measure 100-1000; below 1 the
+    # bristles need metres of deflection, above 1e5 the stiff steps need more sub-steps than a
+    # real-time step allows).
+    # Type: float[]. Unit: 1/m. Range: [1, 100000]. On change: next step.
     sigma0: [500.0, 500.0]
     # Bristle damping [x, y] (eq. 2).
     # Type: float[]. Unit: s/m. Range: [0, 1000]. On change: next step.
@@ -81,22 +85,26 @@ lugre_tire:
     # Viscous relative damping [x, y] (eq. 2).
     # Type: float[]. Unit: s/m. Range: [0, 100]. On change: next step.
     sigma2: [0.0018, 0.0018]
-    # Kinetic (Coulomb) friction coefficient (eq. 6).
-    # Type: float. Range: (0, 5]. On change: next step.
+    # Kinetic (Coulomb) friction coefficient (eq. 6). Range: 0.01-5 (polished ice is about 0.05;
+    # below 0.01 the friction bound divides to rounding noise).
+    # Type: float. Range: [0.01, 5]. On change: next step.
     mu_k: 0.5
-    # Static friction coefficient, >= mu_k (eq. 6).
-    # Type: float. Range: (0, 5]. On change: next step.
+    # Static friction coefficient, >= mu_k (eq. 6). Range: 0.01-5, as mu_k's.
+    # Type: float. Range: [0.01, 5]. On change: next step.
     mu_s: 0.9
-    # Stribeck velocity v_s (eq. 6).
-    # Type: float. Unit: m/s. Range: (0, 1000]. On change: next step.
+    # Stribeck velocity v_s (eq. 6). Range: 0.01-1e3 m/s (measured 1-20; below 0.01 (|v_r| /
+    # v_s)^gamma overflows at the largest slip).
+    # Type: float. Unit: m/s. Range: [0.01, 1000]. On change: next step.
     stribeck_velocity: 12.5
-    # Stribeck exponent gamma in exp(-(|v_r|/v_s)^gamma) (eq. 6).
-    # Type: float. Range: (0, 10]. On change: next step.
+    # Stribeck exponent gamma in exp(-(|v_r|/v_s)^gamma) (eq. 6). Range: 0.01-10 (measured
+    # 0.5-2).
+    # Type: float. Range: [0.01, 10]. On change: next step.
     stribeck_exponent: 0.5
     # Road friction level theta: scales the Coulomb/Stribeck curve, g_theta = theta g, so C0 =
     # sigma0 |v_r| / (theta g) (Canudas de Wit et al., VSD 39(3), 2003). 1 dry reference road;
-    # about 0.5-0.7 wet.
-    # Type: float. Range: (0, 2]. On change: next step.
+    # about 0.5-0.7 wet. Range: 0.01-2 (below 0.01 no road holds a car: the friction bound
+    # divides to rounding noise).
+    # Type: float. Range: [0.01, 2]. On change: next step.
     friction_level: 1.0
     # Low-speed mechanism: the slip velocity is scaled by 1 - exp(-(V / v_0)^2), V = max(|omega
     # r|, |v|) the wheel's travel speed, so velocity noise at standstill (no transport to flush
@@ -199,8 +207,9 @@ lugre_tire:
     # Type: str. One of: xy, x, y. On change: read-only.
     imu_axes: xy
     # Vehicle mode, acceleration_source twist: cut-off of the first-order low-pass on the
-    # accelerations derived from the body twist.
-    # Type: float. Unit: Hz. Range: (0, 1000]. On change: next step.
+    # accelerations derived from the body twist. Range: 0.01-1000 Hz (below, a time constant of
+    # minutes).
+    # Type: float. Unit: Hz. Range: [0.01, 1000]. On change: next step.
     accel_filter_hz: 2.0
     # Vehicle mode: factor on each wheel speed [fl, fr, rl, rr] (sensor or radius calibration;
     # lugre-tire calibrate estimates it).
@@ -217,8 +226,9 @@ lugre_tire:
     # Vehicle mode: share of the downforce on the front axle.
     # Type: float. Range: [0, 1]. On change: next step.
     aero_balance: 0.5
-    # Vehicle mode: air density rho (ISA sea level 1.225).
-    # Type: float. Unit: kg/m^3. Range: (0, 5]. On change: next step.
+    # Vehicle mode: air density rho (ISA sea level 1.225). Range: 0.01-5 kg/m^3 (air at 30 km
+    # altitude is about 0.02).
+    # Type: float. Unit: kg/m^3. Range: [0.01, 5]. On change: next step.
     air_density: 1.225
     # Vehicle mode: total mass.
     # Type: float. Unit: kg. Range: [1, 100000]. On change: next step.
@@ -260,18 +270,21 @@ lugre_tire:
     # Type: bool. On change: read-only.
     estimate_friction: false
     # Spin inertia J of wheel, tire and hub about the axle: J d(omega)/dt = T - r fx (wheel-mode
-    # friction estimation).
-    # Type: float. Unit: kg m^2. Range: (0, 1000]. On change: next step.
+    # friction estimation). Range: 0.001-1000 kg m^2 (a bicycle wheel is about 0.1).
+    # Type: float. Unit: kg m^2. Range: [0.001, 1000]. On change: next step.
     wheel_inertia: 1.2
-    # Standard deviation of a wheel_torque sample.
-    # Type: float. Unit: N m. Range: (0, 100000]. On change: next step.
+    # Standard deviation of a wheel_torque sample. Range: 0.001-1e5 N m (the EKF divides by its
+    # square).
+    # Type: float. Unit: N m. Range: [0.001, 100000]. On change: next step.
     wheel_torque_noise: 5.0
-    # Standard deviation of a wheel-spin sample (the J d(omega)/dt term).
-    # Type: float. Unit: rad/s. Range: (0, 100]. On change: next step.
+    # Standard deviation of a wheel-spin sample (the J d(omega)/dt term). Range: 1e-6-100 rad/s
+    # (the EKF divides by its square).
+    # Type: float. Unit: rad/s. Range: [1e-06, 100]. On change: next step.
     wheel_speed_noise: 0.01
     # Standard deviation of a body-acceleration sample (IMU, Float64 topic or twist-derived),
     # including what m a = sum F leaves out (drag, grade; vehicle-mode friction estimation).
-    # Type: float. Unit: m/s^2. Range: (0, 100]. On change: next step.
+    # Range: 1e-6-100 m/s^2 (the EKF divides by its square).
+    # Type: float. Unit: m/s^2. Range: [1e-06, 100]. On change: next step.
     acceleration_noise: 0.3
     # Interval between the filter's updates: the force impulse over it is one measurement.
     # Type: float. Unit: s. Range: [0.001, 10]. On change: next step.
@@ -282,12 +295,12 @@ lugre_tire:
     # Type: float. Unit: N. Range: [0, 1e+06]. On change: next step.
     friction_min_excitation: 100.0
     # Standard deviation of the initial estimate (friction_level); setting friction_level or
-    # this restarts the filter.
-    # Type: float. Range: (0, 10]. On change: next step.
+    # this restarts the filter. Range: 0.001-10 (the EKF divides by its square).
+    # Type: float. Range: [0.001, 10]. On change: next step.
     friction_level_std: 0.3
     # Random walk of theta: its variance grows by this squared per second; larger tracks a
-    # change of road faster and noisier.
-    # Type: float. Unit: 1/sqrt(s). Range: (0, 100]. On change: next step.
+    # change of road faster and noisier. Range: 1e-6-100 (the EKF's process noise).
+    # Type: float. Unit: 1/sqrt(s). Range: [1e-06, 100]. On change: next step.
     friction_level_rate_std: 0.2
 
     # --- node wiring
@@ -298,8 +311,9 @@ lugre_tire:
     # Type: str. On change: next step.
     frame_id: wheel
     # Inputs older than this stop publication (state stale); the estimator re-initialises at
-    # steady state when they resume.
-    # Type: float. Unit: s. Range: (0, 60]. On change: next step.
+    # steady state when they resume. Range: 0.001-60 s (a 1 ms timeout stales between 1 kHz
+    # samples already).
+    # Type: float. Unit: s. Range: [0.001, 60]. On change: next step.
     input_timeout: 0.1
     # QoS of the input subscriptions: sensor_data (best effort) or reliable.
     # Type: str. One of: sensor_data, reliable. On change: read-only.

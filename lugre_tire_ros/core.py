@@ -1,17 +1,49 @@
-"""Input checks on plain values, shared by the node and the offline replay (no ROS, no model).
+"""Input checks on plain values, shared by the node, replay, simulate (API and CLI), the CSV reader
+and fit (no ROS, no model).
 
-A check returns ``(value, None)`` for an input to hold, or ``(None, reason)`` for a message to
-drop. ``within`` is the one rule behind them all (finite and within a limit); the replay applies
-it to whole columns of decoded inputs, the node to one message's values.
+A message check returns ``(value, None)`` for an input to hold, or ``(None, reason)`` for a message
+to drop. ``within`` is the one rule behind them all (finite and within a limit); the replay applies
+it to whole columns of decoded inputs, the node to one message's values, and ``column_problem``
+to a whole input column of a table (simulate, the CSV reader, fit), which is refused rather than
+dropped.
 """
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from .params import SPECS
+
 MAX_SPIN = 1.0e4      # rad/s: |omega| above this is a corrupt message, not a wheel
 MAX_SPEED = 1.0e3     # m/s: likewise for |vx|, |vy|
+#: s: |t| of an input table; 1e9 s is 31 years, and the integer nanoseconds the estimator steps in
+#: overflow at 9.22e9 s.
+MAX_TIME = 1.0e9
+#: Steps one table may span (t[-1] - t[0] times rate_hz): 10 h at 1 kHz, some 3 GB of four tires'
+#: forces; a longer span is a unit mistake (ms for s) rather than a log.
+MAX_STEPS = 36_000_000
+
+
+@dataclass(frozen=True)
+class ColumnLimit:
+    """The check of one input column: finite, |value| <= limit, and >= minimum when one is given."""
+
+    limit: float
+    unit: str
+    minimum: float | None = None
+
+
+#: Every numeric input a table or a message may hold, by column name: the node's checks.
+COLUMN_LIMITS = {
+    "t": ColumnLimit(MAX_TIME, "s"),
+    "omega": ColumnLimit(MAX_SPIN, "rad/s"),
+    "vx": ColumnLimit(MAX_SPEED, "m/s"),
+    "vy": ColumnLimit(MAX_SPEED, "m/s"),
+    "normal_force": ColumnLimit(SPECS["normal_force"].maximum, "N", SPECS["normal_force"].minimum),
+}
 
 
 def within(values, limit: float):
@@ -26,6 +58,37 @@ def magnitude_problem(label: str, value: float, limit: float, unit: str) -> str 
     if not np.isfinite(value):
         return f"{label} is {value}"
     return f"|{label}| = {abs(value):g} {unit} exceeds {limit:g} {unit}"
+
+
+class ColumnProblem(NamedTuple):
+    """The first bad value of an input column: its row (first-axis index) and why it is refused."""
+
+    row: int
+    reason: str
+
+
+def column_problem(name: str, values) -> ColumnProblem | None:
+    """None if every value of the input column `name` (a key of COLUMN_LIMITS; (T,) or (T, tires))
+    passes its check, else the first bad one."""
+    check = COLUMN_LIMITS[name]
+    values = np.asarray(values, dtype=float)
+    good = within(values, check.limit) & (True if check.minimum is None else values >= check.minimum)
+    if good.all():
+        return None
+    index = np.unravel_index(int(np.argmin(good)), values.shape)
+    value = float(values[index])
+    if check.minimum is not None and np.isfinite(value) and value < check.minimum:
+        return ColumnProblem(int(index[0]), f"{name} = {value:g} {check.unit} is below {check.minimum:g} {check.unit}")
+    return ColumnProblem(int(index[0]), magnitude_problem(name, value, check.limit, check.unit))
+
+
+def steps_problem(first_s: float, last_s: float, rate_hz: float) -> str | None:
+    """None if stepping at rate_hz from first_s to last_s (s) takes at most MAX_STEPS steps, else why."""
+    steps = (last_s - first_s) * rate_hz
+    if steps <= MAX_STEPS:
+        return None
+    return (f"t spans {last_s - first_s:g} s: {steps:.3g} steps at rate_hz {rate_hz:g} Hz, more than "
+            f"{MAX_STEPS:.3g} (10 h at 1 kHz; is t in seconds?)")
 
 
 def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str) -> tuple[float | None, str | None]:

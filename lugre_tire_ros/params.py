@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -47,9 +48,8 @@ class ParamSpec:
     default: Any
     unit: str
     description: str
-    minimum: float | None = None   # inclusive unless exclusive_minimum
+    minimum: float | None = None   # inclusive
     maximum: float | None = None
-    exclusive_minimum: bool = False
     choices: tuple[str, ...] = ()
     length: int | None = None      # fixed length of an array parameter
     on_change: str = TAKES_EFFECT_NEXT_STEP
@@ -99,8 +99,10 @@ class ParamSpec:
 
     def _check_range(self, value: float) -> None:
         lo, hi = self.minimum, self.maximum
-        if lo is not None and (value <= lo if self.exclusive_minimum else value < lo):
-            raise ParameterError(self.name, f"must be {'>' if self.exclusive_minimum else '>='} {lo:g}, got {value!r}")
+        if value != 0 and abs(value) < sys.float_info.min:
+            raise ParameterError(self.name, f"must be 0 or a normal number, got the subnormal {value!r}")
+        if lo is not None and value < lo:
+            raise ParameterError(self.name, f"must be >= {lo:g}, got {value!r}")
         if hi is not None and value > hi:
             raise ParameterError(self.name, f"must be <= {hi:g}, got {value!r}")
 
@@ -120,8 +122,7 @@ class ParamSpec:
             return ""
         lo = "" if self.minimum is None else f"{self.minimum:g}"
         hi = "" if self.maximum is None else f"{self.maximum:g}"
-        left = "(" if self.exclusive_minimum else "["
-        return f"{left}{lo}, {hi}]"
+        return f"[{lo}, {hi}]"
 
 
 def _spec(*args, **kwargs) -> ParamSpec:
@@ -147,7 +148,7 @@ SCHEMA: tuple[ParamSpec, ...] = (
           "piecewise: a measured shape, load_breakpoints / load_degree / load_coefficients.",
           choices=("uniform", "trapezoidal", "quartic", "piecewise"), on_change=REINITIALISES),
     _spec("normal_force", "float", 4000.0, "N", "Total normal load Fn on the tire (eq. 14); the load shape is "
-          "scaled so that its integral equals it.", minimum=0.0, maximum=1.0e5, exclusive_minimum=True),
+          "scaled so that its integral equals it. Range: from 1 N (less is no tire on a road; the model divides by Fn) to 1e5 N (a heavy truck tire's rated load is about 4e4 N).", minimum=1.0, maximum=1.0e5),
     _spec("patch_length", "float", 0.25, "m", "Contact patch length L.", minimum=0.01, maximum=2.0,
           on_change=REINITIALISES),
     _spec("wheel_radius", "float or float[]", 0.3, "m", "Effective rolling radius r (v_rx = omega r - vx). Vehicle "
@@ -159,8 +160,9 @@ SCHEMA: tuple[ParamSpec, ...] = (
           minimum=0.0, maximum=2.0, on_change=REINITIALISES),
     _spec("quartic_coefficients", "float[]", (0.0, 1.0, -6.787811111, 13.094217144, -7.771890793), "shape",
           "Quartic load shape c0..c4 of fn(xi) = sum c_k xi^k, xi in m (eq. 23); scaled to normal_force, "
-          "must be >= 0 on [0, L]. Default: same Fn and pneumatic trail as the default trapezoid.",
-          length=5, on_change=REINITIALISES),
+          "must be >= 0 on [0, L]. Default: same Fn and pneumatic trail as the default trapezoid. Range: each "
+          "within +-1e6 (the shape is scaled to normal_force: larger terms cancel to rounding).",
+          length=5, minimum=-1.0e6, maximum=1.0e6, on_change=REINITIALISES),
     _spec("load_breakpoints", "float[]", (0.0, 0.05, 0.15, 0.25), "m", "Piecewise load: the segment ends "
           "xi_0 = 0 < xi_1 < ... < xi_S = patch_length, from the leading edge.", minimum=0.0, maximum=2.0,
           on_change=REINITIALISES),
@@ -174,23 +176,20 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _spec("load_continuous", "bool", True, "", "Piecewise load: true requires the segments to meet at every "
           "interior breakpoint (within 1e-6 of the peak); false allows the load to jump there.",
           on_change=REINITIALISES),
-    _spec("sigma0", "float[]", (500.0, 500.0), "1/m", "Bristle stiffness [x, y] (eq. 2).", length=2,
-          minimum=0.0, exclusive_minimum=True, maximum=1.0e5),
+    _spec("sigma0", "float[]", (500.0, 500.0), "1/m", "Bristle stiffness [x, y] (eq. 2). Range: 1-1e5 1/m (tires measure 100-1000; below 1 the bristles need metres of deflection, above 1e5 the stiff steps need more sub-steps than a real-time step allows).", length=2,
+          minimum=1.0, maximum=1.0e5),
     _spec("sigma1", "float[]", (4.9487, 4.9487), "s/m", "Bristle damping [x, y] (eq. 2).", length=2,
           minimum=0.0, maximum=1.0e3),
     _spec("sigma2", "float[]", (0.0018, 0.0018), "s/m", "Viscous relative damping [x, y] (eq. 2).", length=2,
           minimum=0.0, maximum=1.0e2),
-    _spec("mu_k", "float", 0.5, "", "Kinetic (Coulomb) friction coefficient (eq. 6).", minimum=0.0,
-          exclusive_minimum=True, maximum=5.0),
-    _spec("mu_s", "float", 0.9, "", "Static friction coefficient, >= mu_k (eq. 6).", minimum=0.0,
-          exclusive_minimum=True, maximum=5.0),
-    _spec("stribeck_velocity", "float", 12.5, "m/s", "Stribeck velocity v_s (eq. 6).", minimum=0.0,
-          exclusive_minimum=True, maximum=1.0e3),
-    _spec("stribeck_exponent", "float", 0.5, "", "Stribeck exponent gamma in exp(-(|v_r|/v_s)^gamma) (eq. 6).",
-          minimum=0.0, exclusive_minimum=True, maximum=10.0),
+    _spec("mu_k", "float", 0.5, "", "Kinetic (Coulomb) friction coefficient (eq. 6). Range: 0.01-5 (polished ice is about 0.05; below 0.01 the friction bound divides to rounding noise).", minimum=0.01, maximum=5.0),
+    _spec("mu_s", "float", 0.9, "", "Static friction coefficient, >= mu_k (eq. 6). Range: 0.01-5, as mu_k's.", minimum=0.01, maximum=5.0),
+    _spec("stribeck_velocity", "float", 12.5, "m/s", "Stribeck velocity v_s (eq. 6). Range: 0.01-1e3 m/s (measured 1-20; below 0.01 (|v_r| / v_s)^gamma overflows at the largest slip).", minimum=0.01, maximum=1.0e3),
+    _spec("stribeck_exponent", "float", 0.5, "", "Stribeck exponent gamma in exp(-(|v_r|/v_s)^gamma) (eq. 6). Range: 0.01-10 (measured 0.5-2).",
+          minimum=0.01, maximum=10.0),
     _spec("friction_level", "float", 1.0, "", "Road friction level theta: scales the Coulomb/Stribeck curve, "
           "g_theta = theta g, so C0 = sigma0 |v_r| / (theta g) (Canudas de Wit et al., VSD 39(3), 2003). 1 dry "
-          "reference road; about 0.5-0.7 wet.", minimum=0.0, exclusive_minimum=True, maximum=2.0),
+          "reference road; about 0.5-0.7 wet. Range: 0.01-2 (below 0.01 no road holds a car: the friction bound divides to rounding noise).", minimum=0.01, maximum=2.0),
     _spec("standstill_speed", "float", 0.1, "m/s", "Low-speed mechanism: the slip velocity is scaled by 1 - "
           "exp(-(V / v_0)^2), V = max(|omega r|, |v|) the wheel's travel speed, so velocity noise at standstill "
           "(no transport to flush the bristles) does not wind them up to the friction limit; 1 to rounding "
@@ -237,8 +236,7 @@ SCHEMA: tuple[ParamSpec, ...] = (
           "not measured is taken as 0 for load transfer.", choices=("xy", "x", "y"), on_change=READ_ONLY,
           group="vehicle"),
     _spec("accel_filter_hz", "float", 2.0, "Hz", "Vehicle mode, acceleration_source twist: cut-off of the "
-          "first-order low-pass on the accelerations derived from the body twist.", minimum=0.0,
-          exclusive_minimum=True, maximum=1000.0, group="vehicle"),
+          "first-order low-pass on the accelerations derived from the body twist. Range: 0.01-1000 Hz (below, a time constant of minutes).", minimum=0.01, maximum=1000.0, group="vehicle"),
     _spec("wheel_speed_scale", "float[]", (1.0, 1.0, 1.0, 1.0), "", "Vehicle mode: factor on each wheel speed "
           "[fl, fr, rl, rr] (sensor or radius calibration; lugre-tire calibrate estimates it).", length=4,
           minimum=0.5, maximum=2.0, group="vehicle"),
@@ -249,8 +247,8 @@ SCHEMA: tuple[ParamSpec, ...] = (
           minimum=0.0, maximum=100.0, group="vehicle"),
     _spec("aero_balance", "float", 0.5, "", "Vehicle mode: share of the downforce on the front axle.",
           minimum=0.0, maximum=1.0, group="vehicle"),
-    _spec("air_density", "float", 1.225, "kg/m^3", "Vehicle mode: air density rho (ISA sea level 1.225).",
-          minimum=0.0, exclusive_minimum=True, maximum=5.0, group="vehicle"),
+    _spec("air_density", "float", 1.225, "kg/m^3", "Vehicle mode: air density rho (ISA sea level 1.225). Range: 0.01-5 kg/m^3 (air at 30 km altitude is about 0.02).",
+          minimum=0.01, maximum=5.0, group="vehicle"),
     _spec("mass", "float", 1600.0, "kg", "Vehicle mode: total mass.", minimum=1.0, maximum=1.0e5, group="vehicle"),
     _spec("cg_to_front_axle", "float", 1.2, "m", "Vehicle mode: CG to front axle a.", minimum=0.01, maximum=20.0,
           group="vehicle"),
@@ -276,15 +274,13 @@ SCHEMA: tuple[ParamSpec, ...] = (
           "needs wheel_torque, vehicle mode an acceleration_source (imu, topics or twist: m a = sum F on the "
           "measured axes).", on_change=READ_ONLY, group="friction"),
     _spec("wheel_inertia", "float", 1.2, "kg m^2", "Spin inertia J of wheel, tire and hub about the axle: "
-          "J d(omega)/dt = T - r fx (wheel-mode friction estimation).", minimum=0.0, exclusive_minimum=True,
+          "J d(omega)/dt = T - r fx (wheel-mode friction estimation). Range: 0.001-1000 kg m^2 (a bicycle wheel is about 0.1).", minimum=0.001,
           maximum=1.0e3, group="friction"),
-    _spec("wheel_torque_noise", "float", 5.0, "N m", "Standard deviation of a wheel_torque sample.", minimum=0.0,
-          exclusive_minimum=True, maximum=1.0e5, group="friction"),
+    _spec("wheel_torque_noise", "float", 5.0, "N m", "Standard deviation of a wheel_torque sample. Range: 0.001-1e5 N m (the EKF divides by its square).", minimum=0.001, maximum=1.0e5, group="friction"),
     _spec("wheel_speed_noise", "float", 0.01, "rad/s", "Standard deviation of a wheel-spin sample (the "
-          "J d(omega)/dt term).", minimum=0.0, exclusive_minimum=True, maximum=100.0, group="friction"),
+          "J d(omega)/dt term). Range: 1e-6-100 rad/s (the EKF divides by its square).", minimum=1e-06, maximum=100.0, group="friction"),
     _spec("acceleration_noise", "float", 0.3, "m/s^2", "Standard deviation of a body-acceleration sample (IMU, Float64 topic or twist-derived), "
-          "including what m a = sum F leaves out (drag, grade; vehicle-mode friction estimation).", minimum=0.0,
-          exclusive_minimum=True, maximum=100.0, group="friction"),
+          "including what m a = sum F leaves out (drag, grade; vehicle-mode friction estimation). Range: 1e-6-100 m/s^2 (the EKF divides by its square).", minimum=1e-06, maximum=100.0, group="friction"),
     _spec("friction_update_period", "float", 0.01, "s", "Interval between the filter's updates: the force "
           "impulse over it is one measurement.", minimum=0.001, maximum=10.0, group="friction"),
     _spec("friction_min_excitation", "float", 100.0, "N", "Updates need the modelled force to change by at least "
@@ -292,18 +288,17 @@ SCHEMA: tuple[ParamSpec, ...] = (
           "depend on theta) the estimate is held and its standard deviation grows.", minimum=0.0, maximum=1.0e6,
           group="friction"),
     _spec("friction_level_std", "float", 0.3, "", "Standard deviation of the initial estimate (friction_level); "
-          "setting friction_level or this restarts the filter.", minimum=0.0, exclusive_minimum=True,
+          "setting friction_level or this restarts the filter. Range: 0.001-10 (the EKF divides by its square).", minimum=0.001,
           maximum=10.0, group="friction"),
     _spec("friction_level_rate_std", "float", 0.2, "1/sqrt(s)", "Random walk of theta: its variance grows by "
-          "this squared per second; larger tracks a change of road faster and noisier.", minimum=0.0,
-          exclusive_minimum=True, maximum=100.0, group="friction"),
+          "this squared per second; larger tracks a change of road faster and noisier. Range: 1e-6-100 (the EKF's process noise).", minimum=1e-06, maximum=100.0, group="friction"),
     # --- node wiring
     _spec("wheel_joint", "str", "wheel", "", "JointState name whose velocity (rad/s) is the wheel spin omega.",
           on_change=READ_ONLY, group="node"),
     _spec("frame_id", "str", "wheel", "", "header.frame_id of the published WrenchStamped (the wheel frame, REP 103).",
           group="node"),
     _spec("input_timeout", "float", 0.1, "s", "Inputs older than this stop publication (state stale); the "
-          "estimator re-initialises at steady state when they resume.", minimum=0.0, exclusive_minimum=True,
+          "estimator re-initialises at steady state when they resume. Range: 0.001-60 s (a 1 ms timeout stales between 1 kHz samples already).", minimum=0.001,
           maximum=60.0, group="node"),
     _spec("input_qos", "str", "sensor_data", "", "QoS of the input subscriptions: sensor_data (best effort) or "
           "reliable.", choices=("sensor_data", "reliable"), on_change=READ_ONLY, group="node"),

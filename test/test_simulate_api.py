@@ -37,7 +37,7 @@ def test_arrays_give_the_verb_forces_with_yaml_dict_and_overrides(tmp_path):
 @pytest.mark.parametrize("call, reason", [
     (lambda t, o, x, y: lugre_tire_ros.simulate(t, o[:-1], x, y), "same length"),
     (lambda t, o, x, y: lugre_tire_ros.simulate(t[::-1], o, x, y), "t must increase"),
-    (lambda t, o, x, y: lugre_tire_ros.simulate(t, np.where(t > 0.1, np.nan, o), x, y), "omega: values must be finite"),
+    (lambda t, o, x, y: lugre_tire_ros.simulate(t, np.where(t > 0.1, np.nan, o), x, y), "omega is nan"),
     (lambda t, o, x, y: lugre_tire_ros.simulate(t, o, x, y, mu_k=-1.0), "mu_k"),
     (lambda t, o, x, y: lugre_tire_ros.simulate(t, o, x, y, no_such=1.0), "unknown parameter"),
     (lambda t, o, x, y: lugre_tire_ros.simulate(t, o, x, y, params="/nonexistent.yaml"), "no such parameter file"),

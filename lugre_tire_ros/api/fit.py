@@ -142,7 +142,7 @@ def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
 
 def held_steps(params: dict, table) -> tuple[np.ndarray, TireInputs]:
     """(step times (T,) s, held inputs (T, 1)) of a one-tire table, as simulate steps it."""
-    stamps = np.round(table.t * NS).astype(np.int64)
+    stamps = table.stamps_ns(params["rate_hz"])
     steps, _, series = TireForceEstimator(params).held_series(stamps, table.omega, table.vx, table.vy,
                                                                table.normal_force)
     return steps / NS, series

@@ -20,7 +20,7 @@ def simulate(params: dict, table: InputTable):
     """
     tires = 1 if table.omega.ndim == 1 else table.omega.shape[1]
     estimator = TireForceEstimator(params, n=tires)
-    stamps = np.round(table.t * NS).astype(np.int64)
+    stamps = table.stamps_ns(params["rate_hz"])
     steps, forces, substeps = estimator.run_series(stamps, table.omega, table.vx, table.vy, table.normal_force)
     return steps / NS, forces[:, 0] if tires == 1 else forces, substeps
 
@@ -36,8 +36,6 @@ def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.
             raise ValueError(f"{name}: expected a 1-D array of numbers") from None
         if array.ndim != 1 or not array.size:
             raise ValueError(f"{name}: expected a non-empty 1-D array, got shape {array.shape}")
-        if not np.all(np.isfinite(array)):
-            raise ValueError(f"{name}: values must be finite")
         columns[name] = array
     lengths = {name: len(a) for name, a in columns.items()}
     if len(set(lengths.values())) != 1:
@@ -46,7 +44,14 @@ def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.
     if len(bad):
         raise ValueError(f"t must increase: t[{bad[0] + 1}] = {columns['t'][bad[0] + 1]!r} is not after "
                          f"t[{bad[0]}] = {columns['t'][bad[0]]!r}")
-    steps, forces, _ = simulate(p, InputTable(columns["t"], columns["omega"], columns["vx"], columns["vy"]))
+    table = InputTable(columns["t"], columns["omega"], columns["vx"], columns["vy"])
+    problem = table.problem()
+    if problem:
+        raise ValueError(f"{problem.reason} (index {problem.row})")
+    try:
+        steps, forces, _ = simulate(p, table)
+    except UserError as exc:
+        raise ValueError(str(exc)) from None
     return {"t": steps, "fx": forces[:, 0].copy(), "fy": forces[:, 1].copy(), "mz": forces[:, 2].copy()}
 
 
@@ -79,7 +84,7 @@ def simulate_friction_level(params: dict, table: InputTable):
                         "N m, drive minus brake) and one tire's columns")
     estimator = TireForceEstimator(params)
     p = estimator.params
-    stamps = np.round(table.t * NS).astype(np.int64)
+    stamps = table.stamps_ns(p["rate_hz"])
     steps, rows, series = estimator.held_series(stamps, table.omega, table.vx, table.vy, table.normal_force)
     applied, momentum = wheel_signals(p, table.extra[TORQUE][rows], table.omega[rows])
     forces, theta, std, _ = run_tracked(estimator, FrictionLevelTracker(p, 1, wheel_measurement), series,

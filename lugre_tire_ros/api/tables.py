@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import COLUMN_LIMITS, ColumnProblem, column_problem, steps_problem
 from ..errors import UserError
+from ..estimator import NS
 
 REQUIRED = ("t", "omega", "vx", "vy")
 OPTIONAL = ("normal_force",)
@@ -35,6 +37,24 @@ class InputTable:
     vy: np.ndarray
     normal_force: np.ndarray | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def stamps_ns(self, rate_hz: float) -> np.ndarray:
+        """t in integer nanoseconds (T,), for the estimator; raises UserError if stepping it at
+        rate_hz would take more than core.MAX_STEPS steps."""
+        problem = steps_problem(float(self.t[0]), float(self.t[-1]), rate_hz)
+        if problem:
+            raise UserError(problem)
+        return np.round(self.t * NS).astype(np.int64)
+
+    def problem(self) -> ColumnProblem | None:
+        """The first value of an input column that fails the node's checks (core.COLUMN_LIMITS), named
+        by its column, else None."""
+        for name in COLUMN_LIMITS:
+            values = getattr(self, name)
+            found = None if values is None else column_problem(name, values)
+            if found:
+                return found
+        return None
 
 
 def read_inputs(path: str | Path, extra: tuple[str, ...] = ()) -> InputTable:
@@ -67,10 +87,11 @@ def read_inputs(path: str | Path, extra: tuple[str, ...] = ()) -> InputTable:
     inputs = len(wanted) - len(extras)
     columns = [data[:, 1 + k * width:1 + (k + 1) * width] for k in range(4 if inputs > 1 + 3 * width else 3)]
     columns = [c if four else c[:, 0] for c in columns]
-    normal = columns[3] if len(columns) == 4 else None
-    if normal is not None and np.any(normal <= 0.0):
-        raise UserError(f"{path}: column normal_force: values must be > 0")
-    return InputTable(t, columns[0], columns[1], columns[2], normal, extras)
+    table = InputTable(t, columns[0], columns[1], columns[2], columns[3] if len(columns) == 4 else None, extras)
+    problem = table.problem()
+    if problem:
+        raise UserError(f"{path}: row {problem.row + 2}: {problem.reason}")
+    return table
 
 
 def _columns(path, header: list[str], extra: tuple[str, ...] = ()) -> tuple[bool, list[str]]:

@@ -67,8 +67,6 @@ class FreeParameter:
     def bounds(self) -> tuple[float, float]:
         spec = SPECS[self.parameter]
         lower = -np.inf if spec.minimum is None else float(spec.minimum)
-        if spec.exclusive_minimum:
-            lower = max(np.nextafter(lower, np.inf), 1e-9 * max(1.0, abs(lower)))
         return lower, np.inf if spec.maximum is None else float(spec.maximum)
 
 

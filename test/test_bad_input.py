@@ -1,0 +1,104 @@
+"""Bad input (issue 26): values the schema refuses, input columns the node's checks refuse in every
+verb, files and output paths; each a ValueError (API) or one line and exit status 2 (CLI), no output."""
+import numpy as np
+import pytest
+
+import lugre_tire_ros
+from lugre_tire_ros import core, params
+from lugre_tire_ros.cli import main
+
+T = np.linspace(0.0, 0.1, 101)
+ONE = np.ones_like(T)
+
+
+def run(capsys, *argv) -> tuple[int, str]:
+    """(exit status, stderr) of `lugre-tire ARGV` in this process."""
+    status = main(list(argv))
+    return status, capsys.readouterr().err
+
+
+def one_line_exit_2(capsys, *argv) -> str:
+    status, err = run(capsys, *argv)
+    assert status == 2, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+# --- values the schema accepts but the model cannot use ------------------------------------------------
+
+@pytest.mark.parametrize("overrides, needle", [
+    ({"sigma0": [1e-310, 1e-310]}, "sigma0"),
+    ({"friction_level": 1e-310}, "friction_level"),
+    ({"mu_s": 5e-324, "mu_k": 5e-324}, "mu_"),
+    ({"stribeck_velocity": 5e-324}, "stribeck_velocity"),
+    ({"stribeck_velocity": 1e-3}, "stribeck_velocity.: must be >= 0.01"),
+    ({"sigma1": [1e-310, 0.0]}, "subnormal"),
+])
+def test_subnormal_and_tiny_parameters_are_refused(overrides, needle):
+    with pytest.raises(ValueError, match=needle):
+        lugre_tire_ros.simulate(T, 0 * ONE, 20 * ONE, 0 * ONE, **overrides)
+
+
+def test_no_float_range_admits_a_subnormal_number():
+    for spec in params.SCHEMA:
+        if spec.kind.startswith("float") and not spec.fallback:
+            with pytest.raises(params.ParameterError, match=spec.name):
+                spec.check([5e-324] * (spec.length or 1) if spec.kind.endswith("[]") else 5e-324)
+
+
+@pytest.mark.parametrize("column, value, needle", [
+    ("omega", 1e308, "|omega| = 1e+308 rad/s exceeds 10000 rad/s"),
+    ("vx", 1.7e308, "|vx| = 1.7e+308 m/s exceeds 1000 m/s"),
+    ("vy", np.inf, "vy is inf"),
+])
+def test_simulate_applies_the_nodes_input_checks(column, value, needle):
+    columns = {"omega": 60 * ONE, "vx": 20 * ONE, "vy": 0 * ONE}
+    columns[column] = np.where(T > 0.05, value, columns[column])
+    with pytest.raises(ValueError) as error:
+        lugre_tire_ros.simulate(T, **columns)
+    assert needle in str(error.value) and "index 51" in str(error.value)
+
+
+def test_late_times_overflowing_integer_nanoseconds_are_refused():
+    with pytest.raises(ValueError, match=r"\|t\| = 1e\+10 s exceeds 1e\+09 s"):
+        lugre_tire_ros.simulate([1e10, 1e10 + 0.01], [60.0] * 2, [20.0] * 2, [0.0] * 2)
+
+
+def test_a_span_of_more_than_max_steps_is_refused_before_allocating():
+    with pytest.raises(ValueError, match=r"t spans 1e\+09 s: 1e\+12 steps at rate_hz 1000 Hz"):
+        lugre_tire_ros.simulate([0.0, 1e9], [60.0] * 2, [20.0] * 2, [0.0] * 2)
+    assert core.steps_problem(0.0, core.MAX_STEPS / 1000.0, 1000.0) is None
+
+
+@pytest.mark.parametrize("row, needle", [
+    ("0.02,1e308,20,0", "row 4: |omega| = 1e+308 rad/s exceeds 10000 rad/s"),
+    ("0.02,60,20,0,1e300", "row 4: |normal_force| = 1e+300 N exceeds 100000 N"),
+    ("0.02,60,20,0,0.5", "row 4: normal_force = 0.5 N is below 1 N"),
+    ("1e10,60,20,0", "row 4: |t| = 1e+10 s exceeds 1e+09 s"),
+    ("1e9,60,20,0", "t spans 1e+09 s"),
+])
+def test_the_csv_reader_applies_the_nodes_input_checks(tmp_path, capsys, row, needle):
+    fields = row.count(",") + 1
+    header = "t,omega,vx,vy" + (",normal_force" if fields == 5 else "")
+    first = "0,60,20,0" + (",4000" if fields == 5 else "")
+    source = tmp_path / "in.csv"
+    source.write_text(f"{header}\n{first}\n0.01,60,20,0{',4000' if fields == 5 else ''}\n{row}\n")
+    err = one_line_exit_2(capsys, "simulate", "--input", str(source), "--output", str(tmp_path / "out.csv"))
+    assert needle in err
+    assert not (tmp_path / "out.csv").exists() and list(tmp_path.iterdir()) == [source]
+
+
+def test_fit_reads_its_csv_through_the_same_checks(tmp_path, capsys):
+    source = tmp_path / "log.csv"
+    source.write_text("t,omega,vx,vy,fx\n0,60,20,0,1\n0.01,1e308,20,0,1\n")
+    err = one_line_exit_2(capsys, "fit", str(source), "--free", "mu_k", "--output", str(tmp_path / "p.yaml"))
+    assert "row 3: |omega| = 1e+308 rad/s exceeds 10000 rad/s" in err
+
+
+def test_descriptor_ranges_are_closed_and_quartic_coefficients_has_one():
+    quartic = params.SPECS["quartic_coefficients"]
+    assert (quartic.minimum, quartic.maximum) == (-1.0e6, 1.0e6)
+    assert params.SPECS["normal_force"].range_text == "[1, 100000]"
+    with pytest.raises(params.ParameterError, match="normal_force.: must be >= 1"):
+        params.validate({"normal_force": 0.5})
+
