@@ -33,11 +33,22 @@ def _user_error_types():
     return tuple(types)
 
 
+class UsageError(Exception):
+    """A command line argparse refuses: the message, for one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors as UsageError (one line, no usage block) instead of an exit."""
+
+    def error(self, message: str):
+        raise UsageError(f"{self.prog}: error: {message} (see {self.prog} --help)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ensure_ament_prefix()
     argv = sys.argv[1:] if argv is None else argv
-    parser = argparse.ArgumentParser(prog="lugre-tire", description="Exact aggregate LuGre tire force estimation.")
-    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    parser = _Parser(prog="lugre-tire", description="Exact aggregate LuGre tire force estimation.")
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     # Only the chosen verb's arguments are set up (some import their options' choices).
     chosen = next((a for a in argv if not a.startswith("-")), None)
     modules = {}
@@ -52,7 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     if "--ros-args" in argv:
         cut = argv.index("--ros-args")
         argv, ros_args = argv[:cut], argv[cut:]
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+        return 2
     if args.verb is None:
         parser.print_help()
         return 2

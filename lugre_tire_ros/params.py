@@ -463,13 +463,15 @@ def load_file(path: str | Path, node_name: str = NODE_NAME) -> dict[str, Any]:
     """
     import yaml
 
-    text = Path(path).read_text()
+    data = Path(path).read_bytes()
     try:
-        document = yaml.safe_load(text)
+        document = yaml.safe_load(data.decode("utf-8-sig"))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") from None
     except yaml.YAMLError as exc:
         raise ValueError(f"{path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if document is None:
-        return validate({})
+        raise ValueError(f"{path}: empty; expected '{node_name}: {{ros__parameters: {{...}}}}'")
     if not isinstance(document, dict):
         raise ValueError(f"{path}: expected '{node_name}: {{ros__parameters: {{...}}}}'")
     values: dict[str, Any] = {}

@@ -1,5 +1,8 @@
 """Bad input (issue 26): values the schema refuses, input columns the node's checks refuse in every
 verb, files and output paths; each a ValueError (API) or one line and exit status 2 (CLI), no output."""
+import os
+import stat
+
 import numpy as np
 import pytest
 
@@ -102,3 +105,74 @@ def test_descriptor_ranges_are_closed_and_quartic_coefficients_has_one():
     with pytest.raises(params.ParameterError, match="normal_force.: must be >= 1"):
         params.validate({"normal_force": 0.5})
 
+
+
+# --- files -----------------------------------------------------------------------------------------------
+
+GOOD_ROWS = "0,60,20,0\n0.01,60,20,0\n"
+
+
+@pytest.mark.parametrize("content, needle", [
+    (b"t,omega,vx,vy\n0,60,20,0\n0.01,6\xe90,20,0\n", "not UTF-8 text (byte 0xe9 at offset 30)"),
+    (b"t,omega,vx,vy\n", "no data rows"),
+    (b"t,omega,vx,vy\n0,60,20,0\n0.01,60,20,0,7\n", "row 3: 5 fields, the header has 4"),
+    (b"t,omega,vx,vy,t\n0,60,20,0,0\n", "column(s) t more than once"),
+    (b't,omega,vx,vy\n0,60,20,0\n"0.01",60,20,0\n', "row 3, column t: a quoted cell"),
+])
+def test_bad_csv_files_are_one_line_exit_2(tmp_path, capsys, content, needle):
+    source = tmp_path / "in.csv"
+    source.write_bytes(content)
+    err = one_line_exit_2(capsys, "simulate", "--input", str(source), "--output", str(tmp_path / "out.csv"))
+    assert needle in err and str(source) in err
+    assert list(tmp_path.iterdir()) == [source]
+
+
+def test_a_byte_order_mark_is_not_part_of_the_header(tmp_path, capsys):
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbft,omega,vx,vy\n" + GOOD_ROWS.encode())
+    (tmp_path / "plain.csv").write_text("t,omega,vx,vy\n" + GOOD_ROWS)
+    for name in ("bom", "plain"):
+        assert run(capsys, "simulate", "--input", str(tmp_path / f"{name}.csv"),
+                   "--output", str(tmp_path / f"{name}.out"))[0] == 0
+    assert (tmp_path / "bom.out").read_text() == (tmp_path / "plain.out").read_text()
+
+
+@pytest.mark.parametrize("content, needle", [(b"\x00\xff\xfe binary", "not UTF-8 text"), (b"", "empty;"),
+                                             (b"# only a comment\n", "empty;")])
+def test_binary_or_empty_parameter_files_name_the_file(tmp_path, capsys, content, needle):
+    (tmp_path / "in.csv").write_text("t,omega,vx,vy\n" + GOOD_ROWS)
+    (tmp_path / "p.yaml").write_bytes(content)
+    err = one_line_exit_2(capsys, "simulate", "--params", str(tmp_path / "p.yaml"), "--input",
+                          str(tmp_path / "in.csv"), "--output", str(tmp_path / "out.csv"))
+    assert needle in err and "p.yaml" in err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--input", "in.csv", "--output", "o.csv", "--model", "foo"], "invalid choice: 'foo'"),
+    (["simulate", "--input", "in.csv"], "required: --output"),
+    (["no-such-verb"], "invalid choice: 'no-such-verb'"),
+])
+def test_argparse_errors_are_one_line_exit_2(capsys, argv, needle):
+    assert needle in one_line_exit_2(capsys, *argv)
+
+
+@pytest.mark.parametrize("output, needle", [("", "the output path is empty"), (".", "is a directory"),
+                                            ("/dev/full", "exists and is not a regular file"),
+                                            ("missing/out.csv", "directory missing does not exist")])
+def test_output_paths_no_file_can_be_written_at_are_refused(tmp_path, capsys, monkeypatch, output, needle):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "in.csv").write_text("t,omega,vx,vy\n" + GOOD_ROWS)
+    before = sorted(tmp_path.iterdir())
+    err = one_line_exit_2(capsys, "simulate", "--input", "in.csv", "--output", output)
+    assert needle in err
+    assert sorted(tmp_path.iterdir()) == before                          # no .part left behind
+    if output == "/dev/full":
+        assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+
+
+def test_the_bag_writer_refuses_the_same_paths(tmp_path):
+    from lugre_tire_ros.bag import BagError, BagWriter
+
+    for output, needle in ((tmp_path, "is a directory"), ("/dev/full", "not a regular file"), ("", "empty")):
+        with pytest.raises(BagError, match=needle):
+            BagWriter(output)
+    assert list(tmp_path.iterdir()) == []

@@ -287,7 +287,7 @@ def test_writer_errors_name_the_file(tmp_path, write, problem):
 def test_writer_misuse_errors(tmp_path):
     with pytest.raises(BagError, match="unknown compression 'brotli'"):
         BagWriter(tmp_path / "a.mcap", compression="brotli")
-    with pytest.raises(BagError, match="cannot create"):
+    with pytest.raises(BagError, match="missing does not exist"):
         BagWriter(tmp_path / "missing" / "a.mcap")
     with pytest.raises(BagError, match="is a directory"):
         BagWriter(tmp_path)

@@ -6,19 +6,24 @@ import csv
 import io
 import math
 import os
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..core import COLUMN_LIMITS, ColumnProblem, column_problem, steps_problem
-from ..errors import UserError
+from ..errors import UserError, output_path_problem
 from ..estimator import NS
 
 REQUIRED = ("t", "omega", "vx", "vy")
 OPTIONAL = ("normal_force",)
 #: Four-tire tables name every input column per wheel: omega_fl, vx_fl, ..., vy_rr.
 WHEELS = ("fl", "fr", "rl", "rr")
+
+
+#: One cell of a CSV line as written, quotes kept (a quoted cell may hold commas).
+_RAW_CELL = re.compile(r'(?:^|(?<=,))("(?:[^"]|"")*"|[^,]*)')
 
 
 def _per_wheel(names):
@@ -63,18 +68,27 @@ def read_inputs(path: str | Path, extra: tuple[str, ...] = ()) -> InputTable:
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such file")
-    with path.open(newline="") as handle:
-        text = handle.read()
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")               # a byte-order mark is no part of the header
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") from None
     parsed = _parse_plain(path, text, extra)
     if parsed is None:
-        rows = [r for r in csv.reader(io.StringIO(text, newline="")) if any(cell.strip() for cell in r)]
-        if not rows:
+        lines = [line for line in text.splitlines() if line.strip(" ,\t")]
+        if not lines:
             raise UserError(f"{path}: empty file (expected a header row {','.join(REQUIRED)})")
-        header = [h.strip() for h in rows[0]]
+        header = [h.strip() for h in next(csv.reader(lines[:1]))]
         four, wanted = _columns(path, header, extra)
-        if len(rows) < 2:
+        if len(lines) < 2:
             raise UserError(f"{path}: no data rows")
-        data = _parse_checked(path, rows[1:], wanted, {name: header.index(name) for name in wanted})
+        index = {name: header.index(name) for name in wanted}
+        for r, line in enumerate(lines[1:], start=2):
+            cells = _RAW_CELL.findall(line) if '"' in line else ()
+            quoted = next((name for name in wanted if index[name] < len(cells) and cells[index[name]].strip()[:1] == '"'), None)
+            if quoted:
+                raise UserError(f"{path}: row {r}, column {quoted}: a quoted cell; write numbers unquoted")
+        data = _parse_checked(path, list(csv.reader(lines[1:])), len(header), wanted, index)
     else:
         four, wanted, data = parsed
     t = data[:, 0]
@@ -100,6 +114,9 @@ def _columns(path, header: list[str], extra: tuple[str, ...] = ()) -> tuple[bool
     four = "omega" not in header and any(h.startswith("omega_") for h in header)
     required = ("t",) + _per_wheel(REQUIRED[1:]) if four else REQUIRED
     optional = _per_wheel(OPTIONAL) if four else OPTIONAL
+    repeated = sorted({name for name in header if header.count(name) > 1})
+    if repeated:
+        raise UserError(f"{path}: column(s) {', '.join(repeated)} more than once in the header")
     missing = [c for c in required if c not in header]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)} (header has {', '.join(header)})")
@@ -115,7 +132,7 @@ def _parse_plain(path, text: str, extra: tuple[str, ...] = ()):
     if not first_line.strip() or '"' in first_line or header_end < 0:
         return None
     header = [h.strip() for h in first_line.split(",")]
-    if not any(header):                                                     # a blank row: not the header
+    if not any(header) or not text[header_end + 1:].strip():                # a blank first row, or no data
         return None
     four, wanted = _columns(path, header, extra)
     try:
@@ -128,10 +145,13 @@ def _parse_plain(path, text: str, extra: tuple[str, ...] = ()):
     return (four, wanted, values) if np.all(np.isfinite(values)) else None
 
 
-def _parse_checked(path, rows, wanted, index) -> np.ndarray:
-    """Cell by cell, for the message that names the row and column of the first bad cell."""
+def _parse_checked(path, rows, width: int, wanted, index) -> np.ndarray:
+    """Cell by cell, for the message that names the row and column of the first bad cell; every row
+    has width (the header's) fields."""
     data = np.empty((len(rows), len(wanted)))
     for r, row in enumerate(rows, start=2):
+        if len(row) != width:
+            raise UserError(f"{path}: row {r}: {len(row)} fields, the header has {width}")
         for c, name in enumerate(wanted):
             try:
                 value = float(row[index[name]])
@@ -147,21 +167,27 @@ def _parse_checked(path, rows, wanted, index) -> np.ndarray:
 @contextlib.contextmanager
 def atomic_text(path: str | Path):
     """A text file written under a temporary name beside path (created as open() creates any file:
-    the umask's mode) and renamed to path when the block ends without an error, removed otherwise."""
+    the umask's mode) and renamed to path when the block ends without an error, removed otherwise.
+    UserError, and nothing written, for a path no file can be written at (output_path_problem)."""
+    problem = output_path_problem(path)
+    if problem:
+        raise UserError(f"{os.fspath(path)}: {problem}")
     path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise UserError(f"{path}: directory {directory} does not exist")
-    temporary = directory / f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.part"
-    handle = temporary.open("x", newline="")
+    temporary = path.parent / f".{path.name}.{os.getpid()}.{os.urandom(4).hex()}.part"
+    try:
+        handle = temporary.open("x", newline="")
+    except OSError as exc:
+        raise UserError(f"{path}: cannot create ({exc.strerror})") from None
     try:
         yield handle
-    except BaseException:
+        handle.close()
+        os.replace(temporary, path)
+    except BaseException as exc:
         handle.close()
         temporary.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise UserError(f"{path}: cannot write ({exc.strerror})") from None
         raise
-    handle.close()
-    os.replace(temporary, path)
 
 
 def write_atomically(path: str | Path, write) -> None:
@@ -178,7 +204,7 @@ class ForcesCsv:
 
     def __init__(self, path: str | Path, names=WHEELS, per_name: bool = False, extra: tuple[str, ...] = ()):
         self.path = Path(path)
-        self._file = atomic_text(self.path)
+        self._file = atomic_text(path)
         self._handle = self._file.__enter__()
         columns = [f"{name}_{label}" for label in names for name in ("fx", "fy", "mz")] if per_name else ["fx", "fy", "mz"]
         self._handle.write(",".join(["t", *columns, *extra]) + "\n")

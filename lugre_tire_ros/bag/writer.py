@@ -23,6 +23,7 @@ from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, M
                           Schema, Statistics, SummaryOffset)
 
 from .block import HEAD, MAGIC, MESSAGE_INDEX_HEAD, RECORD_PREFIX, MessageBlock, distinct, from_messages, heads
+from ..errors import output_path_problem
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_hash, type_name_of
 
@@ -70,8 +71,9 @@ class BagWriter:
                 module and module.compress)
         except ImportError:
             raise BagError(self.path, str(UnsupportedCompressionError(COMPRESSIONS[compression]))) from None
-        if self.path.is_dir():
-            raise BagError(self.path, "is a directory; give the .mcap file to write")
+        problem = output_path_problem(path)
+        if problem:
+            raise BagError(path, problem)
         self._temporary = self.path.with_name(f".{self.path.name}.{uuid.uuid4().hex[:8]}.part")
         try:
             self._stream = self._temporary.open("xb")  # the umask's mode, as every output
@@ -161,8 +163,10 @@ class BagWriter:
             self._finish()
             self._stream.close()
             os.replace(self._temporary, self.path)
-        except BaseException:
+        except BaseException as exc:
             self._discard()
+            if isinstance(exc, OSError):
+                raise BagError(self.path, f"cannot write ({exc.strerror})") from None
             raise
 
     def _discard(self) -> None:
