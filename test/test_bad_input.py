@@ -176,3 +176,91 @@ def test_the_bag_writer_refuses_the_same_paths(tmp_path):
         with pytest.raises(BagError, match=needle):
             BagWriter(output)
     assert list(tmp_path.iterdir()) == []
+
+
+# --- a bag as an attack ----------------------------------------------------------------------------------
+
+def chunk_bag(path, records: bytes, stated_size: int | None = None) -> None:
+    """An MCAP bag of one Float64 channel (id 1) whose one zstd chunk holds `records` (bytes of MCAP
+    records), its chunk record and index stating stated_size (default the true size) uncompressed."""
+    import zstandard
+    from mcap.records import Chunk, ChunkIndex
+    from mcap.writer import Writer
+
+    data = zstandard.ZstdCompressor(level=19).compress(records)
+    size = len(records) if stated_size is None else stated_size
+    with open(path, "wb") as stream:
+        writer = Writer(stream, use_chunking=False)
+        writer.start("ros2", "test")
+        channel = writer.register_channel("/x", "cdr", writer.register_schema("std_msgs/msg/Float64", "ros2msg",
+                                                                           b"float64 data"))
+        writer._Writer__flush()
+        offset = stream.tell()
+        Chunk(compression="zstd", data=data, message_start_time=0, message_end_time=1, uncompressed_crc=0,
+              uncompressed_size=size).write(writer._Writer__record_builder)
+        writer._Writer__flush()
+        writer._Writer__chunk_indices.append(ChunkIndex(
+            message_start_time=0, message_end_time=1, chunk_start_offset=offset, chunk_length=stream.tell() - offset,
+            message_index_offsets={}, message_index_length=0, compression="zstd", compressed_size=len(data),
+            uncompressed_size=size))
+        statistics = writer._Writer__statistics
+        statistics.message_count, statistics.channel_message_counts[channel] = 1, 1
+        writer.finish()
+
+
+def message_record(length: int | None = None) -> bytes:
+    """One Message record on channel 1 holding a Float64 of 1.0; length: the record length it states."""
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import Message
+
+    builder = RecordBuilder()
+    Message(channel_id=1, sequence=0, log_time=0, publish_time=0,
+            data=b"\0\1\0\0" + np.float64(1.0).tobytes()).write(builder)
+    record = builder.end()
+    return record if length is None else record[:1] + length.to_bytes(8, "little") + record[9:]
+
+
+def read_all(path):
+    from lugre_tire_ros.bag import open_bag
+
+    reader = open_bag(path)
+    return sum(len(block) for block in reader.blocks()), reader.warnings
+
+
+def test_a_chunk_of_zeros_is_refused_at_its_first_byte(tmp_path):
+    from lugre_tire_ros.bag import BagError
+
+    chunk_bag(tmp_path / "bomb.mcap", bytes(64 << 20))
+    assert (tmp_path / "bomb.mcap").stat().st_size < 10_000
+    with pytest.raises(BagError, match="begins with record opcode 0, which no MCAP record has; refused unread"):
+        read_all(tmp_path / "bomb.mcap")
+
+
+def test_a_chunk_may_inflate_to_max_chunk_bytes_and_no_more(tmp_path, monkeypatch):
+    from lugre_tire_ros.bag import BagError, reader
+
+    monkeypatch.setattr(reader, "MAX_CHUNK_BYTES", 1 << 20)
+    chunk_bag(tmp_path / "big.mcap", message_record() + bytes(1 << 20))
+    with pytest.raises(BagError, match="inflates past 1 MiB, the most a chunk may"):
+        read_all(tmp_path / "big.mcap")
+    chunk_bag(tmp_path / "fits.mcap", message_record() * 1000)
+    assert read_all(tmp_path / "fits.mcap") == (1000, [])
+
+
+def test_a_record_of_opcode_0_inside_a_chunk_is_refused(tmp_path):
+    from lugre_tire_ros.bag import BagError
+
+    chunk_bag(tmp_path / "zero.mcap", message_record() + bytes(4096))
+    with pytest.raises(BagError, match="has record opcode 0 at its byte 43"):
+        read_all(tmp_path / "zero.mcap")
+
+
+@pytest.mark.parametrize("records, stated, needle, count", [
+    (message_record() * 3, 1 << 40, "states 1099511627776 bytes uncompressed, its data inflate to 129", 3),
+    (message_record() + message_record(1 << 62), None, "a record at byte 43 of the chunk at byte 125 states 4611686018427387904 bytes", 1),
+])
+def test_stated_sizes_that_disagree_with_the_bytes_are_one_warning(tmp_path, records, stated, needle, count):
+    chunk_bag(tmp_path / "lying.mcap", records, stated)
+    messages, warnings = read_all(tmp_path / "lying.mcap")
+    assert messages == count
+    assert len(warnings) >= 1 and needle in warnings[0] and all("\n" not in line for line in warnings)

@@ -3,7 +3,9 @@
 A file with a summary is read chunk by chunk; a chunk whose message indexes agree with its
 records is decoded in columns (bag.block). Everything else (no chunk indexes, a damaged or cut
 file, a chunk whose indexes disagree) is read by mcap's StreamReader, in _library_records.
-Damage worked around is a line in warnings; anything else raises BagError."""
+Every chunk is inflated here, to at most MAX_CHUNK_BYTES, and refused where a record's opcode is 0
+(memory stays bounded for any file). Damage worked around (stated sizes that disagree with the
+bytes, among others) is a line in warnings; anything else raises BagError."""
 from __future__ import annotations
 
 import contextlib
@@ -22,11 +24,11 @@ from typing import Any
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
-from mcap.exceptions import EndOfFile
+from mcap.exceptions import EndOfFile, UnsupportedCompressionError
 from mcap.opcode import Opcode
 from mcap.reader import FOOTER_SIZE, SeekingReader
 from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Header, Message, Schema
-from mcap.stream_reader import StreamReader, get_chunk_data_stream
+from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.summary import Summary
 
 from .block import (HEAD, MAGIC, MESSAGE_INDEX_HEAD, RECORD_PREFIX, BagMessage, MessageBlock, concatenate,
@@ -34,6 +36,10 @@ from .block import (HEAD, MAGIC, MESSAGE_INDEX_HEAD, RECORD_PREFIX, BagMessage, 
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
 
+#: The most a chunk may inflate to, bytes: 256 MiB, over 300 times rosbag2's default chunk (768 KiB)
+#: and the mcap writers' (1 MiB; this package's), room for a chunk of camera images, and the memory one
+#: chunk may take however small its compressed bytes (a chunk of zeros inflates some 30 000 times).
+MAX_CHUNK_BYTES = 256 * 1024 * 1024
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
 _LOOKALIKES = {
@@ -177,6 +183,7 @@ class _McapFile:
 
     def __init__(self, path: Path, warnings: list[str]):
         self.path = path
+        self.warnings = warnings
         size, closed, header_intact = _sniff(path)
         summary, damage = _read_summary(path, size) if closed else (None, "summary missing or truncated")
         self._messages: list[Message] | None = None  # all of them, if read by the library
@@ -187,7 +194,8 @@ class _McapFile:
             self._chunk_indexes = summary.chunk_indexes
         else:
             with path.open("rb") as stream, _corruption_as_bag_error(path):
-                messages, self.schemas, self.channels, complete = _library_records(stream, skip_magic=False)
+                messages, self.schemas, self.channels, complete = _library_records(
+                    stream, skip_magic=False, chunk_contents=self.chunk_contents)
             self._messages = sorted(messages, key=attrgetter("log_time"))
             self.counts = dict(Counter(message.channel_id for message in messages))
             if not complete and not messages:
@@ -232,18 +240,96 @@ class _McapFile:
         """The messages of a chunk in record order: in columns where its message indexes agree
         with its records, else read by the library (which also reports damage)."""
         with self.path.open("rb") as stream, _corruption_as_bag_error(self.path):
+            available = max(0, self.path.stat().st_size - index.chunk_start_offset)
+            stated = index.chunk_length + index.message_index_length
+            if stated > available:
+                self.warn(f"the chunk at byte {index.chunk_start_offset} states {stated} bytes with its indexes, "
+                          f"the file has {available} after it; read what is there")
             stream.seek(index.chunk_start_offset)
-            raw = stream.read(index.chunk_length + index.message_index_length)
+            raw = stream.read(min(stated, available))
             chunk = Chunk.read(ReadDataStream(io.BytesIO(raw[RECORD_PREFIX:index.chunk_length])))
-            data, size = get_chunk_data_stream(chunk, validate_crc=True)
-            records = np.frombuffer(data.read(size), dtype=np.uint8)
+            records = np.frombuffer(self.inflated(chunk, f"the chunk at byte {index.chunk_start_offset}"), dtype=np.uint8)
             indexed = _indexed_messages(records, raw, index)
             if indexed is None:
-                return self._block(_library_records(io.BytesIO(raw[:index.chunk_length]), skip_magic=True)[0])
+                return self._block(self.chunk_records(records.tobytes(), f"the chunk at byte {index.chunk_start_offset}")[0])
         offsets, head = indexed
         return MessageBlock(self.topics, self.topic_types, self._topics_of(head["channel_id"].astype(np.int64)),
                             head["log_time"].astype(np.int64), offsets,
                             head["length"].astype(np.int64) + RECORD_PREFIX, records)
+
+    def warn(self, problem: str) -> None:
+        """A line in the bag's warnings, once per file and problem."""
+        line = f"{self.path}: {problem}"
+        if line not in self.warnings:
+            self.warnings.append(line)
+
+    def chunk_contents(self, chunk: Chunk):
+        """_library_records of a chunk of a file read without its summary (bounded as inflated and
+        chunk_records bound it)."""
+        where = f"a chunk of {chunk.message_start_time}-{chunk.message_end_time} ns"
+        return self.chunk_records(self.inflated(chunk, where), where)
+
+    def inflated(self, chunk: Chunk, where: str) -> bytes:
+        """A chunk's records, inflated to at most MAX_CHUNK_BYTES (BagError beyond) and refused at once
+        if their first record's opcode is 0 (no MCAP record has it; zeros are what a bomb inflates to);
+        a warning where the chunk's stated uncompressed size disagrees with its bytes."""
+        if chunk.compression == "zstd":
+            import zstandard
+
+            reader = zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data))
+            read = reader.read
+        elif chunk.compression == "lz4":
+            import lz4.frame
+
+            decompressor = lz4.frame.LZ4FrameDecompressor()
+            unread = [chunk.data]
+
+            def read(size: int) -> bytes:
+                if decompressor.eof:
+                    return b""
+                data = unread.pop() if unread else b""
+                return decompressor.decompress(data, max_length=size)
+        elif chunk.compression == "":
+            read = io.BytesIO(chunk.data).read
+        else:
+            raise UnsupportedCompressionError(chunk.compression)
+        parts = [read(1)]
+        if parts[0] == b"\0":
+            raise BagError(self.path, f"{where} begins with record opcode 0, which no MCAP "
+                                      "record has; refused unread")
+        size = 1
+        while size <= MAX_CHUNK_BYTES:
+            part = read(min(1 << 22, MAX_CHUNK_BYTES + 1 - size))
+            if not part:
+                break
+            parts.append(part)
+            size += len(part)
+        if size > MAX_CHUNK_BYTES:
+            raise BagError(self.path, f"{where} inflates past {MAX_CHUNK_BYTES >> 20} MiB, the most "
+                                      "a chunk may (bag.reader.MAX_CHUNK_BYTES)")
+        data = b"".join(parts)
+        if len(data) != chunk.uncompressed_size:
+            self.warn(f"{where} states {chunk.uncompressed_size} bytes uncompressed, its data "
+                      f"inflate to {len(data)}; read those")
+        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=zlib.crc32(data), record=chunk)
+        return data
+
+    def chunk_records(self, records: bytes, where: str):
+        """_library_records of a chunk's inflated records, those before the first whose opcode is 0
+        (BagError) or whose stated length passes the chunk's end (a warning)."""
+        at = 0
+        while at + RECORD_PREFIX <= len(records):
+            opcode, length = records[at], int.from_bytes(records[at + 1:at + RECORD_PREFIX], "little")
+            if opcode == 0:
+                raise BagError(self.path, f"{where} has record opcode 0 at its byte {at}, "
+                                          "which no MCAP record has")
+            if at + RECORD_PREFIX + length > len(records):
+                self.warn(f"a record at byte {at} of {where} states {length} bytes, past the "
+                          f"chunk's {len(records)}; read the records before it")
+                break
+            at += RECORD_PREFIX + length
+        return _library_records(io.BytesIO(records[:at]), skip_magic=True)
 
     def _block(self, messages: list[Message]) -> MessageBlock:
         channels = np.array([message.channel_id for message in messages], dtype=np.int64)
@@ -283,16 +369,23 @@ def _indexed_messages(records: np.ndarray, raw: bytes, index: ChunkIndex) -> tup
         head["length"] >= HEAD.itemsize - RECORD_PREFIX) else None
 
 
-def _library_records(stream, skip_magic: bool) -> tuple[list[Message], dict[int, Schema], dict[int, Channel], bool]:
+def _library_records(stream, skip_magic: bool, chunk_contents: Callable | None = None
+                     ) -> tuple[list[Message], dict[int, Schema], dict[int, Channel], bool]:
     """The messages (in record order), schemas and channels of MCAP records read by mcap's
-    StreamReader with CRCs checked (a file from its magic, or a chunk record: skip_magic), up to
-    the data section's end or the last complete record, and whether DataEnd was reached."""
+    StreamReader with CRCs checked (a file from its magic, or a chunk's records: skip_magic), up to
+    the data section's end or the last complete record, and whether DataEnd was reached; each chunk
+    record's by chunk_contents(chunk) (a file's: _McapFile.chunk_contents, which bounds them)."""
     messages, schemas, channels = [], {}, {}
     try:
-        for record in StreamReader(stream, skip_magic=skip_magic, validate_crcs=True).records:
+        for record in StreamReader(stream, skip_magic=skip_magic, emit_chunks=True, validate_crcs=True).records:
             if isinstance(record, DataEnd):
                 return messages, schemas, channels, True
-            if isinstance(record, Message):
+            if isinstance(record, Chunk) and chunk_contents is not None:
+                inner_messages, inner_schemas, inner_channels, _ = chunk_contents(record)
+                messages += inner_messages
+                schemas.update(inner_schemas)
+                channels.update(inner_channels)
+            elif isinstance(record, Message):
                 messages.append(record)
             elif isinstance(record, (Schema, Channel)):
                 (schemas if isinstance(record, Schema) else channels)[record.id] = record
