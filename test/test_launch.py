@@ -24,15 +24,20 @@ def test_launch_file_compiles_and_starts_the_node_with_its_arguments():
     tree = ast.parse(source)
     assert any(isinstance(node, ast.FunctionDef) and node.name == "generate_launch_description" for node in tree.body)
     arguments = {call.args[0].value: {k.arg: k.value for k in call.keywords}
-                 for call in calls(tree, "DeclareLaunchArgument")}
-    assert set(arguments) == {"params_file", "use_sim_time"}
+                 for call in calls(tree, "DeclareLaunchArgument") if isinstance(call.args[0], ast.Constant)}
+    assert set(arguments) == {"params_file", "use_sim_time", "name", "namespace", "log_level"}
     assert ast.literal_eval(arguments["use_sim_time"]["default_value"]) == "false"
+    assert ast.literal_eval(arguments["name"]["default_value"]) == NODE_NAME
+    assert ast.literal_eval(arguments["namespace"]["default_value"]) == ""
     [node] = calls(tree, "Node")
     keywords = {k.arg: k.value for k in node.keywords}
-    assert {k: ast.literal_eval(keywords[k]) for k in ("package", "executable", "name")} == {
-        "package": "lugre_tire_ros", "executable": "tire_force_node", "name": NODE_NAME}
-    used = {call.args[0].value for call in calls(keywords["parameters"], "LaunchConfiguration")}
-    assert used == {"params_file", "use_sim_time"}
+    assert {k: ast.literal_eval(keywords[k]) for k in ("package", "executable")} == {
+        "package": "lugre_tire_ros", "executable": "tire_force_node"}
+    configured = {k: {call.args[0].value for call in calls(keywords[k], "LaunchConfiguration") if
+                      isinstance(call.args[0], ast.Constant)} for k in ("parameters", "name", "namespace", "arguments")}
+    assert configured == {"parameters": {"params_file", "use_sim_time"}, "name": {"name"}, "namespace": {"namespace"},
+                          "arguments": {"log_level"}}
+    assert re.search(r'TOPICS = \("joint_states", "wheel_velocity", "tire_force"\)', source)
     assert re.search(r'"tire_force_node = lugre_tire_ros\.cli:tire_force_node"', (ROOT / "setup.py").read_text())
 
 

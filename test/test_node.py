@@ -89,6 +89,7 @@ class Bench:
         self.sim_time_ns: int | None = None     # published on /clock, +10 ms per feed tick, when set
         self.forces: list[WrenchStamped] = []
         self.status: DiagnosticStatus | None = None
+        self.status_names: set[str] = set()     # of every status seen on /diagnostics
         self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
         self._twist_pub = self.node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
         self._clock_pub = self.node.create_publisher(Clock, "/clock", 10)
@@ -114,6 +115,7 @@ class Bench:
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
+            self.status_names.add(status.name)
             if status.name == STATUS_NAME:
                 self.status = status
 
@@ -202,8 +204,8 @@ def beside_the_node(context, node, feed, period_s: float, params_file: str, env:
         thread.join(timeout=5.0)
 
 
-def stop(process: subprocess.Popen, sig=signal.SIGINT) -> None:
-    """Signal the node and wait for it: it must exit 0 without a traceback."""
+def stop(process: subprocess.Popen, sig=signal.SIGINT) -> str:
+    """Signal the node and wait for it: it must exit 0 without a traceback. Returns its stderr."""
     process.send_signal(sig)
     try:
         _, stderr = process.communicate(timeout=TIMEOUT)
@@ -213,6 +215,7 @@ def stop(process: subprocess.Popen, sig=signal.SIGINT) -> None:
         raise AssertionError(f"the node did not exit on {signal.Signals(sig).name}") from None
     assert process.returncode == 0, stderr
     assert "Traceback" not in stderr, stderr
+    return stderr
 
 
 @pytest.fixture
@@ -384,7 +387,7 @@ def test_names_that_are_not_parameters_are_warned_about_once(start_node, bench, 
     assert_forces(bench.wait_for_forces(10), steady_state())       # mu_ss changed nothing
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=TIMEOUT)
-    warnings = [line for line in stderr.splitlines() if "not parameters of lugre_tire" in line]
+    warnings = [line for line in stderr.splitlines() if "not parameters of /lugre_tire" in line]
     assert len(warnings) == 1 and warnings[0].endswith("ignored: mu_ss (did you mean mu_s?)"), stderr
 
 
@@ -431,9 +434,57 @@ def test_sim_time_steps_on_clock(start_node, bench):
     assert_forces(messages, steady_state())
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=["SIGINT", "SIGTERM", "SIGHUP"])
 def test_signal_exits_cleanly(node, sig):
-    stop(node, sig)
+    assert f"{sig.name}: shutting down" in stop(node, sig)
+
+
+@pytest.mark.parametrize("ros_args, needle", [
+    (["--bogus"], "--bogus"), (["-p"], "invalid ROS arguments"),
+    (["--params-file", "/nonexistent.yaml"], "invalid ROS arguments"),
+])
+def test_ros_argument_errors_are_one_line_exit_2(ros_env, ros_args, needle):
+    result = subprocess.run([*NODE_COMMAND, "--ros-args", *ros_args], env=ros_env, capture_output=True, text=True,
+                            timeout=TIMEOUT)
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 2 and len(lines) == 1 and needle in lines[0], result.stderr
+
+
+def test_a_renamed_node_names_its_status_and_its_params_file_without_an_entry(start_node, bench):
+    """-r __node / __ns: the diagnostics status is /left/fl_tire's; the params file keyed lugre_tire
+    holds nothing for it, which a warning says."""
+    process = start_node("-r", "__node:=fl_tire", "-r", "__ns:=/left", "-p", "wheel_joint:=wheel_fl",
+                         *(arg for topic in ("joint_states", "wheel_velocity", "tire_force")
+                           for arg in ("-r", f"{topic}:=/{topic}")))
+    bench.status_names.clear()
+    bench.wait_for(lambda: "/left/fl_tire: estimator" in bench.status_names, "the renamed node's status")
+    assert STATUS_NAME not in bench.status_names
+    stderr = stop(process, signal.SIGTERM)
+    warnings = [line for line in stderr.splitlines() if "has no entry for /left/fl_tire (its keys: lugre_tire)" in line]
+    assert len(warnings) == 1, stderr
+
+
+def test_a_wrong_wheel_joint_and_a_namesake_are_warned_about_once(bench, ros_env, tmp_path):
+    """JointStates naming none of wheel_joint: one warning naming the joints seen, the status waiting
+    for joint_states; two nodes of one name: each warns of the other."""
+    bench.feeding, bench.extra, bench.status = True, [], None
+    params_file = write_params(tmp_path / "p.yaml", dict(TEST_PARAMS, wheel_joint="wheel_rl"))
+    processes = [start_process([*NODE_COMMAND, "--ros-args", "--params-file", params_file], env=ros_env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    try:
+        bench.wait_for(lambda: bench.status is not None
+                       and int(bench.diagnostics()["joint_states ignored (not for this node)"]) > 0, "ignored counts")
+        seen, published = bench.status, len(bench.forces)
+        bench.wait_for(lambda: bench.status is not seen, "the next diagnostics")
+        assert bench.status.message == "waiting" and bench.diagnostics()["waiting for"] == "joint_states"
+        assert len(bench.forces) == published and int(bench.diagnostics()["steps"]) == 0
+        time.sleep(3.0)                                    # past NAME_CHECK_DELAY and two diagnostics
+    finally:
+        outputs = [stop(process) for process in processes]
+    for stderr in outputs:
+        joint = [line for line in stderr.splitlines() if "none naming wheel_rl; the joints seen: wheel_fr, wheel_fl" in line]
+        namesake = [line for line in stderr.splitlines() if "another node named /lugre_tire is running" in line]
+        assert len(joint) == 1 and len(namesake) == 1, stderr
 
 
 @pytest.mark.parametrize("values, named", [

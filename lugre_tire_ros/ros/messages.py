@@ -8,6 +8,8 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
 NS = 1_000_000_000
 
+#: The most names of ignored messages' joints an InputMonitor keeps, for its warning.
+JOINTS_KEPT = 16
 #: DiagnosticStatus level of each node state.
 LEVELS = {"running": DiagnosticStatus.OK, "waiting": DiagnosticStatus.WARN, "stale": DiagnosticStatus.ERROR}
 
@@ -21,8 +23,17 @@ class InputMonitor:
         self.last_ns: int | None = None
         self.dropped = 0
         self.ignored = 0
+        self.ignored_joints: list[str] = []   # the joints the ignored JointStates named (JOINTS_KEPT at most)
+        self.warned_ignored = False
         self._count = 0
         self._window_ns: int | None = None
+
+    def ignore(self, msg) -> None:
+        """Count a message meant for others, and keep the joints it names (a JointState's)."""
+        self.ignored += 1
+        for name in getattr(msg, "name", ()):
+            if len(self.ignored_joints) < JOINTS_KEPT and name not in self.ignored_joints:
+                self.ignored_joints.append(name)
 
     def received(self, now_ns: int) -> None:
         self.last_ns = now_ns

@@ -8,7 +8,9 @@ Published:
   tire_force      geometry_msgs/msg/WrenchStamped  force.x = fx, force.y = fy (N), torque.z = mz (N m)
                                                    of the road on the tire, REP 103 signs; stamp =
                                                    step time, frame_id = parameter frame_id
-  /diagnostics    diagnostic_msgs/msg/DiagnosticArray, 1 Hz: status "lugre_tire: estimator"
+  /diagnostics    diagnostic_msgs/msg/DiagnosticArray, 1 Hz: status "NODE: estimator", NODE the
+                                                   node's fully qualified name (/lugre_tire), as
+                                                   diagnostic_updater names its statuses
 With estimate_friction (identification.level: the road's friction level theta, scalar EKF):
   wheel_torque    std_msgs/msg/Float64 (wheel mode)  T, N m: drive minus brake torque about the axle
                                                    (positive driving forward); with wheel_inertia J,
@@ -43,15 +45,19 @@ it restarts at steady state (counted as restarts).
 Inputs are sampled and held: a message first completes the steps due before its receipt with
 the inputs held so far, then replaces them. Bad messages (lugre_tire_ros.core) are
 dropped and counted, with a throttled warning; a JointState naming none of the node's joints
-(another publisher's: an arm, a gripper) is ignored quietly and counted apart; a non-finite
+(another publisher's: an arm, a gripper) is ignored and counted apart, with one warning naming the
+joints seen if no JointState has named the node's joints by the next diagnostics; a non-finite
 output is never published. Start-up logs one line (rate, model, load, topics) and one warning
-naming any override (params file, -p) that is not a parameter of the node.
+naming any override (params file, -p) that is not a parameter of the node, one for a
+--params-file that holds no entry for the node (its key matches neither the node's name nor a
+wildcard), and, two seconds on, one if the graph has another node of the same name. The step
+timer is off while the node waits for an input (waiting, stale) and is woken by the next one.
 
 CPU: the node spins on rclpy's C++ EventsExecutor where rclpy has it (Jazzy's rclpy 7.1.x
 does), about a seventh of the SingleThreadedExecutor's CPU per timer tick here; wrenches are
 published as CDR bytes (bag.cdr), not built as message objects; a step is one call into the
-compiled model kernel. The output publishers keep max(10, step_batch) messages. SIGINT and SIGTERM are handled by Python handlers that end the
-spin (exit 0). The diagnostics report the CPU time the node's main thread spent in the
+compiled model kernel. The output publishers keep max(10, step_batch) messages. SIGINT, SIGTERM and SIGHUP are handled by Python handlers
+that end the spin with a log line naming the signal (exit 0). The diagnostics report the CPU time the node's main thread spent in the
 estimator ("estimator CPU (s)", measured in a random 1/16 of its calls). After start-up the
 objects alive are frozen out of the garbage collector (gc.freeze: no 30-45 ms full collections
 of the start-up heap), and a timer call the executor made although it was not due is ignored
@@ -91,7 +97,12 @@ from ..params import NODE_NAME, SPECS, ParameterError, validate
 from .messages import NS, InputMonitor, diagnostic_status
 from .parameters import add_parameter_callbacks, declare_schema, serve_set_parameters_as_sets, values_from_node
 
-STATUS_NAME = f"{NODE_NAME}: estimator"
+#: The status name of the diagnostics after the node's fully qualified name, as diagnostic_updater's.
+STATUS_SUFFIX = ": estimator"
+#: The status name of the node under its default name, /lugre_tire.
+STATUS_NAME = f"/{NODE_NAME}{STATUS_SUFFIX}"
+#: s after start-up: then the graph is asked whether another node has this node's name.
+NAME_CHECK_DELAY = 2.0
 #: The estimator's CPU time is measured in one call of its stepping in 2**CPU_SAMPLE_BITS.
 CPU_SAMPLE_BITS = 4
 
@@ -99,8 +110,9 @@ CPU_SAMPLE_BITS = 4
 class TireForceNode(Node):
     """The lugre_tire node: one TireForceEstimator on ROS topics, parameters and diagnostics."""
 
-    def __init__(self, **kwargs):
+    def __init__(self, params_files: tuple[str, ...] = (), **kwargs):
         super().__init__(NODE_NAME, **kwargs)
+        self.status_name = self.get_fully_qualified_name() + STATUS_SUFFIX
         self._clock_handle = self.get_clock().handle
         declare_schema(self)
         self.estimator, routes, self._vehicle = make_estimator(validate(values_from_node(self)))
@@ -131,11 +143,13 @@ class TireForceNode(Node):
         self._diagnostics_timer = self.create_timer(1.0, self._publish_diagnostics)
         add_parameter_callbacks(self, self._reconfigure)
         serve_set_parameters_as_sets(self)
-        self._log_start(routes)
+        self._log_start(routes, params_files)
+        self._name_check = self.create_timer(NAME_CHECK_DELAY, self._warn_of_namesakes)
 
-    def _log_start(self, routes) -> None:
+    def _log_start(self, routes, params_files: tuple[str, ...]) -> None:
         """One line: rate, model, load and topics (as remapped); one warning for overrides that
-        name no parameter of this node (rclpy ignores them silently)."""
+        name no parameter of this node (rclpy ignores them silently), one per params file with no
+        entry for the node."""
         params, logger = self.estimator.params, self.get_logger()
         load = (f"{params['normal_force']:g} N {params['distribution']} load" if self._vehicle is None
                 else f"{params['distribution']} loads of a {params['mass']:g} kg vehicle")
@@ -148,7 +162,20 @@ class TireForceNode(Node):
         if unknown:
             named = [name + "".join(f" (did you mean {match}?)" for match in difflib.get_close_matches(name, SPECS, 1))
                      for name in unknown]
-            logger.warning(f"not parameters of {NODE_NAME}, ignored: {', '.join(named)}")
+            logger.warning(f"not parameters of {self.get_fully_qualified_name()}, ignored: {', '.join(named)}")
+        for path in params_files:
+            keys = params_file_keys(path)
+            if keys is not None and not any(names_node(key, self.get_fully_qualified_name()) for key in keys):
+                logger.warning(f"--params-file {path} has no entry for {self.get_fully_qualified_name()} (its keys: "
+                               f"{', '.join(keys) or 'none'}); none of its parameters apply")
+
+    def _warn_of_namesakes(self) -> None:
+        """Once, NAME_CHECK_DELAY after start-up: a warning if another node in the graph has this name."""
+        self._name_check.cancel()
+        me = (self.get_name(), self.get_namespace())
+        if self.get_node_names_and_namespaces().count(me) > 1:
+            self.get_logger().warning(f"another node named {self.get_fully_qualified_name()} is running: both publish "
+                                      "on the same topics (remap one: -r __node:=NAME)")
 
     def _now_ns(self) -> int:
         """The node clock's time, ns: read from its rcl handle (Clock.now() builds a Time, 3x the cost)."""
@@ -157,7 +184,7 @@ class TireForceNode(Node):
     # --- inputs
     def _on_input(self, route, msg) -> None:
         if not route.addressed(msg):
-            self._inputs[route.topic].ignored += 1
+            self._inputs[route.topic].ignore(msg)
             return
         value, problem = route.read(msg)
         received = self._accept(self._inputs[route.topic], problem)
@@ -174,6 +201,8 @@ class TireForceNode(Node):
         now = self._now_ns()
         self._emit(self._advance(now, inclusive=False))
         monitor.received(now)
+        if self._step_timer.is_canceled():               # waiting for inputs: wake the step timer
+            self._step_timer.reset()
         return now
 
     # --- stepping
@@ -187,6 +216,7 @@ class TireForceNode(Node):
                 estimator.stop()
                 self.state = "stale"
                 self.get_logger().warning("inputs stale: tire_force stopped")
+            self._step_timer.cancel()                    # until the next input (_accept)
             return
         # At a tick the next step is due (lag >= 0) or, if an input callback emitted it, one step ahead.
         if estimator.running and not -self._step_timer.timer_period_ns <= now - estimator.next_step_ns <= timeout_ns:
@@ -270,7 +300,11 @@ class TireForceNode(Node):
             return
         now, params = self._now_ns(), self.estimator.params
         values: dict[str, object] = {}
+        waiting = [monitor.topic for monitor in self._required if monitor.last_ns is None]
+        if waiting:
+            values["waiting for"] = ", ".join(waiting)
         for monitor in self._inputs.values():
+            self._warn_of_ignored(monitor)
             values[f"{monitor.topic} age (s)"] = monitor.age(now)
             values[f"{monitor.topic} rate (Hz)"] = monitor.take_rate(now)
             values[f"{monitor.topic} dropped"] = monitor.dropped
@@ -292,8 +326,43 @@ class TireForceNode(Node):
         diagnostics = DiagnosticArray()
         diagnostics.header.stamp = stamp(now)
         hardware = params["wheel_joint"] if self._vehicle is None else ",".join(params["wheel_joints"])
-        diagnostics.status = [diagnostic_status(STATUS_NAME, self.state, hardware, values)]
+        diagnostics.status = [diagnostic_status(self.status_name, self.state, hardware, values)]
         self._diagnostics_publisher.publish(diagnostics)
+
+
+    def _warn_of_ignored(self, monitor) -> None:
+        """Once per input: a warning if it has had messages, all meant for others (the joints seen)."""
+        if monitor.warned_ignored or not monitor.ignored or monitor.last_ns is not None:
+            return
+        monitor.warned_ignored = True
+        params = self.estimator.params
+        wanted = params["wheel_joint"] if self._vehicle is None else ", ".join(params["wheel_joints"])
+        self.get_logger().warning(f"{monitor.ignored} {monitor.topic} messages, none naming {wanted}; the joints "
+                                  f"seen: {', '.join(monitor.ignored_joints) or 'none'} (check wheel_joint"
+                                  f"{'' if self._vehicle is None else 's'})")
+
+
+def params_file_keys(path: str) -> list[str] | None:
+    """The top-level keys (node names) of a ROS parameter file, None if it cannot be read as one
+    (rcl has refused such a file before the node starts)."""
+    import yaml
+
+    try:
+        document = yaml.safe_load(open(path, encoding="utf-8"))
+    except (OSError, ValueError, yaml.YAMLError):
+        return None
+    return [str(key) for key in document] if isinstance(document, dict) else None
+
+
+def names_node(key: str, fully_qualified_name: str) -> bool:
+    """Whether a parameter file's node key applies to the node, as rcl matches it: the name with or
+    without its leading slash, or a pattern whose * stands for one name token and ** for any."""
+    import re
+
+    key = key if key.startswith("/") else "/" + key
+    pattern = "".join(".*" if part == "**" else "[^/]*" if part == "*" else re.escape(part)
+                      for part in re.split(r"(\*\*|\*)", key))
+    return re.fullmatch(pattern, fully_qualified_name) is not None
 
 
 def due(timer) -> bool:
@@ -332,15 +401,16 @@ def freeze_start_up_objects() -> None:
 
 
 def stop_on_signals() -> Future:
-    """A future that SIGINT or SIGTERM completes, by Python handlers in place of rclpy's: those
-    shut the context down from their own thread, under a callback that may be publishing."""
+    """A future that SIGINT, SIGTERM or SIGHUP (a closed terminal) completes with the signal's name,
+    by Python handlers in place of rclpy's: those shut the context down from their own thread,
+    under a callback that may be publishing."""
     stop = Future()
 
     def request_stop(signum, frame) -> None:
         if not stop.done():
             stop.set_result(signal.Signals(signum).name)
 
-    for signum in (signal.SIGINT, signal.SIGTERM):
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(signum, request_stop)
     return stop
 
@@ -350,6 +420,11 @@ def spin_until(executor, stop: Future, poll_s: float = 1.0) -> None:
     rclpy 7.1.6's EventsExecutor busy-waits."""
     while not stop.done():
         executor.spin_until_future_complete(stop, timeout_sec=poll_s)
+
+
+def params_files(argv: list[str]) -> tuple[str, ...]:
+    """The --params-file arguments of the ROS arguments in argv."""
+    return tuple(argv[k + 1] for k, arg in enumerate(argv[:-1]) if arg == "--params-file")
 
 
 def argument_parser(prog: str) -> argparse.ArgumentParser:
@@ -375,7 +450,12 @@ def main(args: list[str] | None = None) -> int:
     argv = sys.argv if args is None else args
     prog = os.path.basename(argv[0]) if argv else NODE_NAME
     try:
-        _, unknown = argument_parser(prog).parse_known_args(remove_ros_args(argv)[1:])
+        own = remove_ros_args(argv)[1:]
+    except Exception as exc:  # noqa: BLE001 - rclpy's RCLInvalidROSArgsError and kin, which it does not export
+        print(f"{NODE_NAME}: error: invalid ROS arguments: {str(exc).split(', at ')[0]}", file=sys.stderr)
+        return 2
+    try:
+        _, unknown = argument_parser(prog).parse_known_args(own)
     except SystemExit as exit_request:                      # --help
         return int(exit_request.code or 0)
     if unknown:
@@ -390,11 +470,13 @@ def main(args: list[str] | None = None) -> int:
     stop = stop_on_signals()
     node = None
     try:
-        node = TireForceNode()
+        node = TireForceNode(params_files(argv))
         executor = make_executor()
         executor.add_node(node)
         freeze_start_up_objects()
         spin_until(executor, stop)
+        if stop.done():
+            node.get_logger().info(f"{stop.result()}: shutting down")
     except ParameterError as exc:
         print(f"{NODE_NAME}: error: {exc}", file=sys.stderr)
         return 2
