@@ -202,9 +202,10 @@ lugre_tire:
     # dvy/dt + vx r, low-passed at accel_filter_hz).
     # Type: str. One of: none, imu, topics, twist. On change: read-only.
     acceleration_source: none
-    # Vehicle mode: the axes the accelerometer (imu or topics) measures; an axis not measured is
-    # taken as 0 for load transfer.
-    # Type: str. One of: xy, x, y. On change: read-only.
+    # Vehicle mode: the axes the accelerometer (imu or topics) measures: xy, x_only or y_only
+    # (names no YAML parser reads as a boolean, as ROS's reads a bare y); an axis not measured
+    # is taken as 0 for load transfer.
+    # Type: str. One of: xy, x_only, y_only. On change: read-only.
     imu_axes: xy
     # Vehicle mode, acceleration_source twist: cut-off of the first-order low-pass on the
     # accelerations derived from the body twist. Range: 0.01-1000 Hz (below, a time constant of

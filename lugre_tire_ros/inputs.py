@@ -15,6 +15,7 @@ import numpy as np
 
 from .estimator import TireForceEstimator
 from .core import MAX_SPEED, magnitude_problem, wheel_spin, wheel_velocity
+from .params import imu_axis_names
 from .vehicle import WHEELS
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -124,7 +125,7 @@ def vehicle_routes(vehicle) -> list[Route]:
     if params["steering_source"] == "road_wheel":
         routes.append(Route("road_wheel_angle", FLOAT64, read_float("road wheel angle", MAX_ANGLE, "rad"),
                             lambda value, t_ns: vehicle.hold_road_wheel_angle(value[0])))
-    axes = params["imu_axes"]
+    axes = imu_axis_names(params)
     if params["acceleration_source"] == "imu":
         def hold_imu(value, t_ns):
             ax, ay = value

@@ -91,6 +91,9 @@ class ParamSpec:
             if not isinstance(value, bool):
                 raise ParameterError(self.name, f"expected true or false, got {value!r}")
         elif kind == "str":
+            if isinstance(value, bool):
+                raise ParameterError(self.name, f"expected a string, got the boolean {value!r} (in a parameter file "
+                                                "a bare y, n, yes, no, on or off is one to ROS: quote it)")
             if not isinstance(value, str):
                 raise ParameterError(self.name, f"expected a string, got {value!r}")
             if self.choices and value not in self.choices:
@@ -123,6 +126,15 @@ class ParamSpec:
         lo = "" if self.minimum is None else f"{self.minimum:g}"
         hi = "" if self.maximum is None else f"{self.maximum:g}"
         return f"[{lo}, {hi}]"
+
+
+#: imu_axes' choices and the body axes each measures.
+IMU_AXES = {"xy": "xy", "x_only": "x", "y_only": "y"}
+
+
+def imu_axis_names(p: dict[str, Any]) -> str:
+    """The body axes the accelerometer measures, of "xy" (imu_axes)."""
+    return IMU_AXES[p["imu_axes"]]
 
 
 def _spec(*args, **kwargs) -> ParamSpec:
@@ -232,8 +244,9 @@ SCHEMA: tuple[ParamSpec, ...] = (
           "acceleration_y, m/s^2) or twist (from body_twist at the CG: a_x = dvx/dt - vy r, a_y = dvy/dt + vx r, "
           "low-passed at accel_filter_hz).", choices=("none", "imu", "topics", "twist"), on_change=READ_ONLY,
           group="vehicle"),
-    _spec("imu_axes", "str", "xy", "", "Vehicle mode: the axes the accelerometer (imu or topics) measures; an axis "
-          "not measured is taken as 0 for load transfer.", choices=("xy", "x", "y"), on_change=READ_ONLY,
+    _spec("imu_axes", "str", "xy", "", "Vehicle mode: the axes the accelerometer (imu or topics) measures: xy, "
+          "x_only or y_only (names no YAML parser reads as a boolean, as ROS's reads a bare y); an axis not "
+          "measured is taken as 0 for load transfer.", choices=tuple(IMU_AXES), on_change=READ_ONLY,
           group="vehicle"),
     _spec("accel_filter_hz", "float", 2.0, "Hz", "Vehicle mode, acceleration_source twist: cut-off of the "
           "first-order low-pass on the accelerations derived from the body twist. Range: 0.01-1000 Hz (below, a time constant of minutes).", minimum=0.01, maximum=1000.0, group="vehicle"),

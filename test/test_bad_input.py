@@ -1,6 +1,7 @@
 """Bad input (issue 26): values the schema refuses, input columns the node's checks refuse in every
 verb, files and output paths; each a ValueError (API) or one line and exit status 2 (CLI), no output."""
 import os
+import re
 import stat
 
 import numpy as np
@@ -264,3 +265,23 @@ def test_stated_sizes_that_disagree_with_the_bytes_are_one_warning(tmp_path, rec
     messages, warnings = read_all(tmp_path / "lying.mcap")
     assert messages == count
     assert len(warnings) >= 1 and needle in warnings[0] and all("\n" not in line for line in warnings)
+
+
+# --- imu_axes: one meaning in every verb -----------------------------------------------------------------
+
+#: YAML 1.1's booleans (yaml.org/type/bool.html), as ROS's parameter parser reads them; PyYAML omits y and n.
+YAML_11_BOOLEANS = re.compile(r"y|Y|yes|Yes|YES|n|N|no|No|NO|true|True|TRUE|false|False|FALSE|on|On|ON|off|Off|OFF")
+
+
+def test_imu_axes_choices_are_no_yaml_booleans_in_any_parser():
+    import yaml
+
+    for choice in params.SPECS["imu_axes"].choices:
+        assert not YAML_11_BOOLEANS.fullmatch(choice) and yaml.safe_load(f"a: {choice}") == {"a": choice}
+    assert YAML_11_BOOLEANS.fullmatch("y")
+    assert [params.imu_axis_names({"imu_axes": c}) for c in ("xy", "x_only", "y_only")] == ["xy", "x", "y"]
+
+
+def test_a_boolean_for_a_string_parameter_says_to_quote_it():
+    with pytest.raises(params.ParameterError, match="got the boolean True .*quote it"):
+        params.validate({"imu_axes": True})

@@ -213,7 +213,7 @@ def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp
     config = Path(__file__).resolve().parents[1] / "config" / "rav4_2018.yaml"
     params = tmp_path / "rav4.yaml"
     params.write_text(config.read_text().replace("acceleration_source: none",
-                                                 "acceleration_source: imu\n    imu_axes: 'x'"))
+                                                 "acceleration_source: imu\n    imu_axes: x_only"))
     result = cli("fit", str(RAV4), "--params", str(params), "--free", "friction_level", "-o", str(tmp_path / "F.yaml"),
                  "--remap", "/vehicle/wheel_speeds:=/joint_states", "/vehicle/twist:=/body_twist",
                  "/vehicle/steering_wheel_angle:=/steering_wheel_angle", "--start-offset", "5", "--duration", "30")

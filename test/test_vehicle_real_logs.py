@@ -243,7 +243,7 @@ def test_float64_accelerations_equal_the_same_imu_and_an_unmeasured_axis_is_zero
     static = replay(open_bag(imu), p).forces
     assert np.max(np.abs(by_imu - static)) > 10.0
     # a_y only: the x the IMU carries is ignored (taken as 0 for load transfer)
-    estimator, routes, vehicle = make_estimator(dict(p, acceleration_source="imu", imu_axes="y"))
+    estimator, routes, vehicle = make_estimator(dict(p, acceleration_source="imu", imu_axes="y_only"))
     vehicle.hold_wheel_speeds(np.full(4, 20.0))
     vehicle.hold_body_twist(20.0, 0.0, 0.0)
     route = next(r for r in routes if r.topic == "imu")

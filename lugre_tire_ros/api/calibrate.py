@@ -28,6 +28,7 @@ import numpy as np
 from ..bag import BagReader
 from ..errors import UserError
 from ..inputs import JOINT_STATE, make_estimator
+from ..params import imu_axis_names
 from .replay import input_topics
 
 MIN_SPEED = 5.0             # m/s
@@ -220,7 +221,7 @@ def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noi
                "steering": (series("steering_wheel_angle", lambda v: v[0]) or series("road_wheel_angle",
                                                                                       lambda v: v[0]), "rad")}
     if "imu" in raw:
-        for axis in params["imu_axes"]:
+        for axis in imu_axis_names(params):
             streams[f"acceleration {axis}"] = (series("imu", lambda v, k="xy".index(axis): v[k]), "m/s^2")
     signals, bands = {}, []
     for name, (found, unit) in streams.items():

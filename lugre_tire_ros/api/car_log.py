@@ -37,7 +37,7 @@ TUNING_ROUNDS = 3
 #: The car and the logging set-up (vehicle mode), as the user's parameter file would give them.
 CAR_PARAMETERS = {
     "mode": "vehicle", "wheel_speed_unit": "m/s", "steering_source": "steering_wheel", "steering_ratio": 15.0,
-    "body_twist": "twist", "acceleration_source": "imu", "imu_axes": "y", "mass": 1150.0,
+    "body_twist": "twist", "acceleration_source": "imu", "imu_axes": "y_only", "mass": 1150.0,
     "cg_to_front_axle": 0.95, "cg_to_rear_axle": 1.45, "track_front": 1.45, "track_rear": 1.43,
     "cg_height": 0.52, "wheel_radius": 0.29, "input_hold": "linear", "yaw_inertia": 1600.0,
 }

@@ -35,6 +35,7 @@ from ..estimator import LinearHold, sample_rows
 from ..model import TireInputs
 from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_topics, output_values
 from ..inputs import FLOAT64, friction_routes, required_topics
+from ..params import imu_axis_names
 from .tables import ForcesCsv
 
 JOINT_STATES = "/joint_states"
@@ -552,7 +553,7 @@ class _VehicleSamples(_Samples):
         if p["acceleration_source"] == "twist":
             self._acceleration_axes = {"body_twist": (True, True)}
         else:
-            measured = tuple(axis in p["imu_axes"] for axis in "xy")
+            measured = tuple(axis in imu_axis_names(p) for axis in "xy")
             self._acceleration_axes = {"imu": measured, "acceleration_x": (True, False),
                                        "acceleration_y": (False, True)}
         self._accelerations = []

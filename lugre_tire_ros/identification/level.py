@@ -38,7 +38,7 @@ import numpy as np
 
 from ..estimator import TireForceEstimator, low_passed_inputs
 from ..model import TireInputs
-from ..params import SPECS, validate
+from ..params import SPECS, imu_axis_names, validate
 
 #: Parameters whose change restarts the filter (from friction_level, with friction_level_std).
 RESTARTS_FILTER = ("friction_level", "friction_level_std", "friction_level_rate_std")
@@ -131,7 +131,7 @@ def measured_axes(params: dict) -> list[int]:
     accelerometer (imu, topics), both for the twist's derivative."""
     if params["acceleration_source"] == "twist":
         return [0, 1]
-    return ["xy".index(axis) for axis in params["imu_axes"]]
+    return ["xy".index(axis) for axis in imu_axis_names(params)]
 
 
 def vehicle_measurement(body_wrench: Callable[[np.ndarray, np.ndarray], np.ndarray]):
