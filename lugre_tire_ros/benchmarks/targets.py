@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import model as models
 from .. import params as schema
+from .ranges import LUMPED, run_draw, schema_draws
 from .workloads import looping_excitation, make_bag
 from ..estimator import TireForceEstimator
 from .tables import Table
@@ -131,6 +132,16 @@ def breakdown_note(verb: str, startup: float, phases: dict[str, float]) -> str:
             "imports), then in process " + ", ".join(f"{name} {value:.2f}" for name, value in phases.items()))
 
 
+def worst_steps(draws_per_model: int, steps: int) -> dict[str, tuple[float, int]]:
+    """Per lumped model, the worst CPU µs per step and the most sub-steps (pieces) of one step over
+    benchmarks.ranges' draws (those of test/test_schema_ranges.py)."""
+    worst = {}
+    for model in LUMPED:
+        runs = [run_draw(draw) for draw in schema_draws(model, draws_per_model, steps)]
+        worst[model] = (max(run.step_us for run in runs), max(int(run.substeps.max()) for run in runs))
+    return worst
+
+
 def targets_table(quick: bool = False) -> Table:
     repeats = 3 if quick else 7
     live_steps = 2000 if quick else 10000
@@ -157,6 +168,9 @@ def targets_table(quick: bool = False) -> Table:
               [("live", live[m, 1] / live["exact", 1])] + [(f"series {name}", series[m, name] / series["exact", name])
                                                             for name in inputs]]
     rows.append(["approximate / exact cost (live tick; series)", "; ".join(slower), "never > 1"])
+    worst = worst_steps(10 if quick else 40, 200)
+    rows.append(["worst step over the schema's ranges (simulate, 200 steps of each draw; sub-steps or pieces)",
+                 "; ".join(f"{m} {us:.1f} µs ({count})" for m, (us, count) in worst.items()), "≤ 20 µs"])
     with tempfile.TemporaryDirectory(prefix="lugre_tire_targets_") as tmp:
         csv_in = Path(tmp, "in.csv")
         t, omega, vx, vy = inputs["drive"]
@@ -182,6 +196,9 @@ def targets_table(quick: bool = False) -> Table:
         "live: estimator.tick() on the drive excitation, new wheel speeds every 4th step; series: model.run of "
         "60 s at 1 kHz, one tire, from steady state; drive: 20 m/s, slip ±3 % at 0.5 Hz, slip angle ±2° at "
         "0.3 Hz; braking loop: lock-and-release + 4° braking ramp, looped (the wheel locks every 3.5 s).",
+        "worst step: benchmarks.ranges' draws (seed 26, 40 per model, 10 with --quick) of every tire parameter over "
+        "its schema range at 1 kHz, inputs drawn each step within the node's checks; CPU per step of the run, "
+        "set-up excluded. κ and κ_ss sub-step |omega r| / L, which reaches 3e6 1/s at the ranges' corners.",
         "node rows (CPU, delivery, latency): `--only node`; memory rows: `--only memory`.",
         *notes,
     ]
