@@ -53,8 +53,8 @@ lugre_tire:
     trapezoid_b: 0.15
     # Quartic load shape c0..c4 of fn(xi) = sum c_k xi^k, xi in m (eq. 23); scaled to
     # normal_force, must be >= 0 on [0, L]. Default: same Fn and pneumatic trail as the default
-    # trapezoid. Range: each within +-1e6 (the shape is scaled to normal_force: larger terms
-    # cancel to rounding).
+    # trapezoid. Range: each within +-1e6 (the shape is scaled to normal_force, so only ratios
+    # matter; the bound keeps its integral far from overflow).
     # Type: float[]. Unit: shape. Range: [-1e+06, 1e+06]. On change: re-initialise.
     quartic_coefficients: [0.0, 1.0, -6.787811111, 13.094217144, -7.771890793]
     # Piecewise load: the segment ends xi_0 = 0 < xi_1 < ... < xi_S = patch_length, from the

@@ -173,7 +173,8 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _spec("quartic_coefficients", "float[]", (0.0, 1.0, -6.787811111, 13.094217144, -7.771890793), "shape",
           "Quartic load shape c0..c4 of fn(xi) = sum c_k xi^k, xi in m (eq. 23); scaled to normal_force, "
           "must be >= 0 on [0, L]. Default: same Fn and pneumatic trail as the default trapezoid. Range: each "
-          "within +-1e6 (the shape is scaled to normal_force: larger terms cancel to rounding).",
+          "within +-1e6 (the shape is scaled to normal_force, so only ratios matter; the bound keeps its "
+          "integral far from overflow).",
           length=5, minimum=-1.0e6, maximum=1.0e6, on_change=REINITIALISES),
     _spec("load_breakpoints", "float[]", (0.0, 0.05, 0.15, 0.25), "m", "Piecewise load: the segment ends "
           "xi_0 = 0 < xi_1 < ... < xi_S = patch_length, from the leading edge.", minimum=0.0, maximum=2.0,
