@@ -31,6 +31,7 @@ import numpy as np
 from ..bag import BagReader
 from ..errors import UserError
 from ..inputs import JOINT_STATE, make_estimator
+from ..params import imu_axis_names
 from .replay import input_topics
 
 MIN_SPEED = 5.0             # m/s
@@ -231,7 +232,7 @@ def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noi
                "yaw rate": (series("body_twist", lambda v: v[2]), "rad/s"),
                "steering": (series("steering_wheel_angle", lambda v: v[0]) or series("road_wheel_angle",
                                                                                       lambda v: v[0]), "rad")}
-    for axis in params["imu_axes"]:
+    for axis in imu_axis_names(params):
         if "imu" in raw:
             streams[f"acceleration {axis}"] = (series("imu", lambda v, k="xy".index(axis): v[k]), "m/s^2")
         elif f"acceleration_{axis}" in raw:
@@ -252,7 +253,7 @@ def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noi
     known = [band for band in bands if band is not None]
     smoothing = fusion = None
     lateral = signals.get("body vy", (0.0, ""))[0]
-    fusable = ("acceleration y" in signals and "y" in params["imu_axes"] and not params["kinematic_yaw_rate"]
+    fusable = ("acceleration y" in signals and "y" in imu_axis_names(params) and not params["kinematic_yaw_rate"]
                and params["acceleration_source"] in ("imu", "topics"))
     if share > NOISY_DAMPING and fusable and lateral ** 2 > 0.5 * slip ** 2:
         fusion = FUSION_HZ

@@ -31,7 +31,7 @@ from ..estimator import NS, TireForceEstimator, low_passed
 from ..identification.fit import DETERMINED, FitResult, FreeParameter, Problem, Verdict, fit, table_text
 from ..identification.level import measured_axes
 from ..model import TireInputs
-from ..params import NODE_NAME, SPECS, tire_groups
+from ..params import NODE_NAME, SPECS, imu_axis_names, tire_groups
 from .tables import read_inputs, write_atomically
 
 CHANNELS = ("fx", "fy", "mz")
@@ -142,7 +142,7 @@ def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
 
 def held_steps(params: dict, table) -> tuple[np.ndarray, TireInputs]:
     """(step times (T,) s, held inputs (T, 1)) of a one-tire table, as simulate steps it."""
-    stamps = np.round(table.t * NS).astype(np.int64)
+    stamps = table.stamps_ns(params["rate_hz"])
     steps, _, series = TireForceEstimator(params).held_series(stamps, table.omega, table.vx, table.vy,
                                                                table.normal_force)
     return steps / NS, series
@@ -261,7 +261,7 @@ def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: 
     try:
         held = held_log(open_bag(path), params, remaps, start_offset, duration)
         if sideslip_hz > 0.0:
-            if params["mode"] != "vehicle" or "y" not in params["imu_axes"] or \
+            if params["mode"] != "vehicle" or "y" not in imu_axis_names(params) or \
                     params["acceleration_source"] not in ("imu", "topics") or not held.yaw_measured:
                 raise UserError("--fuse-sideslip needs vehicle mode with a measured yaw rate and an accelerometer's "
                                 "a_y (acceleration_source imu or topics, imu_axes with y)")
