@@ -18,7 +18,7 @@ import numpy as np
 from .params import SPECS
 
 MAX_SPIN = 1.0e4      # rad/s: |omega| above this is a corrupt message, not a wheel
-MAX_SPEED = 1.0e3     # m/s: likewise for |vx|, |vy|
+MAX_SPEED = 1.0e3     # m/s: likewise for |vx|, |vy|, and for the wheel's surface speed |omega r| (spin_limit)
 #: s: |t| of an input table; 1e9 s is 31 years, and the integer nanoseconds the estimator steps in
 #: overflow at 9.22e9 s.
 MAX_TIME = 1.0e9
@@ -67,10 +67,12 @@ class ColumnProblem(NamedTuple):
     reason: str
 
 
-def column_problem(name: str, values) -> ColumnProblem | None:
+def column_problem(name: str, values, limit: float | None = None) -> ColumnProblem | None:
     """None if every value of the input column `name` (a key of COLUMN_LIMITS; (T,) or (T, tires))
-    passes its check, else the first bad one."""
+    passes its check (limit: a tighter bound on |value|, e.g. spin_limit for omega), else the first bad one."""
     check = COLUMN_LIMITS[name]
+    if limit is not None:
+        check = ColumnLimit(min(limit, check.limit), check.unit, check.minimum)
     values = np.asarray(values, dtype=float)
     good = within(values, check.limit) & (True if check.minimum is None else values >= check.minimum)
     if good.all():
@@ -91,8 +93,17 @@ def steps_problem(first_s: float, last_s: float, rate_hz: float) -> str | None:
             f"{MAX_STEPS:.3g} (10 h at 1 kHz; is t in seconds?)")
 
 
-def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str) -> tuple[float | None, str | None]:
-    """The spin rate omega (rad/s) of ``joint`` in a joint state: velocity[i] where names[i] == joint."""
+def spin_limit(wheel_radius) -> float:
+    """The largest |omega| (rad/s) of a wheel of this radius (m; one or several): MAX_SPIN, and a surface
+    speed |omega r| of at most MAX_SPEED, a speed as |vx| is (above it the approximate models' transport
+    sub-steps, |omega r| / L per step, would run into the thousands)."""
+    return min(MAX_SPIN, MAX_SPEED / float(np.max(wheel_radius)))
+
+
+def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str,
+               limit: float = MAX_SPIN) -> tuple[float | None, str | None]:
+    """The spin rate omega (rad/s) of ``joint`` in a joint state: velocity[i] where names[i] == joint,
+    |omega| at most limit (spin_limit of the wheel)."""
     names = list(names)
     try:
         i = names.index(joint)
@@ -101,7 +112,7 @@ def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str) -> t
     if i >= len(velocity):
         return None, f"joint '{joint}' is name[{i}] but velocity has {len(velocity)} entries"
     omega = float(velocity[i])
-    problem = magnitude_problem(f"velocity of '{joint}'", omega, MAX_SPIN, "rad/s")
+    problem = magnitude_problem(f"velocity of '{joint}'", omega, limit, "rad/s")
     return (None, problem) if problem else (omega, None)
 
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .estimator import TireForceEstimator
-from .core import MAX_SPEED, magnitude_problem, wheel_spin, wheel_velocity
+from .core import MAX_SPEED, MAX_SPIN, magnitude_problem, spin_limit, wheel_spin, wheel_velocity
 from .params import imu_axis_names
 from .vehicle import WHEELS
 
@@ -66,16 +66,17 @@ def make_estimator(params: dict):
 
 def wheel_routes(estimator: TireForceEstimator) -> list[Route]:
     joint = estimator.params["wheel_joint"]
-    return [Route("joint_states", JOINT_STATE, lambda msg: wheel_spin(msg.name, msg.velocity, joint),
+    limit = spin_limit(estimator.params["wheel_radius"])
+    return [Route("joint_states", JOINT_STATE, lambda msg: wheel_spin(msg.name, msg.velocity, joint, limit),
                   lambda value, t_ns: estimator.hold_spin(value), names_any([joint])),
             Route("wheel_velocity", TWIST, lambda msg: wheel_velocity(msg.twist.linear.x, msg.twist.linear.y),
                   lambda value, t_ns: estimator.hold_velocity(*value))]
 
 
-def _joints(msg, names) -> tuple[list[float] | None, str | None]:
+def _joints(msg, names, limit: float = MAX_SPIN) -> tuple[list[float] | None, str | None]:
     values = []
     for name in names:
-        value, problem = wheel_spin(msg.name, msg.velocity, name)
+        value, problem = wheel_spin(msg.name, msg.velocity, name, limit)
         if problem:
             return None, problem
         values.append(value)
@@ -94,8 +95,11 @@ def vehicle_routes(vehicle) -> list[Route]:
     params = vehicle.estimator.params
     steering_joints = params["steering_source"] == "joints"
 
+    # wheel speeds in rad/s: each wheel's surface speed at most MAX_SPEED; in m/s: that speed itself
+    speed_limit = spin_limit(params["wheel_radius"]) if params["wheel_speed_unit"] == "rad/s" else MAX_SPEED
+
     def read_joint_states(msg):
-        speeds, problem = _joints(msg, params["wheel_joints"])
+        speeds, problem = _joints(msg, params["wheel_joints"], speed_limit)
         if problem or not steering_joints:
             return (speeds, None), problem
         angles, problem = _joints(msg, params["steering_joints"])

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..bag import BagError, BagReader, BagWriter, cdr, open_bag
 from ..bag.block import MessageBlock, interleaved, stacked
-from ..core import MAX_SPEED, MAX_SPIN, within
+from ..core import MAX_SPEED, spin_limit, within
 from ..errors import UserError
 from ..estimator import NS
 from ..estimator import LinearHold, sample_rows
@@ -490,6 +490,7 @@ class _WheelSamples(_Samples):
     def __init__(self, reader: BagReader, roles: dict[str, Route], estimator):
         super().__init__(reader, roles, estimator)
         self._latest = {JOINT_STATE: None, TWIST: None}  # the latest good values of each input
+        self._spin_limit = spin_limit(estimator.params["wheel_radius"])
         joint = estimator.params["wheel_joint"].encode()
         self._pick = {JOINT_STATE: lambda rows: rows["velocity"][:, :1]
                       if rows["name"][0] == joint and "velocity" in rows.dtype.names else None,
@@ -509,7 +510,7 @@ class _WheelSamples(_Samples):
             width = 1 if route.type_name == JOINT_STATE else 2
             values, read = cdr.decode(route.type_name, block.records, block.data_offsets[rows], block.data_sizes[rows],
                                       self._pick[route.type_name], width)
-            good = read & within(values, MAX_SPIN if width == 1 else MAX_SPEED).all(axis=1)
+            good = read & within(values, self._spin_limit if width == 1 else MAX_SPEED).all(axis=1)
             single = list(self.decoded(block, rows[~good], [route] * int((~good).sum())))
             found[route.type_name].append((rows[good], values[good]))
             if single:

@@ -6,19 +6,25 @@ import os
 import numpy as np
 
 from .. import params as schema
+from ..core import MAX_SPEED, column_problem, spin_limit
 from ..errors import UserError
 from ..estimator import NS, TireForceEstimator
 from .tables import InputTable
 
 
 def simulate(params: dict, table: InputTable):
-    """Forces at every step from the first row's t to the last, inputs zero-order held.
+    """Forces at every step from the first row's t to the last, inputs zero-order held. UserError for a
+    spin whose surface speed exceeds core.MAX_SPEED (core.spin_limit).
 
     Returns (t (T,), forces (T, 3) or (T, 4, 3) for a four-tire table, substeps (T,)). The
     initial state is the steady state at the first row; the row at t_k is the state at t_k
     with the inputs held at t_k (the latest row at or before it).
     """
     tires = 1 if table.omega.ndim == 1 else table.omega.shape[1]
+    problem = column_problem("omega", table.omega, spin_limit(params["wheel_radius"]))
+    if problem:
+        raise UserError(f"row {problem.row + 1}: {problem.reason} (a surface speed |omega r| over "
+                        f"{MAX_SPEED:g} m/s at wheel_radius {np.max(params['wheel_radius']):g} m)")
     estimator = TireForceEstimator(params, n=tires)
     stamps = table.stamps_ns(params["rate_hz"])
     steps, forces, substeps = estimator.run_series(stamps, table.omega, table.vx, table.vy, table.normal_force)

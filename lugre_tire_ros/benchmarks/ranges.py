@@ -3,7 +3,7 @@ step cost row of `lugre-tire bench --only targets`: the same draws in both.
 
 Each draw is one tire's parameters, every tire parameter drawn over its schema range (log-uniform
 where the range is positive), at the default rate_hz, with inputs that change every step, each
-drawn over what the node's checks accept (|omega| <= MAX_SPIN, |vx|, |vy| <= MAX_SPEED).
+drawn over what the node's checks accept (|omega| <= spin_limit(wheel_radius), |vx|, |vy| <= MAX_SPEED).
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import numpy as np
 from .. import params as schema
 from ..api.simulate import simulate
 from ..api.tables import InputTable
-from ..core import MAX_SPEED, MAX_SPIN
+from ..core import MAX_SPEED, spin_limit
 
 SEED = 26
 #: The lumped models the cost bound is for (distributed is the PDE reference, not a real-time model).
@@ -63,7 +63,8 @@ def schema_draws(model: str, count: int, steps: int, seed: int = SEED) -> list[R
                                                           "normal_force", "wheel_radius", "standstill_speed", "kappa")}}
         p = schema.validate(values)
         t = np.arange(steps) / p["rate_hz"]
-        omega, vx, vy = rng.uniform(-1.0, 1.0, (3, steps)) * np.array([[MAX_SPIN], [MAX_SPEED], [MAX_SPEED]])
+        limits = np.array([[spin_limit(p["wheel_radius"])], [MAX_SPEED], [MAX_SPEED]])
+        omega, vx, vy = rng.uniform(-1.0, 1.0, (3, steps)) * limits
         draws.append(RangeDraw(p, InputTable(t, omega, vx, vy)))
     return draws
 
