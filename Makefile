@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all test demo bench figures clean
+.PHONY: all test demo bench figures docs clean
 
 all: test
 
@@ -26,8 +26,19 @@ demo: .venv
 bench: .venv
 	$(BIN)/lugre-tire bench --out bench_output
 
+DOCS_STAMP := $(VENV)/.docs-installed
+
+$(DOCS_STAMP): requirements-docs.txt $(STAMP)
+	$(BIN)/pip install -q -r requirements-docs.txt
+	touch $@
+
+# Sphinx + MyST, as rosdoc2 builds doc/; -W: a warning fails the build.
+docs: $(DOCS_STAMP)
+	$(BIN)/lugre-tire figures --out doc/_generated > /dev/null
+	$(BIN)/python -m sphinx -W --keep-going -q -b html doc doc/_build/html
+
 figures: .venv
 	$(BIN)/lugre-tire figures --out figures_output
 
 clean:
-	rm -rf $(VENV) demo_output bench_output figures_output build install log
+	rm -rf $(VENV) demo_output bench_output figures_output build install log doc/_build doc/_generated

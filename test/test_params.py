@@ -1,4 +1,4 @@
-"""The parameter schema: validation errors name the parameter; the YAML file and README agree with it."""
+"""The parameter schema: validation errors name the parameter; the YAML file and the parameter page agree with it."""
 from pathlib import Path
 
 import pytest
@@ -38,9 +38,19 @@ def test_default_quartic_matches_trapezoid_fn_and_trail():
     assert quartic.pneumatic_trail() == pytest.approx(trapezoid.pneumatic_trail(), rel=1e-6)
 
 
-def test_readme_parameter_table_is_the_schema():
-    readme = (ROOT / "README.md").read_text()
-    assert params.markdown_table() in readme
+def test_parameter_page_is_generated_from_the_schema():
+    """doc/parameters.md is the schema's page; on a change, params.write_parameter_page() rewrites it."""
+    page = (ROOT / "doc" / "parameters.md").read_text()
+    assert page == params.parameter_page_text(), "stale: run params.write_parameter_page()"
+    names = {line.split("`")[1] for line in page.splitlines() if line.startswith("| `")}
+    assert names == {spec.name for spec in params.SCHEMA}
+
+
+def test_a_pipe_in_a_description_stays_inside_its_table_cell():
+    rows = [line for line in params.parameter_page_text().splitlines() if line.startswith("| `")]
+    cells = {len(line.replace("\\|", "").split("|")) for line in rows}
+    assert cells == {9}                      # 7 cells between 8 unescaped pipes, in every row
+    assert "\\|v_r\\|" in params.parameter_page_text()
 
 
 def test_package_xml_parses():

@@ -1,0 +1,52 @@
+"""Sphinx configuration of lugre_tire_ros's documentation (MyST Markdown).
+
+Built by `make docs` (sphinx-build -W: warnings are errors) and found by rosdoc2, which runs
+Sphinx on the conventional `doc/` directory of a package when it holds a conf.py. The API pages
+import the package, so it must be importable (the Makefile's venv, or a built colcon workspace).
+"""
+import os
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.getcwd()
+ROOT = os.path.dirname(HERE)
+if os.path.isdir(os.path.join(ROOT, "lugre_tire_ros")):
+    sys.path.insert(0, ROOT)
+
+project = "lugre_tire_ros"
+author = "lugre_tire_ros maintainers"
+copyright = "lugre_tire_ros maintainers, Apache-2.0"
+release = "0.1.0"
+
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+master_doc = "index"
+root_doc = "index"
+exclude_patterns = ["_build", "results/*.csv", "README.md"]
+myst_enable_extensions = ["dollarmath"]
+myst_heading_anchors = 3
+autodoc_member_order = "bysource"
+autodoc_typehints = "description"
+autodoc_default_options = {"members": True, "undoc-members": False}
+html_theme = "alabaster"
+html_title = "lugre_tire_ros"
+
+# The paper's Figures 4-6 (doc/model.md) are drawn by the package itself, not committed: `make docs`
+# draws them first (lugre-tire figures --out doc/_generated); a build without them (rosdoc2) draws
+# them here, in a few seconds.
+_FIGURES = os.path.join(HERE, "_generated")
+if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4, 5, 6)):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from lugre_tire_ros.api.figures import make_figures
+
+    make_figures(_FIGURES)
+
+
+def _plain_pipes(app, what, name, obj, options, lines):
+    """Docstrings write |v_r| for a magnitude, which reStructuredText reads as a substitution."""
+    lines[:] = [line.replace("|", "\\|") for line in lines]
+
+
+def setup(app):
+    app.connect("autodoc-process-docstring", _plain_pipes)
