@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: The shape of config/piecewise_load.yaml: three C1 cubic segments (Hermite through fn = 0, 0.9,
 #: 0.8, 0 at xi = 0, 0.04, 0.15, 0.20 m with slopes 60, 1, -8, -40 1/m; peak 0.975 at 0.099 m).
-#: Synthetic, not a measurement: see the README's "Measured load shapes".
+#: Synthetic, not a measurement: see doc/loads.md.
 SHAPE = {"distribution": "piecewise", "patch_length": 0.2, "load_breakpoints": [0.0, 0.04, 0.15, 0.2],
          "load_degree": 3, "load_coefficients": [0.0, 2.4, -2.14, 0.64, 0.9, 0.11, 0.36, -0.57,
                                                  0.8, -0.4, 0.4, -0.8]}

@@ -42,6 +42,7 @@ TIRE_FORCE_NODE = [str(SCRIPTS / "tire_force_node")] if (SCRIPTS / "tire_force_n
 COVERED = {
     "lugre-tire demo": "test_demo_writes_an_mcap_a_csv_and_a_png",
     "lugre-tire replay": "test_replay_with_the_readme_options",
+    "lugre-tire replay-many": "test_replay_many.py::test_outputs_are_replays_and_bad_bags_fail_alone",
     "lugre-tire simulate": "test_simulate_with_the_readme_options",
     "lugre-tire play": "test_play_publishes_every_message_of_a_short_bag",
     "lugre-tire node": "test_node_starts_on_the_readme_params_file",
@@ -59,7 +60,9 @@ COVERED = {
     "scripts/test_under_load.sh": "the suite itself, three times under load: run by hand",
 }
 MAKE_TARGETS = {"demo": "lugre-tire demo", "figures": "lugre-tire figures", "bench": "lugre-tire bench",
-                "test": "the suite itself"}
+                "test": "the suite itself", "docs": "run by .ci/run"}
+#: Make targets that run no verb: the suite itself, and the docs build that CI runs (sphinx-build -W).
+NOT_A_VERB = {"the suite itself", "run by .ci/run"}
 
 
 def run(command: list[str], timeout: float = 600.0, **kwargs) -> subprocess.CompletedProcess:
@@ -177,8 +180,7 @@ def test_simulate_with_the_readme_options(tmp_path):
 
 def test_bench_quick_writes_every_section(tmp_path):
     help_text = run([*LUGRE_TIRE, "bench", "--help"]).stdout
-    if "--quick" not in help_text:
-        pytest.skip("this bench has no --quick")
+    assert "--quick" in help_text, f"`bench --quick`, which the docs and this test run, is gone:\n{help_text}"
     from lugre_tire_ros.benchmarks.tables import SECTIONS
 
     # --memory-s 2: each memory workload 2 s instead of --quick's 30 (the figures are not judged here).
@@ -310,7 +312,7 @@ def readme_commands() -> set[str]:
     blocks = re.findall(r"^```\n(.*?)^```", text, flags=re.MULTILINE | re.DOTALL)
     lines = [line.split("#")[0].strip() for block in blocks for line in block.splitlines()]
     lines += re.findall(r"`([^`\n]+)`", re.sub(r"^```\n.*?^```", "", text, flags=re.MULTILINE | re.DOTALL))
-    patterns = [r"lugre-tire \w+", r"ros2 run lugre_tire_ros tire_force_node", r"ros2 launch lugre_tire_ros \S+",
+    patterns = [r"lugre-tire [\w-]+", r"ros2 run lugre_tire_ros tire_force_node", r"ros2 launch lugre_tire_ros \S+",
                 r"python scripts/\w+\.py", r"scripts/\w+\.sh", r"rosdep install", r"colcon build", r"make \w+"]
     return {match for line in lines for pattern in patterns for match in re.findall(pattern, line)}
 
@@ -323,9 +325,9 @@ def test_every_readme_command_is_tested():
         if command.startswith("make "):
             target = command.split()[1]
             assert target in MAKE_TARGETS, command
-            assert MAKE_TARGETS[target] == "the suite itself" or MAKE_TARGETS[target] in COVERED, command
+            assert MAKE_TARGETS[target] in NOT_A_VERB or MAKE_TARGETS[target] in COVERED, command
             recipe = re.search(rf"^{target}:.*\n\t(.*)", makefile, flags=re.MULTILINE).group(1)
-            assert MAKE_TARGETS[target] == "the suite itself" or MAKE_TARGETS[target].split()[-1] in recipe, recipe
+            assert MAKE_TARGETS[target] in NOT_A_VERB or MAKE_TARGETS[target].split()[-1] in recipe, recipe
             continue
         assert command in COVERED, f"README command `{command}` has no test"
         test = COVERED[command]
@@ -334,3 +336,7 @@ def test_every_readme_command_is_tested():
         elif "::" in test:
             module, name = test.split("::")
             assert f"def {name}(" in (ROOT / "test" / module).read_text(), test
+
+
+def test_ci_builds_the_docs():
+    assert re.search(r"^make docs$", (ROOT / ".ci" / "run").read_text(), flags=re.MULTILINE)
