@@ -7,9 +7,25 @@ import the package, so it must be importable (the Makefile's venv, or a built co
 import os
 import sys
 
+# rosdoc2 copies doc/ into a build directory inside the package and execs this file from its own
+# conf.py there: __file__ is that one's, so the package's root is looked for upwards.
 HERE = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.getcwd()
-ROOT = os.path.dirname(HERE)
-if os.path.isdir(os.path.join(ROOT, "lugre_tire_ros")):
+
+
+def _package_root(directory):
+    """The first directory upwards that holds package.xml and lugre_tire_ros/, or None."""
+    while True:
+        if (os.path.isfile(os.path.join(directory, "package.xml"))
+                and os.path.isfile(os.path.join(directory, "lugre_tire_ros", "__init__.py"))):
+            return directory
+        parent = os.path.dirname(directory)
+        if parent == directory:
+            return None
+        directory = parent
+
+
+ROOT = _package_root(HERE)
+if ROOT is not None and ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 project = "lugre_tire_ros"
@@ -21,7 +37,7 @@ extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphin
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 master_doc = "index"
 root_doc = "index"
-exclude_patterns = ["_build", "results/*.csv", "README.md"]
+exclude_patterns = ["_build", "results/*.csv", "README.md", "_generated"]
 myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 autodoc_member_order = "bysource"
@@ -35,12 +51,15 @@ html_title = "lugre_tire_ros"
 # them here, in a few seconds.
 _FIGURES = os.path.join(HERE, "_generated")
 if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4, 5, 6)):
-    import matplotlib
+    try:
+        import matplotlib
 
-    matplotlib.use("Agg")
-    from lugre_tire_ros.api.figures import make_figures
-
-    make_figures(_FIGURES)
+        matplotlib.use("Agg")
+        from lugre_tire_ros.api.figures import make_figures
+    except ImportError as error:       # the package not built here: the pages build without the figures
+        print(f"conf.py: not drawing the paper's figures ({error})", file=sys.stderr)
+    else:
+        make_figures(_FIGURES)
 
 
 def _plain_pipes(app, what, name, obj, options, lines):
