@@ -24,7 +24,7 @@ demo: .venv
 	$(BIN)/lugre-tire demo --out demo_output
 
 bench: .venv
-	$(BIN)/lugre-tire bench --out bench_output
+	$(BIN)/lugre-tire bench --out bench_output --results doc/results
 
 DOCS_STAMP := $(VENV)/.docs-installed
 

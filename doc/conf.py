@@ -37,7 +37,7 @@ extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphin
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 master_doc = "index"
 root_doc = "index"
-exclude_patterns = ["_build", "results/*.csv", "README.md", "_generated"]
+exclude_patterns = ["_build", "results", "README.md", "_generated"]
 myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 autodoc_member_order = "bysource"
@@ -60,6 +60,48 @@ if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4,
         print(f"conf.py: not drawing the paper's figures ({error})", file=sys.stderr)
     else:
         make_figures(_FIGURES)
+
+
+# The performance page's latest results: for each benchmark table, its newest dated run under
+# doc/results/ (written by `make bench`, i.e. `lugre-tire bench --results doc/results`); --quick runs
+# (small sizes) are not shown.
+_RESULTS = os.path.join(HERE, "results")
+if not os.path.isdir(_RESULTS) and ROOT is not None:
+    _RESULTS = os.path.join(ROOT, "doc", "results")
+
+
+def _latest_results(results, page):
+    import csv
+
+    runs = sorted(d for d in (os.listdir(results) if os.path.isdir(results) else [])
+                  if os.path.isdir(os.path.join(results, d)) and not d.endswith("-quick"))
+    latest = {}
+    for run in runs:
+        for name in sorted(os.listdir(os.path.join(results, run))):
+            if name.endswith(".md"):
+                latest[name[:-3]] = run
+    lines = []
+    for section, run in latest.items():
+        directory = os.path.join(results, run)
+        with open(os.path.join(directory, f"{section}.md")) as handle:
+            table = handle.read().split("\n\n", 1)[1]          # the first paragraph is the machine
+        about = {}
+        if os.path.exists(os.path.join(directory, "machine.csv")):
+            with open(os.path.join(directory, "machine.csv"), newline="") as handle:
+                about = {row["key"]: row["value"] for row in csv.DictReader(handle)}
+        cores = about.get("cpu", "").rsplit(" x ", 1)[-1]
+        lines += [table.strip(), "",
+                  f"Measured {about.get('date', run).split()[0]} ({cores} cores, Python {about.get('python', '?')}, "
+                  f"NumPy {about.get('numpy', '?')}); files: `doc/results/{run}/{section}.csv`, "
+                  f"`{section}.md`, `machine.csv`.", ""]
+    if not lines:
+        lines = ["No result files yet: `make bench` writes them.", ""]
+    os.makedirs(os.path.dirname(page), exist_ok=True)
+    with open(page, "w") as handle:
+        handle.write("\n".join(lines))
+
+
+_latest_results(_RESULTS, os.path.join(_FIGURES, "results.md"))
 
 
 def _plain_pipes(app, what, name, obj, options, lines):

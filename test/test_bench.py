@@ -26,3 +26,19 @@ def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
         for column in ("cpu_us_per_step", "wall_us_per_step", "cpu_us_per_tire_step"):
             value = float(row[column])
             assert math.isfinite(value) and value > 0.0, (row, column)
+
+
+def test_a_result_is_kept_by_date_with_the_machine(tmp_path):
+    from lugre_tire_ros.benchmarks.tables import Table, machine
+
+    about = machine()
+    table = Table("step", "Step cost", ["model", "cpu_us"], [["exact", 3.7]])
+    run = table.write_result(tmp_path, about)
+    quick = table.write_result(tmp_path, about, quick=True)
+    day = about["date"].split()[0]
+    assert run == tmp_path / day and quick == tmp_path / f"{day}-quick"
+    assert sorted(p.name for p in run.iterdir()) == ["machine.csv", "step.csv", "step.md"]
+    with (run / "machine.csv").open(newline="") as handle:
+        assert {row["key"]: row["value"] for row in csv.DictReader(handle)} == about
+    assert (run / "step.csv").read_text().splitlines() == ["model,cpu_us", "exact,3.7"]
+    assert (run / "step.md").read_text().startswith(f"date: {about['date']}, platform: ")

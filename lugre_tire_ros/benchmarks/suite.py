@@ -458,8 +458,9 @@ def cpu_seconds() -> float:
 
 
 def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, ...] = SECTIONS,
-        memory_s: float | None = None) -> list[Table]:
-    """Run the sections in `only`, print each table and write it under out; returns the tables."""
+        memory_s: float | None = None, results: str | Path | None = None) -> list[Table]:
+    """Run the sections in `only`, print each table and write it under out; returns the tables.
+    With results, each table is also kept as a dated result file (Table.write_result)."""
     out = Path(out)
     about = machine()
     print(", ".join(f"{key}: {value}" for key, value in about.items()), flush=True)
@@ -467,6 +468,8 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
 
     def emit(table: Table) -> None:
         table.write(out, about)
+        if results is not None:
+            table.write_result(Path(results), about, quick)
         print(f"\n{table.markdown()}\n", flush=True)
         tables.append(table)
 

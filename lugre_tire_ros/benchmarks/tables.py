@@ -67,3 +67,20 @@ class Table:
             writer.writerows([cell(v) for v in row] for row in self.rows)
         header = ", ".join(f"{key}: {value}" for key, value in about.items())
         (directory / f"{self.name}.md").write_text(f"{header}\n\n{self.markdown()}\n")
+
+    def write_result(self, results: Path, about: dict[str, str], quick: bool = False) -> Path:
+        """The table as a dated result: results/<YYYY-MM-DD>[-quick]/name.{csv,md} plus machine.csv,
+        the machine's description (date, platform, CPU, Python, NumPy) as key,value rows. Returns the
+        run's directory. A later run of the same day and kind replaces that day's table."""
+        directory = result_directory(results, about, quick)
+        self.write(directory, about)
+        with (directory / "machine.csv").open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["key", "value"])
+            writer.writerows(about.items())
+        return directory
+
+
+def result_directory(results: Path, about: dict[str, str], quick: bool = False) -> Path:
+    """results/<the date of about>, with -quick for a --quick run (small sizes, not for the record)."""
+    return Path(results) / (about["date"].split()[0] + ("-quick" if quick else ""))

@@ -1,4 +1,4 @@
-"""lugre-tire bench [--out DIR] [--quick] [--only SECTION ...] [--memory-s S]"""
+"""lugre-tire bench [--out DIR] [--results DIR] [--quick] [--only SECTION ...] [--memory-s S]"""
 from __future__ import annotations
 
 HELP = "benchmark step cost, accuracy per cost, replay, the node and memory; tables as CSV + Markdown"
@@ -8,6 +8,9 @@ def add_arguments(parser) -> None:
     from ..benchmarks.tables import SECTIONS
 
     parser.add_argument("--out", default="bench_output", metavar="DIR", help="output directory (default bench_output)")
+    parser.add_argument("--results", metavar="DIR",
+                        help="also keep each table as a dated result, DIR/<date>[-quick]/SECTION.{csv,md} with "
+                             "DIR/<date>/machine.csv (make bench: doc/results, shown on the performance page)")
     parser.add_argument("--quick", action="store_true", help="small sizes: every section in under 2 minutes")
     parser.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS, metavar="SECTION",
                         help=f"sections to run, of {', '.join(SECTIONS)} (default all)")
@@ -18,5 +21,5 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     from ..benchmarks.suite import run as run_suite
 
-    run_suite(args.out, args.quick, tuple(args.only), args.memory_s)
+    run_suite(args.out, args.quick, tuple(args.only), args.memory_s, args.results)
     return 0
