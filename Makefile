@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export AMENT_PREFIX_PATH := $(abspath $(VENV))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all test demo bench figures docs clean
+.PHONY: all test test-fast lint demo bench figures docs clean
 
 all: test
 
@@ -20,11 +20,20 @@ $(STAMP): setup.py pyproject.toml lugre_tire_ros/model/_kernel.py requirements-r
 test: .venv
 	$(BIN)/python -m pytest -q test
 
+# The suite without the benchmarks' smoke tests (marked slow); `make test`, what CI runs, has them.
+test-fast: .venv
+	$(BIN)/python -m pytest -q -m "not slow" test
+
+# ruff (line length 99, pyproject.toml); not yet part of `make test`: lines over 99 to fold first.
+lint: .venv
+	$(BIN)/pip install -q ruff
+	$(BIN)/ruff check lugre_tire_ros test benchmarks
+
 demo: .venv
 	$(BIN)/lugre-tire demo --out demo_output
 
 bench: .venv
-	$(BIN)/lugre-tire bench --out bench_output --results doc/results
+	$(BIN)/python -m benchmarks --out bench_output --results doc/results
 
 DOCS_STAMP := $(VENV)/.docs-installed
 

@@ -38,7 +38,8 @@ def kernel_extensions():
 setup(
     name=PACKAGE,
     version="0.1.0",
-    packages=find_packages(exclude=["test", "test.*"]),
+    # The product only: benchmarks/ (the harness and its reference solvers) and test/ stay in the repository.
+    packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     ext_modules=kernel_extensions(),
     cmdclass={"build_ext": BuildKernel},
     data_files=[

@@ -63,7 +63,7 @@ if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4,
 
 
 # The performance page's latest results: for each benchmark table, its newest dated run under
-# doc/results/ (written by `make bench`, i.e. `lugre-tire bench --results doc/results`); --quick runs
+# doc/results/ (written by `make bench`, i.e. `python -m benchmarks --results doc/results`); --quick runs
 # (small sizes) are not shown.
 _RESULTS = os.path.join(HERE, "results")
 if not os.path.isdir(_RESULTS) and ROOT is not None:

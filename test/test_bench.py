@@ -1,15 +1,21 @@
-"""`lugre-tire bench --quick --only step`: the step table's rows and numbers (no timing limits)."""
+"""`python -m benchmarks --quick --only step`: the step table's rows and numbers (no timing limits)."""
 import csv
 import math
 import subprocess
 import sys
+from pathlib import Path
 
-from lugre_tire_ros.benchmarks.suite import MODELS
+import pytest
+
+from benchmarks.suite import MODELS
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "lugre_tire_ros.cli", "bench", "--quick", "--only", "step",
-                             "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    result = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--only", "step",
+                             "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     assert "### Step cost" in result.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["step.csv", "step.md"]
@@ -29,7 +35,7 @@ def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
 
 
 def test_a_result_is_kept_by_date_with_the_machine(tmp_path):
-    from lugre_tire_ros.benchmarks.tables import Table, machine
+    from benchmarks.tables import Table, machine
 
     about = machine()
     table = Table("step", "Step cost", ["model", "cpu_us"], [["exact", 3.7]])

@@ -13,6 +13,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE, TESTS, LAUNCH = ROOT / "lugre_tire_ros", ROOT / "test", ROOT / "launch"
+#: The benchmarks (not installed) run in the tests: their imports are test dependencies.
+BENCHMARKS = ROOT / "benchmarks"
 
 #: rosdep keys of the Python libraries imported (ROS packages are their own keys).
 ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "python3-matplotlib",
@@ -35,7 +37,7 @@ def imported_modules(root: Path) -> set[str]:
     """Top-level modules imported by the .py files under root and, in the package, the packages of
     the ROS message types it names ("pkg/msg/Type"; tests name made-up ones): not the standard
     library, not this package, not test helpers."""
-    local = {p.stem for p in TESTS.glob("*.py")} | {PACKAGE.name}
+    local = {p.stem for p in TESTS.glob("*.py")} | {PACKAGE.name, BENCHMARKS.name}
     found = set()
     for path in root.rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
@@ -73,7 +75,7 @@ def rosdep_key(module: str) -> str | None:
 
 
 def test_package_xml_declares_every_import_with_a_rosdep_key():
-    deps, tests = declared(), imported_modules(TESTS)
+    deps, tests = declared(), imported_modules(TESTS) | imported_modules(BENCHMARKS)
     runtime = imported_modules(PACKAGE) | imported_modules(LAUNCH)
     assert {BUILD_ONLY[m] for m in runtime & BUILD_ONLY.keys()} <= deps["build"]
     runtime -= BUILD_ONLY.keys()

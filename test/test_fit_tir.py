@@ -149,14 +149,15 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case, monkeypatc
 
 
 def test_bench_tir_section_has_a_row_per_file_and_load(tmp_path):
-    """`lugre-tire bench --only tir` on a folder of one synthetic file: a row per operating point, figures finite
+    """`python -m benchmarks --only tir` on a folder of one synthetic file: a row per operating point, figures finite
     (the time is printed, not judged here)."""
     folder = tmp_path / "tires"
     folder.mkdir()
     write_tir(folder)
-    result = subprocess.run([sys.executable, "-m", "lugre_tire_ros.cli", "bench", "--only", "tir", "--out",
+    result = subprocess.run([sys.executable, "-m", "benchmarks", "--only", "tir", "--out",
                              str(tmp_path / "out")], capture_output=True, text=True, timeout=600,
-                            env=dict(os.environ, LUGRE_TIRE_TIR_DIR=str(folder)))
+                            env=dict(os.environ, LUGRE_TIRE_TIR_DIR=str(folder)),
+                            cwd=Path(__file__).resolve().parents[1])
     assert result.returncode == 0, result.stderr
     assert "### Fit of a Magic Formula tire" in result.stdout
     with (tmp_path / "out" / "tir.csv").open() as handle:

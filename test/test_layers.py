@@ -1,6 +1,6 @@
 """The package's layers, from the bottom: model (physics); params and the ROS-free core; the
 estimator; vehicle, the input routes and the friction-level identification; the codec (bag + CDR); ros/ and api/ (which never import
-each other's modules); the verbs, the CLI and the benchmarks. Every import of every module
+each other's modules); the verbs and the CLI (the benchmarks are outside the package). Every import of every module
 (function-level ones too) goes down or stays in its layer, and no modules import each other in a
 cycle."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "lugre_tire_ros"
 LAYERS = [("errors",), ("model",), ("params", "core", "scenarios"), ("estimator",), ("vehicle", "inputs", "identification"),
-          ("bag",), ("ros", "api"), ("verbs", "cli", "benchmarks")]
+          ("bag",), ("ros", "api"), ("verbs", "cli")]
 APART = {frozenset(("ros", "api"))}  # one layer, but neither imports the other
 LAYER = {part: level for level, parts in enumerate(LAYERS) for part in parts}
 

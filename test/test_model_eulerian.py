@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from lugre_tire_ros import model, params, scenarios
-from lugre_tire_ros.model import EulerianModel, TireInputs
+from benchmarks.eulerian import EulerianModel
+from lugre_tire_ros.model import TireInputs
 from lugre_tire_ros.model.friction import relax
 
 from model_runs import NORMAL_FORCE, peak_relative_error, run
@@ -119,13 +120,15 @@ def test_unknown_scheme_is_refused():
 
 
 def test_bench_builds_each_series_at_its_resolution():
-    from lugre_tire_ros.benchmarks.suite import SERIES, make_model, series_of
+    from benchmarks.suite import SERIES, make_model, series_of
 
     assert set(SERIES) == {"grid", "upwind1", "upwind2"}
     upwind = make_model("upwind1_300", "trapezoidal", n=2)
     assert isinstance(upwind, EulerianModel) and (upwind.scheme, upwind.resolution, upwind.n) == ("upwind1", 300, 2)
     assert upwind.n_states == 2 * 2 * 300
-    assert isinstance(make_model("grid_250", "quartic"), model.GridModel)
+    from benchmarks.grid import GridModel
+
+    assert isinstance(make_model("grid_250", "quartic"), GridModel)
     assert isinstance(make_model("exact", "quartic"), model.ExactLumpedModel)
     assert [series_of(name) for name in ("upwind2_50", "grid_8000", "exact", "kappa_ss")] == \
         ["upwind2", "grid", None, None]

@@ -10,7 +10,7 @@ import pytest
 import lugre_tire_ros
 from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.api.replay import replay
-from lugre_tire_ros.benchmarks.targets import drive
+from benchmarks.targets import drive
 from lugre_tire_ros.estimator import TireForceEstimator
 from lugre_tire_ros.model import FrictionLaw, Kinematics, TireInputs, _kernel, exact
 

@@ -31,7 +31,7 @@ from rclpy.time import Time  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from lugre_tire_ros import params  # noqa: E402
-from lugre_tire_ros.benchmarks.node import cpu_seconds, private_domain_id, start_process  # noqa: E402
+from benchmarks.node import cpu_seconds, private_domain_id, start_process  # noqa: E402
 from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
 from lugre_tire_ros.ros.node import STATUS_NAME, make_executor, spin_until, stop_on_signals  # noqa: E402
 

@@ -4,7 +4,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from lugre_tire_ros.benchmarks.node import delivery, missed_steps, run, steps_in  # noqa: E402
+from benchmarks.node import delivery, missed_steps, run, steps_in  # noqa: E402
 
 QOS_KEYS = {f"{qos}_{key}" for qos in ("sensor_data", "default")
             for key in ("steps", "received", "delivered", "missed", "p50_ms", "p99_ms", "max_ms")}
@@ -18,6 +18,7 @@ KEYS = {"mode", "step_batch", "feed_hz", "duration_s", "rate_hz", "load_average"
         "input_to_output_p99_ms", "input_to_output_max_ms"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["wheel", "vehicle"])
 def test_benchmark_runs_and_reports_every_figure(mode):
     result = run(duration_s=2.0, rate_hz=200.0, step_batch=5, feed_hz=50.0, mode=mode)

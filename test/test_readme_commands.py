@@ -48,7 +48,8 @@ COVERED = {
     "lugre-tire node": "test_node_starts_on_the_readme_params_file",
     "ros2 run lugre_tire_ros tire_force_node": "test_node_starts_on_the_readme_params_file",
     "lugre-tire figures": "test_figures.py::test_figures_are_written",
-    "lugre-tire bench": "test_bench_quick_writes_every_section",
+    "python -m benchmarks": "test_bench_quick_writes_every_section",
+    "lugre-tire bench": "test_bench_verb_points_to_the_benchmarks",
     "lugre-tire fit": "test_fit.py::test_friction_level_recovered_within_2_percent",
     "lugre-tire calibrate": "test_vehicle_real_logs.py::test_calibrate_finds_a_wheel_speed_offset_and_removes_its_force_bias",
     "ros2 launch lugre_tire_ros lugre_tire.launch.py":
@@ -59,7 +60,7 @@ COVERED = {
     "colcon build": "needs colcon and a ROS workspace: run by hand",
     "scripts/test_under_load.sh": "the suite itself, three times under load: run by hand",
 }
-MAKE_TARGETS = {"demo": "lugre-tire demo", "figures": "lugre-tire figures", "bench": "lugre-tire bench",
+MAKE_TARGETS = {"demo": "lugre-tire demo", "figures": "lugre-tire figures", "bench": "python -m benchmarks",
                 "test": "the suite itself", "docs": "run by .ci/run"}
 #: Make targets that run no verb: the suite itself, and the docs build that CI runs (sphinx-build -W).
 NOT_A_VERB = {"the suite itself", "run by .ci/run"}
@@ -178,13 +179,22 @@ def test_simulate_with_the_readme_options(tmp_path):
     assert out.stat().st_mode & 0o777 == 0o640                   # what umask 027 gives a new file
 
 
+def test_bench_verb_points_to_the_benchmarks():
+    result = run([*LUGRE_TIRE, "bench"])
+    assert result.returncode == 2 and "make bench" in result.stderr, result.stderr
+
+
+BENCH = [sys.executable, "-m", "benchmarks"]      # from the repository's root: not an installed module
+
+
+@pytest.mark.slow
 def test_bench_quick_writes_every_section(tmp_path):
-    help_text = run([*LUGRE_TIRE, "bench", "--help"]).stdout
+    help_text = run([*BENCH, "--help"], cwd=ROOT).stdout
     assert "--quick" in help_text, f"`bench --quick`, which the docs and this test run, is gone:\n{help_text}"
-    from lugre_tire_ros.benchmarks.tables import SECTIONS
+    from benchmarks.tables import SECTIONS
 
     # --memory-s 2: each memory workload 2 s instead of --quick's 30 (the figures are not judged here).
-    result = run([*LUGRE_TIRE, "bench", "--quick", "--memory-s", "2", "--out", str(tmp_path)], timeout=1800)
+    result = run([*BENCH, "--quick", "--memory-s", "2", "--out", str(tmp_path)], timeout=1800, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     written = sorted(p.name for p in tmp_path.iterdir())
     tables = sorted({name.rsplit(".", 1)[0] for name in written})        # a section may add tables of its own
@@ -313,7 +323,7 @@ def readme_commands() -> set[str]:
     lines = [line.split("#")[0].strip() for block in blocks for line in block.splitlines()]
     lines += re.findall(r"`([^`\n]+)`", re.sub(r"^```\n.*?^```", "", text, flags=re.MULTILINE | re.DOTALL))
     patterns = [r"lugre-tire [\w-]+", r"ros2 run lugre_tire_ros tire_force_node", r"ros2 launch lugre_tire_ros \S+",
-                r"python scripts/\w+\.py", r"scripts/\w+\.sh", r"rosdep install", r"colcon build", r"make \w+"]
+                r"python scripts/\w+\.py", r"python -m benchmarks", r"scripts/\w+\.sh", r"rosdep install", r"colcon build", r"make \w+"]
     return {match for line in lines for pattern in patterns for match in re.findall(pattern, line)}
 
 

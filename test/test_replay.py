@@ -286,7 +286,7 @@ def test_bulk_decoding_equals_decoding_each_message(tmp_path, monkeypatch):
 
 
 def test_output_bag_is_in_log_time_order_in_chunks_that_do_not_overlap(tmp_path):
-    from lugre_tire_ros.benchmarks.workloads import make_bag
+    from benchmarks.workloads import make_bag
 
     out = tmp_path / "out.mcap"
     result = replay(make_bag(tmp_path, 6.0), {**defaults(), **PARAMS}, out)

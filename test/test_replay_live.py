@@ -40,7 +40,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from lugre_tire_ros.api.bundled_bags import START_NS  # noqa: E402
 from lugre_tire_ros.api.replay import INPUT_TYPES, JOINT_STATES, WHEEL_VELOCITY, replay  # noqa: E402
 from lugre_tire_ros.bag import BagWriter, cdr, open_bag  # noqa: E402
-from lugre_tire_ros.benchmarks.node import start_process  # noqa: E402
+from benchmarks.node import start_process  # noqa: E402
 from lugre_tire_ros.estimator import NS  # noqa: E402
 from lugre_tire_ros.params import defaults  # noqa: E402
 from lugre_tire_ros.bag.typesupport import stamp  # noqa: E402

@@ -1,5 +1,6 @@
 """LuGre tire models (no rclpy below this package): the lumped models on one compiled kernel
-(model/_kernel.py), the distributed reference solvers in NumPy.
+(model/_kernel.py), the distributed reference solver in NumPy (the test-only Eulerian and grid
+solvers are in the repository's benchmarks/, not in the package).
 
 `build(params, n)` makes the model the parameters name; every model has
 initialize(inputs), step(inputs) -> sub-steps, output(inputs) -> (n, 3) [fx, fy, mz];
@@ -15,11 +16,11 @@ from .base import Kinematics, TireInputs, run_series, run_stepwise
 from .exact import ExactLumpedModel
 from .friction import FrictionLaw
 
-#: The reference solvers, imported on first use (a replay or simulate of a lumped model needs none).
-_REFERENCES = {"DistributedModel": "distributed", "EulerianModel": "eulerian", "GridModel": "grid"}
+#: The reference solver, imported on first use (a replay or simulate of a lumped model needs none).
+_REFERENCES = {"DistributedModel": "distributed"}
 
-__all__ = ["ApproximateLumpedModel", "DistributedModel", "EulerianModel", "ExactLumpedModel", "FrictionLaw",
-           "GridModel", "Kinematics", "TireInputs", "build", "loads", "run_series", "run_stepwise"]
+__all__ = ["ApproximateLumpedModel", "DistributedModel", "ExactLumpedModel", "FrictionLaw",
+           "Kinematics", "TireInputs", "build", "loads", "run_series", "run_stepwise"]
 
 
 def build(params: dict, n: int = 1):

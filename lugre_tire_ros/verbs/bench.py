@@ -1,25 +1,16 @@
-"""lugre-tire bench [--out DIR] [--results DIR] [--quick] [--only SECTION ...] [--memory-s S]"""
+"""lugre-tire bench: a pointer to the benchmarks, which are not part of the installed package."""
 from __future__ import annotations
 
-HELP = "benchmark step cost, accuracy per cost, replay, the node and memory; tables as CSV + Markdown"
+import sys
+
+HELP = "where the benchmarks are: `make bench` (python -m benchmarks) in a checkout of the repository"
 
 
 def add_arguments(parser) -> None:
-    from ..benchmarks.tables import SECTIONS
-
-    parser.add_argument("--out", default="bench_output", metavar="DIR", help="output directory (default bench_output)")
-    parser.add_argument("--results", metavar="DIR",
-                        help="also keep each table as a dated result, DIR/<date>[-quick]/SECTION.{csv,md} with "
-                             "DIR/<date>/machine.csv (make bench: doc/results, shown on the performance page)")
-    parser.add_argument("--quick", action="store_true", help="small sizes: every section in under 2 minutes")
-    parser.add_argument("--only", nargs="+", choices=SECTIONS, default=SECTIONS, metavar="SECTION",
-                        help=f"sections to run, of {', '.join(SECTIONS)} (default all)")
-    parser.add_argument("--memory-s", type=float, metavar="S",
-                        help="duration of each memory workload, s (default 600, 3 with --quick)")
+    parser.add_argument("rest", nargs="*", help="ignored")
 
 
 def run(args) -> int:
-    from ..benchmarks.suite import run as run_suite
-
-    run_suite(args.out, args.quick, tuple(args.only), args.memory_s, args.results)
-    return 0
+    print("lugre-tire bench: the benchmarks are not installed with the package; in a checkout of the "
+          "repository run `make bench` (or `python -m benchmarks --help`)", file=sys.stderr)
+    return 2

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import params as schema
-from ..estimator import NS, TireForceEstimator
+from lugre_tire_ros import params as schema
+from lugre_tire_ros.estimator import NS, TireForceEstimator
 from .tables import Table
 
 #: The log's tire (sigma0 x, mu_k, mu_s, v_s away from the default start) and the fit's free parameters.
@@ -47,8 +47,8 @@ def _cpu_with_children() -> float:
 def fit_figures(duration_s: float) -> dict:
     """Wall and CPU time (the Jacobian's worker processes included) of `lugre-tire fit` (in process) on
     fit_log(duration_s), its model runs and its relative errors."""
-    from ..api.fit import run_fit
-    from ..identification.fit import free_parameters
+    from lugre_tire_ros.api.fit import run_fit
+    from lugre_tire_ros.identification.fit import free_parameters
 
     with tempfile.TemporaryDirectory(prefix="lugre_tire_fit_") as tmp:
         log = Path(tmp, "log.csv")

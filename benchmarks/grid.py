@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import particles
-from .base import Kinematics, TireInputs, TireModel, rolling_direction
-from .distributed import profile_forces
-from .friction import FrictionLaw
-from .loads import PiecewisePolynomialLoad
+from lugre_tire_ros.model.base import Kinematics, TireInputs, TireModel, rolling_direction
+from lugre_tire_ros.model.distributed import profile_forces
+from lugre_tire_ros.model.friction import FrictionLaw
+from lugre_tire_ros.model.loads import PiecewisePolynomialLoad
 
 P = np.polynomial.polynomial
 

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params import SPECS
+from lugre_tire_ros.params import SPECS
 
 FEED_HZ = 100.0      # Hz, each input
 WARM_UP_S = 2.0
@@ -69,7 +69,10 @@ def start_process(command: list[str], **popen_kwargs) -> subprocess.Popen:
 def ros_environment(domain_id: int) -> dict[str, str]:
     """This process's environment for children on ROS domain domain_id, localhost only."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1",
+    from . import ROOT
+
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1", PYTHONPATH=path,
                 AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
 
 
@@ -104,7 +107,7 @@ def bare_timer(rate_hz: float, executor: str) -> None:
     from rclpy.executors import ExternalShutdownException
     from rclpy.signals import SignalHandlerOptions
 
-    from ..ros.node import make_executor, spin_until, stop_on_signals
+    from lugre_tire_ros.ros.node import make_executor, spin_until, stop_on_signals
 
     default = executor == "default"
     rclpy.init(signal_handler_options=SignalHandlerOptions.ALL if default else SignalHandlerOptions.NO)
@@ -147,7 +150,7 @@ def probe(qos: str, topic: str, out: str) -> None:
     from geometry_msgs.msg import WrenchStamped
     from rclpy.signals import SignalHandlerOptions
 
-    from ..ros.node import freeze_start_up_objects, make_executor, spin_until, stop_on_signals
+    from lugre_tire_ros.ros.node import freeze_start_up_objects, make_executor, spin_until, stop_on_signals
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
@@ -187,7 +190,7 @@ class _Feed:
         from rclpy.task import Future
         from sensor_msgs.msg import JointState
 
-        from ..ros.node import STATUS_NAME, make_executor, spin_until
+        from lugre_tire_ros.ros.node import STATUS_NAME, make_executor, spin_until
 
         self._rclpy, self._status_name = rclpy, STATUS_NAME
         self.context = rclpy.Context()
@@ -479,7 +482,7 @@ def format_result(result: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m lugre_tire_ros.benchmarks.node",
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.node",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=30.0, help="measured window, s")
     parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of the node and the bare timers, Hz")

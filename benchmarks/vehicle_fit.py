@@ -6,8 +6,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from .. import params as schema
-from ..api.car_log import CAR_PARAMETERS, TRUE_TIRES, Manoeuvre, write_car_log
+from lugre_tire_ros import params as schema
+from lugre_tire_ros.api.car_log import CAR_PARAMETERS, TRUE_TIRES, Manoeuvre, write_car_log
 from .tables import Table
 
 FREE = "front.sigma0[1],rear.sigma0[1],mu_k,mu_s"
@@ -16,10 +16,10 @@ SIDESLIP_HZ = 0.2
 
 
 def vehicle_fit_table(quick: bool = False) -> Table:
-    from ..api.calibrate import calibrate, calibrated_file_text
-    from ..api.fit import run_fit
-    from ..bag import open_bag
-    from ..identification.fit import free_parameters
+    from lugre_tire_ros.api.calibrate import calibrate, calibrated_file_text
+    from lugre_tire_ros.api.fit import run_fit
+    from lugre_tire_ros.bag import open_bag
+    from lugre_tire_ros.identification.fit import free_parameters
 
     duration = 18.0 if quick else 60.0
     base = Manoeuvre()

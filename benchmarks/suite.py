@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import model as models
-from .. import params as schema
-from .. import scenarios
-from ..scenarios import Excitation
+from lugre_tire_ros import model as models
+from lugre_tire_ros import params as schema
+from lugre_tire_ros import scenarios
+from lugre_tire_ros.scenarios import Excitation
 from .fleet import fleet_table
 from .node import memory_run as node_loop, memory_status
 from .tables import SECTIONS, Table, machine
@@ -75,7 +75,10 @@ def make_model(name: str, load: str, n: int = 1):
         return models.build(p, n)
     common = (models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"], 1.0 / p["rate_hz"],
               n, int(name.rsplit("_", 1)[1]))
-    return models.GridModel(*common) if series == "grid" else models.EulerianModel(*common, scheme=series)
+    from .eulerian import EulerianModel
+    from .grid import GridModel
+
+    return GridModel(*common) if series == "grid" else EulerianModel(*common, scheme=series)
 
 
 def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None,
@@ -140,8 +143,8 @@ def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
 
 def step_table(quick: bool = False) -> Table:
     """µs per step (CPU and wall, median of repeats) of the live and offline paths."""
-    from ..api.simulate import simulate
-    from ..api.tables import InputTable
+    from lugre_tire_ros.api.simulate import simulate
+    from lugre_tire_ros.api.tables import InputTable
 
     repeats = 1 if quick else 3
     table = Table("step", "Step cost (µs per step, median of %d; CPU time of this process)" % repeats,
@@ -209,8 +212,8 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
     def offline():
         """Forces (steps, 3), µs per step (median of OFFLINE_REPEATS) and mean sub-steps of the exact
         model's offline path: api.simulate.simulate of the excitation, estimator included."""
-        from ..api.simulate import simulate
-        from ..api.tables import InputTable
+        from lugre_tire_ros.api.simulate import simulate
+        from lugre_tire_ros.api.tables import InputTable
 
         inputs = InputTable(excitation.t, excitation.omega, excitation.vx, excitation.vy)
         p, results = model_params("exact", load), []
@@ -293,8 +296,8 @@ def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
 
 def replay_once(bag: Path, output: Path):
     """(ReplayResult, CPU s) of api.replay.replay of bag with the default (exact, quartic) model."""
-    from ..api.replay import replay
-    from ..bag import open_bag
+    from lugre_tire_ros.api.replay import replay
+    from lugre_tire_ros.bag import open_bag
 
     c0 = time.process_time()
     result = replay(open_bag(bag), schema.defaults(), output)
@@ -304,7 +307,7 @@ def replay_once(bag: Path, output: Path):
 def replay_table(bag: Path, directory: Path) -> Table:
     """Real-time factor of a replay and its split by phase (wall and CPU), the model's own run
     apart from the rest of the step phase."""
-    from ..api.replay import PHASES
+    from lugre_tire_ros.api.replay import PHASES
 
     result, cpu = replay_once(bag, directory / "replay_out.mcap")
     table = Table("replay", "Replay, %g s bag at 1 kHz (inputs both topics), exact quartic" % result.duration,
@@ -332,7 +335,7 @@ def replay_table(bag: Path, directory: Path) -> Table:
 
 def streamed_replay(bag: str, directory: str) -> dict:
     """One replay of bag to an output bag and a CSV (as the CLI runs it); memory before and after."""
-    from ..api.replay import replay
+    from lugre_tire_ros.api.replay import replay
 
     start, began = memory_status(), time.perf_counter()
     result = replay(bag, schema.defaults(), Path(directory, "long_out.mcap"), csv=Path(directory, "long_out.csv"),

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import model as models
-from .. import params as schema
+from lugre_tire_ros import model as models
+from lugre_tire_ros import params as schema
 from .workloads import looping_excitation, make_bag
-from ..estimator import TireForceEstimator
+from lugre_tire_ros.estimator import TireForceEstimator
 from .tables import Table
 
 RATE_HZ = 1000.0
@@ -105,8 +105,8 @@ def startup_s(modules: str, repeats: int) -> float:
 
 def simulate_phases(csv_in: Path, csv_out: Path) -> dict[str, float]:
     """CPU s of each phase of the `simulate` verb in this process: read (CSV), model, write (CSV)."""
-    from ..api.simulate import simulate
-    from ..api.tables import read_inputs, write_forces
+    from lugre_tire_ros.api.simulate import simulate
+    from lugre_tire_ros.api.tables import read_inputs, write_forces
 
     clock, phases = time.process_time(), {}
     table = read_inputs(csv_in)
@@ -121,7 +121,7 @@ def simulate_phases(csv_in: Path, csv_out: Path) -> dict[str, float]:
 def replay_phases(bag: Path, out: Path) -> dict[str, float]:
     """CPU s of each phase of `replay` in this process (api.replay.PhaseTimes): read, decode
     (CDR and input checks), hold (sample-and-hold), model, encode (WrenchStamped CDR), write."""
-    from ..api.replay import replay
+    from lugre_tire_ros.api.replay import replay
 
     cpu = replay(bag, schema.validate({}), out, keep_forces=False).phases.cpu
     return {"read": cpu["read"], "decode": cpu["deserialize"], "hold": cpu["step"] - cpu["model"],

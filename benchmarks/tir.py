@@ -11,7 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .. import params as schema
+from lugre_tire_ros import params as schema
 from .friction import _cpu_with_children
 from .tables import Table
 
@@ -28,7 +28,7 @@ def tir_table() -> Table:
     """Per file: wall and CPU time (the Jacobian's worker processes included) of the fit in process at
     FNOMIN and LONGVL with the default free set, its model runs and the RMS differences (% of peak)
     at api.fit_tir.OPERATING_FACTORS of FNOMIN and LONGVL (--quick or not: one fit takes seconds)."""
-    from ..api.fit_tir import run_tir_fit
+    from lugre_tire_ros.api.fit_tir import run_tir_fit
 
     table = Table("tir", "Fit of a Magic Formula tire (issue 25 target: <= 10 s)",
                   ["file", "format", "fit_wall_s", "fit_cpu_s", "model_runs", "load_factor", "speed_factor", "rms_fx_pct",

@@ -7,7 +7,7 @@ import shutil
 import time
 from pathlib import Path
 
-from .. import params as schema
+from lugre_tire_ros import params as schema
 from .tables import Table
 
 #: The issue's workload: bags of BAG_S seconds of 1 kHz input, BAGS of them (quick: fewer, shorter).
@@ -19,14 +19,14 @@ FLEET_HOURS, NODES, CORES_PER_NODE = 10_000.0, 100, 2
 
 def _import_replay() -> None:
     """Import the replay's modules (in a worker, or before the plain loop)."""
-    from ..api import replay  # noqa: F401
-    from .. import bag  # noqa: F401
+    from lugre_tire_ros.api import replay  # noqa: F401
+    from lugre_tire_ros import bag  # noqa: F401
 
 
 def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
     """Wall time of replaying the same bags in a plain loop, on a LocalCluster of 1 worker and of
     2; make_bag(directory, seconds) writes one input bag (copied to give the others)."""
-    from ..api import fleet
+    from lugre_tire_ros.api import fleet
 
     count, seconds = (QUICK_BAGS, QUICK_BAG_S) if quick else (BAGS, BAG_S)
     inputs = directory / "fleet_inputs"

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import params as schema
-from .. import scenarios
-from ..scenarios import Excitation
+from lugre_tire_ros import params as schema
+from lugre_tire_ros import scenarios
+from lugre_tire_ros.scenarios import Excitation
 
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
 #: Samples per block written by write_input_bag (an hour at 1 kHz in bounded memory).
@@ -27,10 +27,10 @@ def looping_excitation(duration: float, wheel_radius: float, rate_hz: float = 10
 def write_input_bag(path: Path, excitation: Excitation) -> None:
     """A single-wheel bag with /joint_states and /wheel_velocity at every sample of excitation,
     written in blocks of BLOCK_SAMPLES samples (an hour at 1 kHz in bounded memory)."""
-    from ..bag import BagWriter, cdr
-    from ..bag.block import stacked
-    from ..estimator import NS
-    from ..inputs import JOINT_STATE, TWIST
+    from lugre_tire_ros.bag import BagWriter, cdr
+    from lugre_tire_ros.bag.block import stacked
+    from lugre_tire_ros.estimator import NS
+    from lugre_tire_ros.inputs import JOINT_STATE, TWIST
 
     with BagWriter(path) as writer:
         for first in range(0, len(excitation.t), BLOCK_SAMPLES):

@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Kinematics, TireInputs, TireModel, road_on_tire, rolling_direction
-from .friction import FrictionLaw
-from .loads import PiecewisePolynomialLoad
-from .lumped import _kernel
+from lugre_tire_ros.model.base import Kinematics, TireInputs, TireModel, road_on_tire, rolling_direction
+from lugre_tire_ros.model.friction import FrictionLaw
+from lugre_tire_ros.model.loads import PiecewisePolynomialLoad
+from lugre_tire_ros.model.lumped import _kernel
 
 #: Weights s_k on z_{j-k} of dxi dz/dxi at xi_j, per scheme.
 SCHEMES = {"upwind1": (1.0, -1.0), "upwind2": (1.5, -2.0, 0.5)}

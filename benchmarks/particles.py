@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .friction import relax
+from lugre_tire_ros.model.friction import relax
 
 
 def advance(positions, values, w: float, vr, c0, period: float, spacing: float, length: float):

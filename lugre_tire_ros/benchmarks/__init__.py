@@ -1,1 +1,0 @@
-"""Benchmarks of the running system (the node in real time)."""
