@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from lugre_tire_ros.benchmarks.ranges import LUMPED, friction_bound, run_draw, schema_draws
+from benchmarks.ranges import LUMPED, friction_bound, run_draw, schema_draws
 
 #: The exact model's pieces per step: at most 11 over these draws; a bound with margin.
 MAX_PIECES = 32

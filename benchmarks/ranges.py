@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import params as schema
-from ..api.simulate import simulate
-from ..api.tables import InputTable
-from ..core import MAX_SPEED, spin_limit
+from lugre_tire_ros import params as schema
+from lugre_tire_ros.api.simulate import simulate
+from lugre_tire_ros.api.tables import InputTable
+from lugre_tire_ros.core import MAX_SPEED, spin_limit
 
 SEED = 26
 #: The lumped models the cost bound is for (distributed is the PDE reference, not a real-time model).
