@@ -517,23 +517,6 @@ def flattened(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def markdown_table() -> str:
-    """The parameters as one Markdown table, generated from the schema."""
-    rows = ["| name | type | default | unit | range | on change | description |",
-            "| --- | --- | --- | --- | --- | --- | --- |"]
-    for s in SCHEMA:
-        if s.fallback:                # the axle overrides: one row for them all, after the last
-            if s.name == f"{AXLES[-1]}.{AXLE_PARAMETERS[-1]}":
-                rows.append(f"| `front.NAME`, `rear.NAME` | as NAME's | unset: NAME's | | as NAME's | as NAME's | "
-                            f"Vehicle mode: the front (fl, fr) or rear (rl, rr) tires' own value of NAME, one of "
-                            f"{', '.join(f'`{name}`' for name in AXLE_PARAMETERS)}; unset, the shared NAME. In a "
-                            "parameter file nested (`front: {sigma0: [300.0, 300.0]}`) or dotted. |")
-            continue
-        rows.append(f"| `{s.name}` | {s.kind} | {s.default_text} | {s.unit} | {s.range_text} | {s.on_change} | "
-                    f"{_cell(s.description)} |")
-    return "\n".join(rows)
-
-
 def _cell(text: str) -> str:
     """Text as one Markdown table cell: a pipe (|v_r|) would end the cell, so it is escaped."""
     return text.replace("|", "\\|")
