@@ -1,4 +1,4 @@
-"""The `fleet` section of `lugre-tire bench`: `replay-many` on 1 and 2 local Dask workers against a
+"""The `fleet` section of the benchmarks (`python -m benchmarks`): `replay-many` on 1 and 2 local Dask workers against a
 plain loop of the single-bag replay in this process, and what that implies for a cluster."""
 from __future__ import annotations
 

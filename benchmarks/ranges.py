@@ -1,5 +1,5 @@
 """Draws over the schema's ranges (fixed seed), for the property test of every model and the worst
-step cost row of `lugre-tire bench --only targets`: the same draws in both.
+step cost row of `python -m benchmarks --only targets`: the same draws in both.
 
 Each draw is one tire's parameters, every tire parameter drawn over its schema range (log-uniform
 where the range is positive), at the default rate_hz, with inputs that change every step, each

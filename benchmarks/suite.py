@@ -1,4 +1,4 @@
-"""`lugre-tire bench`: step cost, accuracy per cost, replay, node, memory, fleet, friction and .tir fit benchmarks.
+"""`python -m benchmarks` (`make bench`): step cost, accuracy per cost, replay, node, memory, fleet, friction and .tir fit benchmarks.
 
 Each section returns a Table. Timings are CPU time of this process (time.process_time),
 medians over repeats, with wall time alongside; the machine is shared, so CPU time is

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-#: The sections of `lugre-tire bench`, in running order.
+#: The sections of `python -m benchmarks`, in running order.
 SECTIONS = ("targets", "step", "accuracy", "replay", "node", "memory", "fleet", "friction", "vehicle_fit", "tir")
 
 

@@ -1,4 +1,4 @@
-"""`lugre-tire bench --only targets`: the figures of issue 12's target table, one row each.
+"""`python -m benchmarks --only targets`: the figures of issue 12's target table, one row each.
 
 Timings are best-of-N CPU time (time.thread_time / process_time) of this process, or wall
 time of a whole child process; ratios are taken within one run. The machine is shared:

@@ -1,4 +1,4 @@
-"""`lugre-tire bench --only tir`: the time of `lugre-tire fit TIRE.tir` (issue 25's target: <= 10 s) and
+"""`python -m benchmarks --only tir`: the time of `lugre-tire fit TIRE.tir` (issue 25's target: <= 10 s) and
 its RMS differences from the Magic Formula, one row per .tir file found.
 
 The files are those of LUGRE_TIRE_TIR_DIR, else of shared/data/tir beside the checkout (where the

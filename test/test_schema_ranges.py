@@ -1,5 +1,5 @@
 """Every model across the schema's ranges (benchmarks.ranges: fixed seed, the draws the worst-step
-row of `lugre-tire bench --only targets` times): finite outputs, within the friction bound (the
+row of `python -m benchmarks --only targets` times): finite outputs, within the friction bound (the
 lumped models, which apply it), and a bounded count of sub-steps or pieces per step."""
 import math
 
