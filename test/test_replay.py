@@ -254,13 +254,14 @@ def test_third_party_bags_fail_cleanly(name, tmp_path, capsys):
 def test_bulk_decoding_equals_decoding_each_message(tmp_path, monkeypatch):
     """Inputs at and beyond the node's limits, non-finite, of other layouts: the same values held,
     messages dropped and forces as when every message is decoded and checked one by one."""
-    from lugre_tire_ros.core import MAX_SPEED, MAX_SPIN
+    from lugre_tire_ros.core import MAX_SPEED, spin_limit
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
     first = next(iter(open_bag(BAG).messages())).log_time_ns
     spin = next(m for m in open_bag(BAG).messages() if m.topic == JOINT_STATES).data
-    spins = [MAX_SPIN, -MAX_SPIN, np.nextafter(MAX_SPIN, np.inf), math.inf, -math.inf, math.nan]
+    limit = spin_limit({**defaults(), **PARAMS}["wheel_radius"])      # a surface speed of MAX_SPEED
+    spins = [limit, -limit, np.nextafter(limit, np.inf), math.inf, -math.inf, math.nan]
     early = [(JOINT_STATES, JOINT_STATE, joint_state(first - 10 + k, "wheel", [w]), first - 10 + k)
              for k, w in enumerate(spins)]        # before the start: held or dropped
     early.append((JOINT_STATES, JOINT_STATE, spin, first - 1))   # what the estimator starts with

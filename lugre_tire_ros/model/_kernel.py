@@ -75,7 +75,7 @@ STAGE_A = cython.declare(cython.int, 6)
 Inputs = cython.typedef(cython.const[cython.double][:])
 Series = cython.typedef(cython.const[cython.double][:, :])
 
-#: The sub-step rule, for the NumPy reference solvers (model/eulerian.py).
+#: The sub-step rule, for the NumPy reference solvers (benchmarks/eulerian.py).
 SUBSTEP_RULE = {"rate_limit": STEP_RATE_LIMIT, "max_substeps": MAX_SUBSTEPS}
 #: Named fields of a closure record, in History.records(): (name, components).
 RECORD_FIELDS = (("s", 1), ("w", 1), ("lam", 2), ("y", 2), ("vr", 2), ("c0", 2), ("alpha", 2), ("q", 2))
