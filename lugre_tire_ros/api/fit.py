@@ -49,7 +49,7 @@ COARSE_WINDOW_S = 0.5
 COARSE_SETTLE_S = 0.1
 #: A vehicle log of COARSE_MIN_DURATION or more is fitted first with the model at rate_hz / COARSE_DECIMATION
 #: (every COARSE_DECIMATION-th step's held inputs), then from there on the whole log at rate_hz.
-COARSE_DECIMATION = 4
+COARSE_DECIMATION = 8
 #: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with a periodic manoeuvre.
 GOLDEN = (5.0 ** 0.5 - 1.0) / 2.0
 #: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted and
