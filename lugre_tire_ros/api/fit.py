@@ -369,7 +369,7 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     yaw = len(channels) - 1 if channels[-1] == YAW_CHANNEL else None
     run = functools.partial(_vehicle_run, held=held, streams=streams, order=order, yaw=yaw)
     coarse = None
-    if len(held.stamps_ns) * COARSE_DECIMATION / params["rate_hz"] >= COARSE_MIN_DURATION:
+    if len(held.stamps_ns) / params["rate_hz"] >= COARSE_MIN_DURATION:
         def coarse(p: dict) -> Problem:
             return Problem(lambda q: run(q, decimation=COARSE_DECIMATION).values, measured[order])
 
