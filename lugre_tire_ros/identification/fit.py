@@ -151,10 +151,6 @@ class FitResult:
     def half_width(self) -> np.ndarray:
         return Z95 * self.std
 
-    @property
-    def identifiable(self) -> np.ndarray:
-        return np.isfinite(self.std) & (self.half_width <= IDENTIFIABLE_HALF_WIDTH * np.abs(self.values))
-
     def correlated_pairs(self) -> list[tuple[str, str, float]]:
         n = len(self.free)
         return [(self.free[i].name, self.free[j].name, float(self.correlation[i, j]))
