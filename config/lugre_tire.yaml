@@ -21,6 +21,20 @@ lugre_tire:
     # 0: off.
     # Type: float. Unit: Hz. Range: [0, 10000]. On change: next step.
     input_lowpass_hz: 0.0
+    # The time an input sample is held from. arrival: its receipt on the node clock (replay and
+    # fit: its log time); no added latency, but a sample delivered a step late shifts its held
+    # jump by a step. header: its header stamp (a message without one, std_msgs/Float64: its
+    # receipt / log time), held no earlier than input_delay before its receipt (a later one is
+    # counted late); the node steps input_delay behind its clock, in stamp order, and so gives
+    # replay's forces under play --clock (doc/inputs.md).
+    # Type: str. One of: arrival, header. On change: read-only.
+    input_time: arrival
+    # input_time header: how far the steps run behind the node clock to wait for samples in
+    # transit, the latency it adds to tire_force. Choose it above the inputs' stamp-to-receipt
+    # latency (the diagnostics' '<topic> latency max (s)'). Range 0-10 s: the node keeps
+    # input_delay of samples queued.
+    # Type: float. Unit: s. Range: [0, 10]. On change: next step.
+    input_delay: 0.02
     # exact: method-of-moments lumped model (TVS 2004, eqs. 9-19); kappa / kappa_ss: approximate
     # lumped models (eqs. 29-33); distributed: PDE reference solver.
     # Type: str. One of: exact, kappa, kappa_ss, distributed. On change: re-initialise.

@@ -8,12 +8,13 @@ VehicleInputs, for four tires.
 """
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+import heapq
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .estimator import TireForceEstimator
+from .estimator import NS, TireForceEstimator
 from .core import MAX_SPEED, MAX_SPIN, magnitude_problem, spin_limit, wheel_spin, wheel_velocity
 from .params import imu_axis_names
 from .vehicle import WHEELS
@@ -26,6 +27,8 @@ IMU = "sensor_msgs/msg/Imu"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
 MAX_ACCELERATION = 200.0    # m/s^2
 MAX_ANGLE = 20.0            # rad
+#: The input types whose first field is a std_msgs/Header (input_time header holds them at its stamp).
+STAMPED_TYPES = frozenset((JOINT_STATE, TWIST, ODOMETRY, IMU))
 
 
 @dataclass(frozen=True)
@@ -41,6 +44,63 @@ class Route:
     read: Callable[[object], tuple[object, str | None]]
     hold: Callable[[object, int], None]
     addressed: Callable[[object], bool] = lambda msg: True
+
+    @property
+    def stamped(self) -> bool:
+        """Whether its messages have a header stamp (else input_time header holds them at receipt)."""
+        return self.type_name in STAMPED_TYPES
+
+
+def header_ns(msg) -> int:
+    """A stamped message's header stamp, ns."""
+    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+
+
+def held_time_ns(stamp_ns, arrival_ns, delay_ns: int):
+    """input_time header: the time a sample is held from, ns: its stamp, but no earlier than
+    input_delay before its arrival (receipt on the node clock, or log time), so that the node, stepping
+    input_delay behind its clock, holds every sample at a time still to step. Scalars or arrays."""
+    return np.maximum(stamp_ns, np.subtract(arrival_ns, delay_ns))
+
+
+def stamp_ahead_problem(stamp_ns: int, arrival_ns: int, limit_ns: int) -> str | None:
+    """A reason to drop a sample stamped more than limit_ns (input_timeout) after its arrival: a sender
+    whose clock is not the node's, whose samples would otherwise wait in the queue."""
+    if stamp_ns - arrival_ns <= limit_ns:
+        return None
+    return (f"header stamp {(stamp_ns - arrival_ns) / NS:.3g} s after its receipt (more than input_timeout: "
+            "is the sender's clock the node's? else set input_time: arrival)")
+
+
+@dataclass(frozen=True, order=True)
+class QueuedSample:
+    """A checked input sample waiting in a StampQueue: held from held_ns; sequence orders equal times by arrival."""
+
+    held_ns: int
+    sequence: int
+    route: Route = field(compare=False)
+    value: object = field(compare=False)
+
+
+class StampQueue:
+    """The node's samples under input_time header, ordered by the time they are held from (equal times in
+    arrival order), until the steps reach it."""
+
+    def __init__(self):
+        self._heap: list[QueuedSample] = []
+        self._count = 0
+
+    def __len__(self) -> int:
+        return len(self._heap)
+
+    def push(self, held_ns: int, route: Route, value) -> None:
+        self._count += 1
+        heapq.heappush(self._heap, QueuedSample(int(held_ns), self._count, route, value))
+
+    def release(self, through_ns: int) -> Iterator[QueuedSample]:
+        """The samples held from through_ns or before, in order (removed from the queue as they are yielded)."""
+        while self._heap and self._heap[0].held_ns <= through_ns:
+            yield heapq.heappop(self._heap)
 
 
 def names_any(joints) -> Callable[[object], bool]:

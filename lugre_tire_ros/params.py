@@ -151,6 +151,16 @@ SCHEMA: tuple[ParamSpec, ...] = (
     _spec("input_lowpass_hz", "float", 0.0, "Hz", "Cut-off of a first-order low-pass on the held inputs, stepped "
           "at rate_hz (node, replay and simulate alike): smooths held jumps where inputs cannot be interpolated "
           "(the live node). 0: off.", minimum=0.0, maximum=10000.0),
+    _spec("input_time", "str", "arrival", "", "The time an input sample is held from. arrival: its receipt on "
+          "the node clock (replay and fit: its log time); no added latency, but a sample delivered a step late "
+          "shifts its held jump by a step. header: its header stamp (a message without one, std_msgs/Float64: "
+          "its receipt / log time), held no earlier than input_delay before its receipt (a later one is counted "
+          "late); the node steps input_delay behind its clock, in stamp order, and so gives replay's forces "
+          "under play --clock (doc/inputs.md).", choices=("arrival", "header"), on_change=READ_ONLY),
+    _spec("input_delay", "float", 0.02, "s", "input_time header: how far the steps run behind the node clock "
+          "to wait for samples in transit, the latency it adds to tire_force. Choose it above the inputs' "
+          "stamp-to-receipt latency (the diagnostics' '<topic> latency max (s)'). Range 0-10 s: the node keeps "
+          "input_delay of samples queued.", minimum=0.0, maximum=10.0),
     _spec("model", "str", "exact", "", "exact: method-of-moments lumped model (TVS 2004, eqs. 9-19); "
           "kappa / kappa_ss: approximate lumped models (eqs. 29-33); distributed: PDE reference solver.",
           choices=("exact", "kappa", "kappa_ss", "distributed"), on_change=REINITIALISES),

@@ -27,14 +27,14 @@ from typing import NamedTuple
 import numpy as np
 
 from ..bag import BagError, BagReader, BagWriter, cdr, open_bag
-from ..bag.block import MessageBlock, interleaved, stacked
+from ..bag.block import MessageBlock, interleaved, ordered, stacked
 from ..core import MAX_SPEED, spin_limit, within
 from ..errors import UserError
 from ..estimator import NS
 from ..estimator import LinearHold, sample_rows
 from ..model import TireInputs
 from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_topics, output_values
-from ..inputs import FLOAT64, friction_routes, required_topics
+from ..inputs import FLOAT64, friction_routes, held_time_ns, required_topics
 from ..params import imu_axis_names
 from .tables import ForcesCsv
 
@@ -161,6 +161,59 @@ def input_topics(reader: BagReader, remaps: dict[str, str], routes: list[Route])
     return roles
 
 
+class StampOrder:
+    """input_time header in a replay: each block's input messages with their log times replaced by the
+    times they are held from (inputs.held_time_ns: the header stamp, no earlier than input_delay before
+    the log time; a message without a header at its log time), in that order across blocks, as the node
+    holds them. A message is released once no later one can be held before it: at most input_delay
+    before the latest log time. One stamped more than input_timeout after its log time is dropped, as
+    the node drops it (inputs.stamp_ahead_problem); one held later than its stamp is counted late."""
+
+    def __init__(self, roles: dict[str, Route], params: dict):
+        self.roles = roles
+        self.delay_ns, self.ahead_ns = round(params["input_delay"] * NS), round(params["input_timeout"] * NS)
+        self.late = dict.fromkeys(roles, 0)
+        self.ahead = dict.fromkeys(roles, 0)    # dropped: stamped beyond input_timeout after the log time
+        self._pending: MessageBlock | None = None
+
+    def add(self, block: MessageBlock) -> MessageBlock:
+        """The messages the block releases (its own and earlier blocks'), at their held times, in order."""
+        if not len(block):
+            return block
+        horizon_ns = int(block.log_time_ns.max()) - self.delay_ns
+        merged = self._timed(block) if self._pending is None else interleaved(self._pending, self._timed(block))
+        cut = int(np.searchsorted(merged.log_time_ns, horizon_ns, side="right"))
+        self._pending = merged.rows(cut, len(merged))
+        return merged.rows(0, cut)
+
+    def flush(self) -> MessageBlock | None:
+        """The messages still held back, at the bag's end (None if there are none)."""
+        pending, self._pending = self._pending, None
+        return pending
+
+    def _timed(self, block: MessageBlock) -> MessageBlock:
+        is_input = np.array([topic in self.roles for topic in block.topics], dtype=bool)[block.topic]
+        timed = block.take(np.flatnonzero(is_input))
+        held, keep = timed.log_time_ns.copy(), np.ones(len(timed), dtype=bool)
+        for topic, route in self.roles.items():
+            rows = timed.on(topic)
+            if not route.stamped or not len(rows):
+                continue
+            stamps, log_ns = cdr.header_stamps(timed.records, timed.data_offsets[rows], timed.data_sizes[rows]), held[rows]
+            ahead = stamps - log_ns > self.ahead_ns
+            self.ahead[topic] += int(ahead.sum())
+            keep[rows[ahead]] = False
+            held[rows] = held_time_ns(stamps, log_ns, self.delay_ns)
+            self.late[topic] += int((held[rows] > stamps).sum())
+        timed = dataclasses.replace(timed, log_time_ns=held).take(np.flatnonzero(keep))
+        return ordered(timed, np.arange(len(timed)))[0]
+
+    def warnings(self) -> list[str]:
+        """One line per input topic with samples held late."""
+        return [f"input_time header: {count} {topic} messages logged more than input_delay after their stamps, "
+                "held late" for topic, count in self.late.items() if count]
+
+
 def replay(
     bag: BagReader | str | os.PathLike,
     params: dict,
@@ -200,6 +253,7 @@ def replay(
     every = max(1, min(1000, total // 100))  # progress calls: about every 1 %
     phases = PhaseTimes()
     samples = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
+    order = StampOrder(roles, estimator.params) if estimator.params["input_time"] == "header" else None
     if estimator.params["estimate_friction"]:
         from .friction_level import OfflineLevel
 
@@ -229,8 +283,11 @@ def replay(
                 first_ns = int(block.log_time_ns[0]) if first_ns is None else first_ns
                 last_ns = int(block.log_time_ns[-1])
             with phases.timed("deserialize"):
-                samples.add(block)
+                samples.add(block if order is None else order.add(block))
             sink.emit(block, *samples.run(phases, inclusive=False), settled_ns=samples.settled_ns)
+        if order is not None and (rest := order.flush()) is not None:
+            with phases.timed("deserialize"):
+                samples.add(rest)
         sink.emit(None, *samples.run(phases, inclusive=True), settled_ns=None)
         if writer is not None:
             with phases.timed("write"):
@@ -238,9 +295,12 @@ def replay(
     if progress is not None:
         progress(total, total)
     kept = sink.kept() if keep_forces else (None, None)
-    return ReplayResult(messages=messages, inputs=samples.count, dropped=samples.dropped, first_ns=first_ns,
+    dropped = samples.dropped if order is None else {topic: count + order.ahead[topic]
+                                                       for topic, count in samples.dropped.items()}
+    return ReplayResult(messages=messages, inputs=samples.count, dropped=dropped, first_ns=first_ns,
                         last_ns=last_ns, steps=sink.steps, peaks=sink.peaks, stamps_ns=kept[0], forces=kept[1],
-                        wall=time.perf_counter() - began, phases=phases, warnings=list(reader.warnings),
+                        wall=time.perf_counter() - began, phases=phases,
+                        warnings=list(reader.warnings) + ([] if order is None else order.warnings()),
                         friction_level=sink.kept_level() if keep_forces else {})
 
 
@@ -280,15 +340,18 @@ def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str,
     samples = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
     if vehicle is not None:
         samples.record_accelerations()
+    order = StampOrder(roles, estimator.params) if estimator.params["input_time"] == "header" else None
     parts, window, first_ns = [], None, None
     for block in blocks:
         block, beyond, window = _in_window(block, window, start_offset, duration)
         if len(block) and first_ns is None:
             first_ns = int(block.log_time_ns[0])
-        samples.add(block)
+        samples.add(block if order is None else order.add(block))
         parts.append(samples.held_steps(inclusive=False))
         if beyond:
             break
+    if order is not None and (rest := order.flush()) is not None:
+        samples.add(rest)
     parts = [part for part in parts + [samples.held_steps(inclusive=True)] if part is not None and len(part.stamps_ns)]
     if not parts:
         raise BagError(reader.path, "no complete inputs in the window (wheel speeds and velocity)")

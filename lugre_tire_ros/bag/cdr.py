@@ -163,3 +163,22 @@ def decode(type_name: str, records: np.ndarray, offsets: np.ndarray, sizes: np.n
         if picked is not None:
             values[group[alike]], decoded[group[alike]] = picked, True
     return values, decoded
+
+
+#: A stamped message's first bytes: the encapsulation, then its header's stamp (int32 sec, uint32 nanosec).
+STAMP_HEAD = 12
+
+
+def header_stamps(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    """The header stamps (N,) ns of messages whose first field is a std_msgs/Header, their CDR data at
+    records[offsets[i]:offsets[i] + sizes[i]], in each one's byte order; -1 for data too short to hold one."""
+    stamps = np.full(len(offsets), -1, dtype=np.int64)
+    whole = (sizes >= STAMP_HEAD) & (offsets + STAMP_HEAD <= len(records))
+    if not whole.any():
+        return stamps
+    head = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(records, STAMP_HEAD)[offsets[whole]])
+    for little, order in ((True, "<"), (False, ">")):
+        rows = (head[:, 1] == 1) == little              # encapsulation 0x00 0x01: CDR_LE; 0x00 0x00: CDR_BE
+        fields = head[rows, 4:].copy().view(np.dtype([("sec", order + "i4"), ("nanosec", order + "u4")]))[:, 0]
+        stamps[np.flatnonzero(whole)[rows]] = fields["sec"].astype(np.int64) * NS + fields["nanosec"]
+    return stamps

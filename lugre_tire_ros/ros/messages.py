@@ -16,7 +16,8 @@ LEVELS = {"running": DiagnosticStatus.OK, "waiting": DiagnosticStatus.WARN, "sta
 
 class InputMonitor:
     """Receipt times of one input topic (node clock, ns): age, rate, dropped (bad) messages and
-    ignored ones (meant for others, e.g. another JointState publisher's joints)."""
+    ignored ones (meant for others, e.g. another JointState publisher's joints); with input_time header
+    also the latency of its samples (receipt less stamp) and those held late (beyond input_delay)."""
 
     def __init__(self, topic: str):
         self.topic = topic
@@ -25,6 +26,8 @@ class InputMonitor:
         self.ignored = 0
         self.ignored_joints: list[str] = []   # the joints the ignored JointStates named (JOINTS_KEPT at most)
         self.warned_ignored = False
+        self.late = 0                          # input_time header: samples received more than input_delay after their stamp
+        self._latency_max_ns: int | None = None
         self._count = 0
         self._window_ns: int | None = None
 
@@ -35,8 +38,11 @@ class InputMonitor:
             if len(self.ignored_joints) < JOINTS_KEPT and name not in self.ignored_joints:
                 self.ignored_joints.append(name)
 
-    def received(self, now_ns: int) -> None:
+    def received(self, now_ns: int, latency_ns: int | None = None) -> None:
+        """A good message at now_ns; latency_ns: its receipt less its stamp (input_time header)."""
         self.last_ns = now_ns
+        if latency_ns is not None and (self._latency_max_ns is None or latency_ns > self._latency_max_ns):
+            self._latency_max_ns = latency_ns
         self._count += 1
         if self._window_ns is None:
             self._window_ns = now_ns
@@ -44,6 +50,11 @@ class InputMonitor:
     def age(self, now_ns: int) -> float:
         """Seconds since the last good message (inf if none yet)."""
         return math.inf if self.last_ns is None else (now_ns - self.last_ns) / NS
+
+    def take_latency_max(self) -> float | None:
+        """The largest latency (s) since the previous call (None: no stamped sample); starts a new window."""
+        latency, self._latency_max_ns = self._latency_max_ns, None
+        return None if latency is None else latency / NS
 
     def take_rate(self, now_ns: int) -> float:
         """Good messages per second since the previous call; starts a new window."""

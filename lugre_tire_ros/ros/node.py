@@ -1,67 +1,12 @@
-"""lugre_tire: contact-patch forces of one tire, estimated at a fixed rate with the LuGre model.
+"""lugre_tire: contact-patch forces of one tire (or a vehicle's four), estimated at a fixed rate.
 
-Subscribed (relative names, remappable; QoS from parameter input_qos):
-  joint_states    sensor_msgs/msg/JointState       velocity of joint `wheel_joint`: spin omega, rad/s
-  wheel_velocity  geometry_msgs/msg/TwistStamped   twist.linear.x, .y: wheel-centre velocity over
-                                                   ground in the wheel frame, m/s
-Published:
-  tire_force      geometry_msgs/msg/WrenchStamped  force.x = fx, force.y = fy (N), torque.z = mz (N m)
-                                                   of the road on the tire, REP 103 signs; stamp =
-                                                   step time, frame_id = parameter frame_id
-  /diagnostics    diagnostic_msgs/msg/DiagnosticArray, 1 Hz: status "NODE: estimator", NODE the
-                                                   node's fully qualified name (/lugre_tire), as
-                                                   diagnostic_updater names its statuses
-With estimate_friction (identification.level: the road's friction level theta, scalar EKF):
-  wheel_torque    std_msgs/msg/Float64 (wheel mode)  T, N m: drive minus brake torque about the axle
-                                                   (positive driving forward); with wheel_inertia J,
-                                                   J d(omega)/dt = T - r fx measures fx
-                                                   (vehicle mode: the body acceleration of
-                                                   acceleration_source, m a = sum F, with mass)
-  friction_level  geometry_msgs/msg/Vector3Stamped  published at each update: vector.x = theta (the
-                                                   estimate, 1 = the parameters' road), vector.y = its
-                                                   standard deviation, vector.z = the excitation
-                                                   |dF/dtheta| (N per unit theta; below
-                                                   friction_min_excitation theta is held); stamp = the
-                                                   update's last step, frame_id = frame_id (wheel mode)
-                                                   or body_frame_id (vehicle mode). The model runs at
-                                                   the estimate.
-Vehicle mode (mode: vehicle, lugre_tire_ros.inputs): four tires from joint_states (wheel_joints),
-body_twist (TwistStamped or Odometry), steering_wheel_angle or road_wheel_angle (std_msgs/Float64)
-or steering joints, and optionally imu or acceleration_x / acceleration_y (std_msgs/Float64);
-publishes tire_force/fl, /fr, /rl, /rr and tire_force/body.
-Parameters: lugre_tire_ros.params.SCHEMA (config/lugre_tire.yaml); changes through the
-set_parameters services are validated as a set, then the estimator applies them (friction
-next step, geometry and load re-initialise at steady state).
-
-States (the diagnostics message): "waiting" until both inputs have arrived; "running" from
-then on, stepping on a timer on the node clock (use_sim_time honoured): one step per tick (or
-with step_batch > 1 one tick per step_batch steps: fewer wake-ups, later steps); steps
-beyond a tick's share (a late tick) are caught up and counted as overruns; "stale" as soon
-as an input is older than input_timeout (node clock, since its receipt): publication stops
-until both are fresh again, and the estimator then restarts at the steady state of the held
-inputs. Likewise, if the estimator falls input_timeout behind the clock (or the clock jumps)
-it restarts at steady state (counted as restarts).
-
-Inputs are sampled and held: a message first completes the steps due before its receipt with
-the inputs held so far, then replaces them. Bad messages (lugre_tire_ros.core) are
-dropped and counted, with a throttled warning; a JointState naming none of the node's joints
-(another publisher's: an arm, a gripper) is ignored and counted apart, with one warning naming the
-joints seen if no JointState has named the node's joints by the next diagnostics; a non-finite
-output is never published. Start-up logs one line (rate, model, load, topics) and one warning
-naming any override (params file, -p) that is not a parameter of the node, one for a
---params-file that holds no entry for the node (its key matches neither the node's name nor a
-wildcard), and, two seconds on, one if the graph has another node of the same name. The step
-timer is off while the node waits for an input (waiting, stale) and is woken by the next one.
-
-CPU: the node spins on rclpy's C++ EventsExecutor where rclpy has it (Jazzy's rclpy 7.1.x
-does), about a seventh of the SingleThreadedExecutor's CPU per timer tick here; wrenches are
-published as CDR bytes (bag.cdr), not built as message objects; a step is one call into the
-compiled model kernel. The output publishers keep max(10, step_batch) messages. SIGINT, SIGTERM and SIGHUP are handled by Python handlers
-that end the spin with a log line naming the signal (exit 0). The diagnostics report the CPU time the node's main thread spent in the
-estimator ("estimator CPU (s)", measured in a random 1/16 of its calls). After start-up the
-objects alive are frozen out of the garbage collector (gc.freeze: no 30-45 ms full collections
-of the start-up heap), and a timer call the executor made although it was not due is ignored
-and repaired (ros.node.due: rclpy 7.1.x's EventsExecutor on /clock).
+Subscribes to wheel speed and wheel-centre velocity (vehicle mode: wheel speeds, body twist,
+steering, accelerations; lugre_tire_ros.inputs), steps one TireForceEstimator on a timer of the
+node clock, holding each input from its receipt (input_time arrival) or from its header stamp
+input_delay behind the clock (input_time header, as replay holds it), and publishes a
+WrenchStamped per step, the friction level with estimate_friction, and /diagnostics at 1 Hz.
+Parameters: lugre_tire_ros.params.SCHEMA, changed at run time as validated sets.
+Guide: doc/node.md (topics, states, diagnostics), doc/inputs.md (checks, warnings, timing).
 """
 from __future__ import annotations
 
@@ -92,7 +37,8 @@ from ..bag import cdr
 from ..bag.typesupport import message_class, stamp
 from ..estimator import ForceSample
 from ..identification.level import FrictionLevelFeed, apply_estimate
-from ..inputs import WRENCH, friction_routes, make_estimator, output_topics, output_values, required_topics
+from ..inputs import (WRENCH, StampQueue, friction_routes, header_ns, held_time_ns, make_estimator, output_topics,
+                      output_values, required_topics, stamp_ahead_problem)
 from ..params import NODE_NAME, SPECS, ParameterError, validate
 from .messages import NS, InputMonitor, diagnostic_status
 from .parameters import add_parameter_callbacks, declare_schema, serve_set_parameters_as_sets, values_from_node
@@ -124,6 +70,8 @@ class TireForceNode(Node):
             self._friction_publisher = self.create_publisher(Vector3Stamped, "friction_level", 10)
             self._friction_frame = params["frame_id"] if self._vehicle is None else params["body_frame_id"]
             self.friction_cpu_ns = 0
+        # input_time header: the checked samples, until the steps (input_delay behind the clock) reach their stamps
+        self._queue = StampQueue() if params["input_time"] == "header" else None
         self.state = "waiting"
         self.steps = self.overruns = self.restarts = self.non_finite = 0
         self.substeps_last = self.substeps_max = 0
@@ -155,8 +103,10 @@ class TireForceNode(Node):
                 else f"{params['distribution']} loads of a {params['mass']:g} kg vehicle")
         inputs = ", ".join(self.resolve_topic_name(route.topic) for route in routes)
         outputs = ", ".join(self.resolve_topic_name(topic) for topic, _ in output_topics(params))
+        held = ("on receipt" if params["input_time"] == "arrival"
+                else f"at their header stamps, {params['input_delay']:g} s behind the clock")
         logger.info(f"started: {params['rate_hz']:g} Hz, model {params['model']}, {load}, step_batch "
-                    f"{params['step_batch']}; in: {inputs}; out: {outputs}, /diagnostics")
+                    f"{params['step_batch']}; in: {inputs} (held {held}); out: {outputs}, /diagnostics")
         # Node._parameter_overrides: what rcl matched to this node from --params-file and -p.
         unknown = sorted(name for name in self._parameter_overrides if not self.has_parameter(name))
         if unknown:
@@ -183,26 +133,54 @@ class TireForceNode(Node):
 
     # --- inputs
     def _on_input(self, route, msg) -> None:
+        monitor = self._inputs[route.topic]
         if not route.addressed(msg):
-            self._inputs[route.topic].ignore(msg)
+            monitor.ignore(msg)
             return
         value, problem = route.read(msg)
-        received = self._accept(self._inputs[route.topic], problem)
-        if received is not None:
-            route.hold(value, received)
+        if self._queue is None:
+            received = self._accept(monitor, problem)
+            if received is not None:
+                route.hold(value, received)
+            return
+        now = self._now_ns()
+        stamp_ns = header_ns(msg) if route.stamped else now
+        clocked = now > 0                    # sim time before the first /clock reads 0: no receipt time to check
+        if clocked:
+            problem = problem or stamp_ahead_problem(stamp_ns, now, round(self.estimator.params["input_timeout"] * NS))
+        if self._dropped(monitor, problem):
+            return
+        held_ns = int(held_time_ns(stamp_ns, now, self._delay_ns()))
+        if held_ns > stamp_ns:
+            monitor.late += 1
+            self.get_logger().warning(f"a {monitor.topic} message stamped {(now - stamp_ns) / NS:.3g} s before its "
+                                      f"receipt, more than input_delay: held late", throttle_duration_sec=1.0)
+        monitor.received(now, now - stamp_ns if clocked else None)
+        self._queue.push(held_ns, route, value)
+        self._wake()
+
+    def _dropped(self, monitor: InputMonitor, problem: str | None) -> bool:
+        """Count and warn of a bad message (problem: why it is bad); False for a good one."""
+        if not problem:
+            return False
+        monitor.dropped += 1
+        self.get_logger().warning(f"dropped a {monitor.topic} message: {problem}", throttle_duration_sec=1.0)
+        return True
+
+    def _wake(self) -> None:
+        """Waiting for inputs (the step timer off): wake the step timer."""
+        if self._step_timer.is_canceled():
+            self._step_timer.reset()
 
     def _accept(self, monitor: InputMonitor, problem: str | None) -> int | None:
-        """Drop a bad message (None); else complete the steps due before its receipt, for the caller to
-        hold it, and return the receipt time (ns, node clock)."""
-        if problem:
-            monitor.dropped += 1
-            self.get_logger().warning(f"dropped a {monitor.topic} message: {problem}", throttle_duration_sec=1.0)
+        """input_time arrival: drop a bad message (None); else complete the steps due before its receipt, for
+        the caller to hold it, and return the receipt time (ns, node clock)."""
+        if self._dropped(monitor, problem):
             return None
         now = self._now_ns()
         self._emit(self._advance(now, inclusive=False))
         monitor.received(now)
-        if self._step_timer.is_canceled():               # waiting for inputs: wake the step timer
-            self._step_timer.reset()
+        self._wake()
         return now
 
     # --- stepping
@@ -216,25 +194,66 @@ class TireForceNode(Node):
                 estimator.stop()
                 self.state = "stale"
                 self.get_logger().warning("inputs stale: tire_force stopped")
-            self._step_timer.cancel()                    # until the next input (_accept)
+            if self._queue is not None:                  # held, not stepped: the queue stays short
+                for sample in self._queue.release(now - self._delay_ns()):
+                    sample.route.hold(sample.value, sample.held_ns)
+            self._step_timer.cancel()                    # until the next input (_on_input)
+            return
+        if self._queue is not None:
+            self._step_on_stamps(now - self._delay_ns())
             return
         # At a tick the next step is due (lag >= 0) or, if an input callback emitted it, one step ahead.
         if estimator.running and not -self._step_timer.timer_period_ns <= now - estimator.next_step_ns <= timeout_ns:
-            estimator.stop()
-            self.restarts += 1
-            self.get_logger().warning("estimator fell behind the clock (or the clock jumped): restarting",
-                                      throttle_duration_sec=1.0)
+            self._restart()
         if not estimator.running:
             # Step 0 at this tick's scheduled time, so that each later tick is due its share of steps.
             scheduled = now + self._step_timer.time_until_next_call() - self._step_timer.timer_period_ns
-            estimator.start(min(now, scheduled))
-            if self._friction is not None:
-                self._friction.start(estimator.inputs())
-            self.state = "running"
-            self.get_logger().info("estimator started at the steady state of the held inputs")
-        samples = self._advance(now, inclusive=True)
-        self.overruns += max(0, len(samples) - self._steps_per_tick)
-        self._emit(samples)
+            self._start(min(now, scheduled))
+        self.overruns += max(0, self._emit(self._advance(now, inclusive=True)) - self._steps_per_tick)
+
+    def _step_on_stamps(self, through_ns: int) -> None:
+        """input_time header: hold the queued samples of through_ns or before in their order, each after the
+        steps before it, then step through through_ns (input_delay behind the clock), as replay steps a bag.
+        The estimator starts at the sample that completes its inputs; after a restart (the steps more than
+        input_timeout behind through_ns, or ahead of it by more than input_timeout plus input_delay: the clock
+        jumped back) at through_ns, with the samples before it held."""
+        estimator = self.estimator
+        timeout_ns = estimator.params["input_timeout"] * NS
+        if estimator.running and not -(timeout_ns + self._delay_ns()) <= through_ns - estimator.next_step_ns \
+                <= timeout_ns:
+            self._restart()
+            for sample in self._queue.release(through_ns):
+                sample.route.hold(sample.value, sample.held_ns)
+            self._start(through_ns)
+        steps = 0
+        for sample in self._queue.release(through_ns):
+            if estimator.running:
+                steps += self._emit(self._advance(sample.held_ns, inclusive=False))
+            sample.route.hold(sample.value, sample.held_ns)
+            if not estimator.running and estimator.ready:
+                self._start(sample.held_ns)
+        if estimator.running:
+            steps += self._emit(self._advance(through_ns, inclusive=True))
+        self.overruns += max(0, steps - self._steps_per_tick)
+
+    def _delay_ns(self) -> int:
+        """input_delay, ns."""
+        return round(self.estimator.params["input_delay"] * NS)
+
+    def _restart(self) -> None:
+        """Stop the estimator (counted), for a start at steady state: it fell behind the clock or the clock jumped."""
+        self.estimator.stop()
+        self.restarts += 1
+        self.get_logger().warning("estimator fell behind the clock (or the clock jumped): restarting",
+                                  throttle_duration_sec=1.0)
+
+    def _start(self, t_ns: int) -> None:
+        """Start the estimator (and the friction level) at the steady state of the held inputs, step 0 at t_ns."""
+        self.estimator.start(t_ns)
+        if self._friction is not None:
+            self._friction.start(self.estimator.inputs())
+        self.state = "running"
+        self.get_logger().info("estimator started at the steady state of the held inputs")
 
     def _advance(self, now_ns: int, inclusive: bool) -> list[ForceSample]:
         """estimator.advance_to, its CPU time counted in one call of 2**CPU_SAMPLE_BITS at random
@@ -246,14 +265,15 @@ class TireForceNode(Node):
         self.estimator_cpu_ns += (time.thread_time_ns() - start) << CPU_SAMPLE_BITS
         return samples
 
-    def _emit(self, samples: list[ForceSample]) -> None:
-        """Publish the samples (with the road-wheel angles they were computed with)."""
+    def _emit(self, samples: list[ForceSample]) -> int:
+        """Publish the samples (with the road-wheel angles they were computed with); returns their count."""
         steering = None if self._vehicle is None else self._vehicle.steer.copy()
         if self._friction is not None and samples:
             self._friction.hold_steps([sample.stamp_ns for sample in samples], self.estimator.inputs(), steering)
         for sample in samples:
             self._publish(sample, steering)
         self._track_friction()
+        return len(samples)
 
     def _track_friction(self) -> None:
         """Update the friction-level estimate with the steps just computed, publish it and run the
@@ -309,8 +329,13 @@ class TireForceNode(Node):
             values[f"{monitor.topic} rate (Hz)"] = monitor.take_rate(now)
             values[f"{monitor.topic} dropped"] = monitor.dropped
             values[f"{monitor.topic} ignored (not for this node)"] = monitor.ignored
+            if self._queue is not None:
+                latency = monitor.take_latency_max()
+                values[f"{monitor.topic} latency max (s)"] = "none yet" if latency is None else latency
+                values[f"{monitor.topic} late"] = monitor.late
         values.update({
             "rate_hz": params["rate_hz"], "model": params["model"], "distribution": params["distribution"],
+            "input_time": params["input_time"] + ("" if self._queue is None else f", {params['input_delay']:g} s delay"),
             "steps": self.steps, "substeps (last)": self.substeps_last, "substeps (max)": self.substeps_max,
             "overruns": self.overruns, "restarts": self.restarts, "non-finite outputs": self.non_finite,
             "estimator CPU (s)": self.estimator_cpu_ns / NS,
