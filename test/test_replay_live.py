@@ -8,13 +8,15 @@ outstanding, published after the inputs by the same thread, and the node's event
 callbacks in arrival order. Pausing the node's process (SIGSTOP 20 ms every 50 ms) does not
 change its forces.
 
-Why not `lugre-tire play --clock`, as ros2 bag play would be used: live delivery does not order
+This is input_time arrival, the default. Why not `lugre-tire play --clock`, as ros2 bag play would be
+used: live delivery does not order
 the inputs against /clock. rclpy's /clock subscription keeps only the newest sample (KEEP_LAST 1),
 so when the node's process is starved its clock jumps to the newest tick and an input still
 queued behind it is received a step late; a starved best-effort subscriber also drops inputs.
 Either holds a step on the previous input (0.07-0.3 of the peak force at that step here, on the
 braking ramp). A played bag is tested for delivery (every message, by a subscriber) in
-test_readme_commands.py.
+test_readme_commands.py; with input_time header the node equals replay under play --clock
+(test_input_stamps.py).
 """
 from __future__ import annotations
 
@@ -119,15 +121,16 @@ class LockStepFeed:
     def set_clock(self, t_ns: int) -> None:
         self.clock.publish(Clock(clock=stamp(t_ns)))
 
-    def play(self, messages, steps_ns, deadline: float) -> None:
-        """Each step's inputs (log time <= its stamp), then /clock at the step; then wait for its force."""
+    def play(self, messages, steps_ns, deadline: float, delay_ns: int = 0, lag_ns: int = 0) -> None:
+        """For each step: /clock at the step plus delay_ns, after the inputs logged up to that clock less
+        lag_ns (delivered lag_ns late); then wait for the step's force."""
         messages = iter(messages)
         pending = next(messages, None)
         for step_ns in steps_ns:
-            while pending is not None and pending.log_time_ns <= step_ns:
+            while pending is not None and pending.log_time_ns <= step_ns + delay_ns - lag_ns:
                 self.inputs[pending.topic].publish(pending.data)
                 pending = next(messages, None)
-            self.set_clock(step_ns)
+            self.set_clock(step_ns + delay_ns)
             wait_for(lambda: step_ns in self.forces, f"the tire_force of step {step_ns}", deadline)
 
     def close(self) -> None:
@@ -137,13 +140,19 @@ class LockStepFeed:
         self._thread.join(timeout=5.0)
 
 
-def test_node_on_sim_time_matches_replay(tmp_path, ros_env):
+@pytest.mark.parametrize("input_time", ["arrival", "header"])
+def test_node_on_sim_time_matches_replay(tmp_path, ros_env, input_time):
+    """arrival: the inputs of each step before its /clock tick. header (input_delay 50 ms): each input
+    delivered 30 ms after its stamp, the clock 50 ms ahead of the step awaited."""
     bag = tmp_path / "grid.mcap"
     write_grid_bag(bag)
-    offline = replay(open_bag(bag), {**defaults(), "rate_hz": RATE_HZ})
+    offline = replay(open_bag(bag), {**defaults(), "rate_hz": RATE_HZ, "input_time": input_time,
+                                     "input_delay": 0.05})
+    delay_ns, lag_ns = (0, 0) if input_time == "arrival" else (50 * NS // 1000, 30 * NS // 1000)
     feed = LockStepFeed()
     lugre = start_process([*CLI, "node", "--ros-args", "-p", "use_sim_time:=true", "-p", f"rate_hz:={RATE_HZ}",
-                           "-p", "input_timeout:=0.5", "-p", "step_batch:=1", "-p", "input_qos:=reliable"],
+                           "-p", "input_timeout:=0.5", "-p", "step_batch:=1", "-p", "input_qos:=reliable",
+                           "-p", f"input_time:={input_time}", "-p", "input_delay:=0.05"],
                           env=ros_env, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + TIMEOUT
@@ -158,7 +167,7 @@ def test_node_on_sim_time_matches_replay(tmp_path, ros_env):
         before = START_NS - PERIOD_NS
         feed.set_clock(before)
         wait_for(lambda: feed.diagnostics_ns == before, "the node's clock before the bag", deadline)
-        feed.play(open_bag(bag).messages(), offline.stamps_ns.tolist(), deadline)
+        feed.play(open_bag(bag).messages(), offline.stamps_ns.tolist(), deadline, delay_ns, lag_ns)
     finally:
         stop(lugre)
         feed.close()
