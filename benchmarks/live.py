@@ -6,13 +6,12 @@
 
 runs it twice, with input_time arrival and header (the other -p as given), and prints per topic
 the steps matched and the difference's RMS and maximum over the replay's RMS and peak; with
---results it writes DIR/<date>/live.md. Each run has its own ROS domain, localhost only.
+--results it keeps the table as a dated result, DIR/<date>/live.{csv,md} (make bench's format). Each run has its own ROS domain, localhost only.
 Guide: doc/inputs.md ("Live is not offline").
 """
 from __future__ import annotations
 
 import argparse
-import datetime
 import os
 import subprocess
 import sys
@@ -24,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .node import private_domain_id, ros_environment, start_process, stop_processes
+from .tables import Table, machine
 
 TIMEOUT_S = 120.0      # s: start-up of the node and subscriptions on a loaded machine
 DRAIN_S = 2.0          # s of wall time after the player's end, for the node's last steps
@@ -58,8 +58,9 @@ def recorded_wrenches(bag: Path, params_file: Path, overrides: dict[str, str], r
     """{topic: its wrenches} of the node's while the bag is played into it."""
     import rclpy
     from geometry_msgs.msg import WrenchStamped
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from lugre_tire_ros.ros.node import make_executor
 
     env = ros_environment(domain_id)
     arguments = [item for name, value in overrides.items() for item in ("-p", f"{name}:={value}")]
@@ -74,7 +75,7 @@ def recorded_wrenches(bag: Path, params_file: Path, overrides: dict[str, str], r
     player = None
     try:
         listener = rclpy.create_node("live_vs_replay", context=context)
-        executor = SingleThreadedExecutor(context=context)
+        executor = make_executor(context)          # the node's: the C++ events executor, less CPU per message
         executor.add_node(listener)
         qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -197,15 +198,17 @@ def live_against_replay(bag: Path, params_file: Path, overrides: dict[str, str],
     return [compared(topic, live[topic], result.stamps_ns, forces[:, names.index(topic)]) for topic in topics]
 
 
-def table(rows: list[tuple[str, TopicComparison]]) -> str:
-    """Markdown rows: input_time, topic, steps matched / replayed, difference RMS and max per component."""
-    lines = ["| input_time | topic | steps matched / replay | stamp offset (ms) | RMS diff / RMS (fx, fy, mz) "
-             "| max diff / peak (fx, fy, mz) |", "| --- | --- | --- | --- | --- | --- |"]
+def table(rows: list[tuple[str, TopicComparison]], about: str) -> Table:
+    """The comparisons as a result table (about: the bag and how it was played, for its notes)."""
+    result = Table("live", "The node on sim time against replay (benchmarks.live)",
+                   ["input_time", "topic", "steps matched", "replay steps", "stamp offset (ms)",
+                    "RMS diff / RMS fx", "fy", "mz", "max diff / peak fx", "fy", "mz"],
+                   notes=[about, "Each of the node's steps against replay's nearest (equal stamps with input_time "
+                                 "header: offset 0); differences over replay's RMS and peak of each component."])
     for mode, row in rows:
-        lines.append(f"| {mode} | {row.topic} | {row.matched} / {row.replay_steps} | {row.offset_ns / 1e6:.3g} | "
-                     + ", ".join(f"{value:.2e}" for value in row.rms_ratio) + " | "
-                     + ", ".join(f"{value:.2e}" for value in row.max_ratio) + " |")
-    return "\n".join(lines)
+        result.rows.append([mode, row.topic, row.matched, row.replay_steps, row.offset_ns / 1e6,
+                            *row.rms_ratio.tolist(), *row.max_ratio.tolist()])
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -227,13 +230,13 @@ def main(argv: list[str] | None = None) -> int:
         for row in live_against_replay(args.bag, args.params, {**overrides, "input_time": mode}, args.remap,
                                        args.topic, args.rate, args.clock, args.start_offset, args.duration):
             rows.append((mode, row))
-    text = (f"{args.bag.name}, play --rate {args.rate:g} --clock {args.clock:g}, "
-            f"{' '.join(args.overrides) or 'no overrides'}\n\n{table(rows)}\n")
-    print(text)
+    about = (f"{args.bag.name}, its inputs played with lugre-tire play --rate {args.rate:g} --clock {args.clock:g} "
+             f"into the node (use_sim_time; {args.params.name}, {' '.join(args.overrides) or 'no overrides'}); "
+             f"load average {os.getloadavg()[0]:.2f} after the runs")
+    result = table(rows, about)
+    print(result.markdown())
     if args.results is not None:
-        directory = args.results / datetime.date.today().isoformat()
-        directory.mkdir(parents=True, exist_ok=True)
-        (directory / "live.md").write_text(text)
+        print(f"written to {result.write_result(args.results, machine())}")
     return 0
 
 

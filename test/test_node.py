@@ -435,11 +435,13 @@ def test_stale_inputs_stop_the_output_and_it_restarts(node, bench):
         seen = bench.status
         bench.wait_for(lambda: bench.status is not seen, "the next diagnostics")
         assert bench.status.message == "stale"
+        assert bench.diagnostics()["step timer"] == "off until an input"     # no idle 1 kHz wake-ups
         counts.append(len(bench.forces))
     assert counts[0] == counts[1]
     bench.feeding = True
     assert_forces(bench.wait_for_forces(20), steady_state())
     bench.wait_for(lambda: bench.status.message == "running", "diagnostics: running")
+    assert bench.diagnostics()["step timer"] == "on"
 
 
 def test_sim_time_steps_on_clock(start_node, bench):

@@ -339,6 +339,7 @@ class TireForceNode(Node):
             "steps": self.steps, "substeps (last)": self.substeps_last, "substeps (max)": self.substeps_max,
             "overruns": self.overruns, "restarts": self.restarts, "non-finite outputs": self.non_finite,
             "estimator CPU (s)": self.estimator_cpu_ns / NS,
+            "step timer": "off until an input" if self._step_timer.is_canceled() else "on",
         })
         if self._friction is not None:
             last = self._friction.tracker.last
