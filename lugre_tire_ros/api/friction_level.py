@@ -8,6 +8,8 @@ first); then identification.level.run_tracked steps the estimator in the node's 
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..bag.block import MessageBlock, stacked
@@ -17,6 +19,15 @@ from ..model import TireInputs
 
 TOPIC = "/friction_level"
 TYPE = "geometry_msgs/msg/Vector3Stamped"
+
+
+class LevelSeries(NamedTuple):
+    """The friction-level estimate over a part of a replay's steps."""
+
+    theta: np.ndarray                 # (T,) the level the model ran at, each step
+    std: np.ndarray                   # (T,) its standard deviation
+    estimate_stamps_ns: np.ndarray    # (E,) the estimates published (the node's updates)
+    estimates: np.ndarray             # (E, 3) theta, std, excitation (N per unit theta)
 
 
 def held_signal(log_ns: np.ndarray, values: np.ndarray, steps_ns: np.ndarray, width: int) -> np.ndarray:
@@ -41,11 +52,11 @@ class OfflineLevel:
     def hold_signal(self, log_ns: int, value) -> None:
         self._signal.append((int(log_ns), value))
 
-    def run(self, steps_ns: np.ndarray, held_inputs: TireInputs, steer: np.ndarray | None = None):
-        """Forces (T, n, 3), theta and its standard deviation applied at each step ((T,) each) and
-        the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation), of the steps' held
-        inputs (held_series(.., low_pass=False)): the wheel's momentum from the held spin, the model's
-        inputs low-passed (input_lowpass_hz), as the node's feed does."""
+    def run(self, steps_ns: np.ndarray, held_inputs: TireInputs,
+            steer: np.ndarray | None = None) -> tuple[np.ndarray, LevelSeries]:
+        """Forces (T, n, 3) and the estimate of the steps' held inputs (held_series(.., low_pass=False)):
+        the wheel's momentum from the held spin, the model's inputs low-passed (input_lowpass_hz), as
+        the node's feed does."""
         p = self.estimator.params
         log_ns, values = zip(*self._signal) if self._signal else ((), ())
         held = held_signal(log_ns, values, steps_ns, self.width)
@@ -61,7 +72,7 @@ class OfflineLevel:
         forces, theta, std, estimates = run_tracked(self.estimator, self.tracker, series, applied, momentum, steer)
         stamps = np.array([steps_ns[e.step - first] for e in estimates], np.int64)
         values = np.array([(e.theta, e.std, e.excitation) for e in estimates], float).reshape(-1, 3)
-        return forces, theta, std, (stamps, values)
+        return forces, LevelSeries(theta, std, stamps, values)
 
 
 def level_block(stamps_ns: np.ndarray, frame_id: str, values: np.ndarray) -> MessageBlock:

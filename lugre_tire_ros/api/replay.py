@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -37,6 +37,9 @@ from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_t
 from ..inputs import FLOAT64, friction_routes, held_time_ns, required_topics
 from ..params import imu_axis_names
 from .tables import ForcesCsv
+
+if TYPE_CHECKING:    # imported where estimate_friction needs it (identification's import cost)
+    from .friction_level import LevelSeries
 
 JOINT_STATES = "/joint_states"
 WHEEL_VELOCITY = "/wheel_velocity"
@@ -284,11 +287,11 @@ def replay(
                 last_ns = int(block.log_time_ns[-1])
             with phases.timed("deserialize"):
                 samples.add(block if order is None else order.add(block))
-            sink.emit(block, *samples.run(phases, inclusive=False), settled_ns=samples.settled_ns)
+            sink.emit(block, samples.run(phases, inclusive=False), settled_ns=samples.settled_ns)
         if order is not None and (rest := order.flush()) is not None:
             with phases.timed("deserialize"):
                 samples.add(rest)
-        sink.emit(None, *samples.run(phases, inclusive=True), settled_ns=None)
+        sink.emit(None, samples.run(phases, inclusive=True), settled_ns=None)
         if writer is not None:
             with phases.timed("write"):
                 writer.close()
@@ -397,13 +400,12 @@ class _Sink:
         self._kept_level: list[tuple[np.ndarray, np.ndarray]] = []
         self._held: MessageBlock | None = None  # messages after the settled steps, written with later steps
 
-    def emit(self, block: MessageBlock | None, stamps: np.ndarray, forces: np.ndarray, steering, level,
-             settled_ns) -> None:
-        """Steps (stamps (T,), the tires' forces (T, n, 3), road-wheel angles (T, 4) or None, the
-        friction-level estimate (theta (T,), std (T,), (stamps (E,), values (E, 3))) or None) and
-        the block's messages up to settled_ns (all if None: no step before them is to come)."""
+    def emit(self, block: MessageBlock | None, part: SteppedPart, settled_ns) -> None:
+        """A part's steps and the block's messages up to settled_ns (all if None: no step before them is
+        to come)."""
+        stamps, level = part.stamps_ns, part.level
         with self.phases.timed("serialize"):
-            values = _output_values(forces, steering, self.vehicle)               # (T, topics, 3)
+            values = _output_values(part.forces, part.steering, self.vehicle)     # (T, topics, 3)
             if len(values):
                 self.peaks = np.maximum(self.peaks, np.abs(values).reshape(-1, 3).max(axis=0))
             written = np.flatnonzero((self.steps + np.arange(len(stamps))) % self.decimation == 0)
@@ -414,11 +416,12 @@ class _Sink:
                 [cdr.encode(WRENCH, stamps, frame_id, force=np.column_stack([values[:, j, :2], np.zeros(len(stamps))]),
                             torque=np.column_stack([np.zeros((len(stamps), 2)), values[:, j, 2]]))
                  for j, (_, frame_id) in enumerate(self.outputs)])
-            columns = () if level is None else (level[0][written], level[1][written])
-            if level is not None and len(level[2][0]):
+            columns = () if level is None else (level.theta[written], level.std[written])
+            if level is not None and len(level.estimate_stamps_ns):
                 from .friction_level import level_block
 
-                forces_block = interleaved(forces_block, level_block(level[2][0], self.level_frame, level[2][1]))
+                forces_block = interleaved(forces_block, level_block(level.estimate_stamps_ns, self.level_frame,
+                                                                     level.estimates))
         with self.phases.timed("write"):
             if self.writer is not None:
                 pending = [part for part in (self._held, block) if part is not None]
@@ -446,24 +449,56 @@ class _Sink:
         return {name: np.concatenate(parts) for name, parts in zip(LEVEL_COLUMNS, zip(*self._kept_level))}
 
 
-def _output_values(forces: np.ndarray, steering, vehicle) -> np.ndarray:
-    """(T, topics, 3) values of the output topics from the tires' forces (T, n, 3); steering: the
-    road-wheel angles (T, 4) and airspeeds (T,) of the steps (vehicle mode)."""
+def _output_values(forces: np.ndarray, steering: Steering | None, vehicle) -> np.ndarray:
+    """(T, topics, 3) values of the output topics from the tires' forces (T, n, 3) and, in vehicle mode,
+    the steps' steering."""
     if vehicle is None:
         return forces
     if not len(forces):
         return np.zeros((0, 5, 3))
     return np.array([output_values(tire_forces, vehicle, steer, airspeed)
-                     for tire_forces, steer, airspeed in zip(forces, *steering)])
+                     for tire_forces, steer, airspeed in zip(forces, steering.angles, steering.airspeeds)])
+
+
+class Steering(NamedTuple):
+    """Vehicle mode: what the body wrench of each step is computed with."""
+
+    angles: np.ndarray       # (T, 4) road-wheel angles, rad
+    airspeeds: np.ndarray    # (T,) m/s
 
 
 class HeldSteps(NamedTuple):
     """Steps settled by the samples: stamps (T,) ns, the held inputs (T, n) the model steps with, and in
-    vehicle mode (road-wheel angles (T, 4), airspeeds (T,)) of the steps (else None)."""
+    vehicle mode their steering (else None)."""
 
     stamps_ns: np.ndarray
     inputs: TireInputs
-    steering: tuple[np.ndarray, np.ndarray] | None
+    steering: Steering | None
+
+
+class SteppedPart(NamedTuple):
+    """Steps run: stamps (T,) ns, the tires' forces (T, n, 3), vehicle mode's steering (else None), and
+    with estimate_friction the friction-level estimate (else None)."""
+
+    stamps_ns: np.ndarray
+    forces: np.ndarray
+    steering: Steering | None
+    level: LevelSeries | None
+
+
+class SampleSeries(NamedTuple):
+    """A block's complete samples in time order, for TireForceEstimator.held_series: stamps (R,) ns, the
+    estimator's inputs (R,) or (R, n) (normal_force None: the held one), vehicle mode's road-wheel
+    angles (R, 4) and airspeeds (R,) (else None), and which rows sample which of omega, vx, vy,
+    normal_force, angles, airspeed (R, 6) bool for input_hold linear (None: every row every input)."""
+
+    stamps_ns: np.ndarray
+    omega: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    normal_force: np.ndarray | None
+    steering: Steering | None
+    sampled: np.ndarray | None
 
 
 class _Samples:
@@ -477,7 +512,7 @@ class _Samples:
         self.dropped = dict.fromkeys(roles, 0)
         self.count = 0             # input messages held
         self.latest_ns = None      # log time of the latest sample
-        self._series = None        # (stamps (R,), omega, vx, vy, normal force, vehicle extras, sampled) of the block
+        self._series: SampleSeries | None = None       # the block's samples, until run() or held_steps()
         self.level = None          # api.friction_level.OfflineLevel with estimate_friction
 
     def decoded(self, block: MessageBlock, rows: np.ndarray, routes: list[Route]):
@@ -499,23 +534,22 @@ class _Samples:
         (None: none at all yet)."""
         return self.estimator.next_step_ns
 
-    def run(self, phases: PhaseTimes, inclusive: bool):
-        """(step stamps (T,), forces (T, n, 3), (road-wheel angles (T, 4), airspeeds (T,)) or None, and with
-        estimate_friction the estimate (OfflineLevel.run's theta, std, estimates) or None) of the
-        steps the samples so far settle: before the latest sample's log time (through it if inclusive;
-        with input_hold linear, before the earliest of the inputs' latest samples unless inclusive)."""
+    def run(self, phases: PhaseTimes, inclusive: bool) -> SteppedPart:
+        """The steps the samples so far settle, run: before the latest sample's log time (through it if
+        inclusive; with input_hold linear, before the earliest of the inputs' latest samples unless
+        inclusive)."""
         with phases.timed("step"):
-            held_steps = self.held_steps(inclusive, low_pass=self.level is None)
-            if held_steps is None:
-                return np.zeros(0, dtype=np.int64), np.zeros((0, self.estimator.n, 3)), None, None
-            steps, held, steering = held_steps
+            held = self.held_steps(inclusive, low_pass=self.level is None)
+            if held is None:
+                return SteppedPart(np.zeros(0, dtype=np.int64), np.zeros((0, self.estimator.n, 3)), None, None)
             with phases.timed("model"):
                 if self.level is not None:
-                    forces, *level = self.level.run(steps, held, None if steering is None else steering[0])
-                    return steps, forces, steering, level
-                forces, _ = self.estimator.run_held(held) if len(steps) else (np.zeros((0, self.estimator.n, 3)),
-                                                                               None)
-            return steps, forces, steering, None
+                    forces, level = self.level.run(held.stamps_ns, held.inputs,
+                                                   None if held.steering is None else held.steering.angles)
+                    return SteppedPart(held.stamps_ns, forces, held.steering, level)
+                forces = self.estimator.run_held(held.inputs)[0] if len(held.stamps_ns) else \
+                    np.zeros((0, self.estimator.n, 3))
+            return SteppedPart(held.stamps_ns, forces, held.steering, None)
 
     def held_steps(self, inclusive: bool, low_pass: bool = True) -> HeldSteps | None:
         """The steps the samples so far settle (as run() says) with their held inputs, not yet run;
@@ -523,27 +557,28 @@ class _Samples:
         series, self._series = self._series, None
         if not self.estimator.running and series is None:
             return None
-        stamps, omega, vx, vy, normal_force, extras, sampled = series or (np.zeros(0, dtype=np.int64),) + (None,) * 6
-        end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(stamps, extras, sampled)
+        series = series or SampleSeries(np.zeros(0, dtype=np.int64), *(None,) * 6)
+        end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(series)
         if extras_ns is not None and not inclusive:
             end_ns = min(end_ns, extras_ns)
-        steps, rows, held = self.estimator.held_series(stamps, omega, vx, vy, normal_force, end_ns=end_ns,
-                                                       inclusive=inclusive, sampled=sampled, low_pass=low_pass)
-        return HeldSteps(steps, held, self.steering(steps, rows, stamps, extras))
+        steps, rows, held = self.estimator.held_series(series.stamps_ns, series.omega, series.vx, series.vy,
+                                                       series.normal_force, end_ns=end_ns, inclusive=inclusive,
+                                                       sampled=series.sampled, low_pass=low_pass)
+        return HeldSteps(steps, held, self.steering(steps, rows, series))
 
-    def extras_settled_ns(self, stamps: np.ndarray, extras, sampled) -> int | None:
+    def extras_settled_ns(self, series: SampleSeries) -> int | None:
         """Vehicle mode with input_hold linear: the time before which the road-wheel angles' and
         airspeed's steps are settled (LinearHold.settled_ns), the block's samples added; else None."""
         return None
 
-    def steering(self, steps: np.ndarray, rows: np.ndarray, stamps: np.ndarray, extras):
-        """Vehicle mode: the road-wheel angles (T, 4) and airspeeds (T,) of the steps; else None."""
+    def steering(self, steps: np.ndarray, rows: np.ndarray, series: SampleSeries) -> Steering | None:
+        """Vehicle mode: the steering of the steps (rows: the sample of the series each holds); else None."""
         return None
 
-    def hold(self, stamps: np.ndarray, *columns) -> None:
+    def hold(self, series: SampleSeries) -> None:
         """The block's complete samples, for run()."""
-        if len(stamps):
-            self._series, self.latest_ns = (stamps, *columns), int(stamps[-1])
+        if len(series.stamps_ns):
+            self._series, self.latest_ns = series, int(series.stamps_ns[-1])
 
 
 class _WheelSamples(_Samples):
@@ -596,7 +631,8 @@ class _WheelSamples(_Samples):
         spin, velocity = (column[complete] for column in columns)
         is_spin = is_spin[complete]
         sampled = np.column_stack([is_spin, ~is_spin, ~is_spin, is_spin])   # which rows sample which input
-        self.hold(block.log_time_ns[order[complete]], spin[:, 0], velocity[:, 0], velocity[:, 1], None, None, sampled)
+        self.hold(SampleSeries(block.log_time_ns[order[complete]], spin[:, 0], velocity[:, 0], velocity[:, 1], None,
+                               None, sampled))
 
 
 class _VehicleSamples(_Samples):
@@ -606,7 +642,7 @@ class _VehicleSamples(_Samples):
     def __init__(self, reader: BagReader, roles: dict[str, Route], vehicle):
         super().__init__(reader, roles, vehicle.estimator)
         self.vehicle = vehicle
-        self._extras = (np.zeros(4), np.zeros(1))  # the road-wheel angles and airspeed held before the block
+        self._extras = Steering(np.zeros(4), np.zeros(1))  # the road-wheel angles and airspeed held before the block
         self._extra_holds: list[LinearHold] | None = None  # input_hold linear: theirs
         self._changing = [set() for _ in range(6)]       # sample_rows: the sources known to change each input
         self._acceleration_axes: dict[str, tuple[bool, bool]] | None = None   # record_accelerations: by route
@@ -666,29 +702,31 @@ class _VehicleSamples(_Samples):
             log_ns, omega, vx, vy, normal_force, steer, airspeed, sources = (np.array(column) for column in zip(*held))
             sampled = sample_rows(sources, [omega, vx, vy, normal_force, steer, airspeed],
                                   None if before is None else [*before, *self._extras], self._changing)
-            self.hold(log_ns, omega, vx, vy, normal_force, (steer, airspeed), sampled)
+            self.hold(SampleSeries(log_ns, omega, vx, vy, normal_force, Steering(steer, airspeed), sampled))
 
-    def extras_settled_ns(self, stamps: np.ndarray, extras, sampled) -> int | None:
-        if self.estimator.params["input_hold"] != "linear" or (extras is None and self._extra_holds is None):
+    def extras_settled_ns(self, series: SampleSeries) -> int | None:
+        if self.estimator.params["input_hold"] != "linear" or (series.steering is None and self._extra_holds is None):
             return None
-        if extras is not None:
+        if series.steering is not None:
             if self._extra_holds is None:  # from the first sample on
-                self._extra_holds = [LinearHold(stamps[0], values[0]) for values in extras]
-            for hold, values, column in zip(self._extra_holds, extras, (4, 5)):
-                hold.add(stamps, values, sampled[:, column])
+                self._extra_holds = [LinearHold(series.stamps_ns[0], values[0]) for values in series.steering]
+            for hold, values, column in zip(self._extra_holds, series.steering, (4, 5)):
+                hold.add(series.stamps_ns, values, series.sampled[:, column])
         return min(hold.settled_ns(self.latest_ns) for hold in self._extra_holds)
 
-    def steering(self, steps: np.ndarray, rows: np.ndarray, stamps: np.ndarray, extras):
-        """The road-wheel angles (T, 4) and airspeeds (T,) of the steps, held or (input_hold
-        linear) interpolated between their own samples as the estimator's inputs are."""
+    def steering(self, steps: np.ndarray, rows: np.ndarray, series: SampleSeries) -> Steering:
+        """The road-wheel angles and airspeeds of the steps, held or (input_hold linear) interpolated
+        between their own samples as the estimator's inputs are."""
+        extras = series.steering
         if self._extra_holds is not None:
-            out = [hold.at(steps) for hold in self._extra_holds]
+            angles, airspeeds = (hold.at(steps) for hold in self._extra_holds)
         else:
-            out = [np.vstack([np.reshape(before, (1, -1))] + ([] if extras is None else [
-                np.reshape(values, (len(stamps), -1))]))[rows + 1] for before, values in zip(self._extras, extras or (None, None))]
+            angles, airspeeds = (np.vstack([np.reshape(before, (1, -1))] + ([] if extras is None else [
+                np.reshape(values, (len(series.stamps_ns), -1))]))[rows + 1]
+                for before, values in zip(self._extras, extras or (None, None)))
         if extras is not None:
-            self._extras = (extras[0][-1], np.reshape(extras[1], -1)[-1:])
-        return out[0], out[1][:, 0]
+            self._extras = Steering(extras.angles[-1], np.reshape(extras.airspeeds, -1)[-1:])
+        return Steering(angles, airspeeds[:, 0])
 
 
 def check_output(input_path: str | os.PathLike, output: str | os.PathLike) -> None:
