@@ -19,7 +19,7 @@ import contextlib
 import dataclasses
 import os
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
@@ -172,11 +172,10 @@ class StampOrder:
     before the latest log time. One stamped more than input_timeout after its log time is dropped, as
     the node drops it (inputs.stamp_ahead_problem); one held later than its stamp is counted late."""
 
-    def __init__(self, roles: dict[str, Route], params: dict):
-        self.roles = roles
+    def __init__(self, roles: dict[str, Route], params: dict, dropped: dict[str, int]):
+        self.roles, self.dropped = roles, dropped     # dropped: the counts by topic, those stamped ahead added
         self.delay_ns, self.ahead_ns = round(params["input_delay"] * NS), round(params["input_timeout"] * NS)
         self.late = dict.fromkeys(roles, 0)
-        self.ahead = dict.fromkeys(roles, 0)    # dropped: stamped beyond input_timeout after the log time
         self._pending: MessageBlock | None = None
 
     def add(self, block: MessageBlock) -> MessageBlock:
@@ -204,7 +203,7 @@ class StampOrder:
                 continue
             stamps, log_ns = cdr.header_stamps(timed.records, timed.data_offsets[rows], timed.data_sizes[rows]), held[rows]
             ahead = stamps - log_ns > self.ahead_ns
-            self.ahead[topic] += int(ahead.sum())
+            self.dropped[topic] += int(ahead.sum())
             keep[rows[ahead]] = False
             held[rows] = held_time_ns(stamps, log_ns, self.delay_ns)
             self.late[topic] += int((held[rows] > stamps).sum())
@@ -256,7 +255,6 @@ def replay(
     every = max(1, min(1000, total // 100))  # progress calls: about every 1 %
     phases = PhaseTimes()
     samples = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
-    order = StampOrder(roles, estimator.params) if estimator.params["input_time"] == "header" else None
     if estimator.params["estimate_friction"]:
         from .friction_level import OfflineLevel
 
@@ -270,12 +268,10 @@ def replay(
                       extra=LEVEL_COLUMNS if samples.level is not None else ()))
         sink = _Sink(writer, table, outputs, vehicle, decimate or estimator.params["publish_decimation"], keep_forces,
                      phases, level_frame)
-        messages, first_ns, last_ns, window, beyond, iterator = 0, None, None, None, False, iter(blocks)
-        while not beyond:
+        messages, first_ns, last_ns, windowed = 0, None, None, _windowed(blocks, start_offset, duration)
+        while True:
             with phases.timed("read"):
-                block = next(iterator, None)
-                if block is not None:
-                    block, beyond, window = _in_window(block, window, start_offset, duration)
+                block = next(windowed, None)
             if block is None:
                 break
             if len(block):
@@ -286,11 +282,10 @@ def replay(
                 first_ns = int(block.log_time_ns[0]) if first_ns is None else first_ns
                 last_ns = int(block.log_time_ns[-1])
             with phases.timed("deserialize"):
-                samples.add(block if order is None else order.add(block))
+                samples.add(block)
             sink.emit(block, samples.run(phases, inclusive=False), settled_ns=samples.settled_ns)
-        if order is not None and (rest := order.flush()) is not None:
-            with phases.timed("deserialize"):
-                samples.add(rest)
+        with phases.timed("deserialize"):
+            samples.finish()
         sink.emit(None, samples.run(phases, inclusive=True), settled_ns=None)
         if writer is not None:
             with phases.timed("write"):
@@ -298,12 +293,10 @@ def replay(
     if progress is not None:
         progress(total, total)
     kept = sink.kept() if keep_forces else (None, None)
-    dropped = samples.dropped if order is None else {topic: count + order.ahead[topic]
-                                                       for topic, count in samples.dropped.items()}
-    return ReplayResult(messages=messages, inputs=samples.count, dropped=dropped, first_ns=first_ns,
+    return ReplayResult(messages=messages, inputs=samples.count, dropped=samples.dropped, first_ns=first_ns,
                         last_ns=last_ns, steps=sink.steps, peaks=sink.peaks, stamps_ns=kept[0], forces=kept[1],
                         wall=time.perf_counter() - began, phases=phases,
-                        warnings=list(reader.warnings) + ([] if order is None else order.warnings()),
+                        warnings=list(reader.warnings) + samples.warnings(),
                         friction_level=sink.kept_level() if keep_forces else {})
 
 
@@ -343,18 +336,13 @@ def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str,
     samples = _WheelSamples(reader, roles, estimator) if vehicle is None else _VehicleSamples(reader, roles, vehicle)
     if vehicle is not None:
         samples.record_accelerations()
-    order = StampOrder(roles, estimator.params) if estimator.params["input_time"] == "header" else None
-    parts, window, first_ns = [], None, None
-    for block in blocks:
-        block, beyond, window = _in_window(block, window, start_offset, duration)
+    parts, first_ns = [], None
+    for block in _windowed(blocks, start_offset, duration):
         if len(block) and first_ns is None:
             first_ns = int(block.log_time_ns[0])
-        samples.add(block if order is None else order.add(block))
+        samples.add(block)
         parts.append(samples.held_steps(inclusive=False))
-        if beyond:
-            break
-    if order is not None and (rest := order.flush()) is not None:
-        samples.add(rest)
+    samples.finish()
     parts = [part for part in parts + [samples.held_steps(inclusive=True)] if part is not None and len(part.stamps_ns)]
     if not parts:
         raise BagError(reader.path, "no complete inputs in the window (wheel speeds and velocity)")
@@ -369,6 +357,17 @@ def held_log(bag: BagReader | str | os.PathLike, params: dict, remaps: dict[str,
     twist_ns, twist = samples.twists()
     return dataclasses.replace(log, acceleration_ns=stamps, acceleration=values, acceleration_axes=axes,
                                twist_ns=twist_ns, twist=twist, yaw_measured=not params["kinematic_yaw_rate"])
+
+
+def _windowed(blocks: Iterable[MessageBlock], start_offset: float, duration: float | None) -> Iterator[MessageBlock]:
+    """The blocks' messages within the window of log times, start_offset to start_offset + duration (s)
+    after the first message, block by block (none after the window ends)."""
+    window = None
+    for block in blocks:
+        block, beyond, window = _in_window(block, window, start_offset, duration)
+        yield block
+        if beyond:
+            return
 
 
 def _in_window(block: MessageBlock, window, start_offset: float, duration: float | None):
@@ -514,6 +513,22 @@ class _Samples:
         self.latest_ns = None      # log time of the latest sample
         self._series: SampleSeries | None = None       # the block's samples, until run() or held_steps()
         self.level = None          # api.friction_level.OfflineLevel with estimate_friction
+        self._order = StampOrder(roles, estimator.params, self.dropped) \
+            if estimator.params["input_time"] == "header" else None
+
+    def add(self, block: MessageBlock) -> None:
+        """The block's input messages (with input_time header, those it releases, at their held times)."""
+        self._add(block if self._order is None else self._order.add(block))
+
+    def finish(self) -> None:
+        """At the bag's end: the messages input_time header holds back."""
+        rest = None if self._order is None else self._order.flush()
+        if rest is not None:
+            self._add(rest)
+
+    def warnings(self) -> list[str]:
+        """One line per input topic with samples held late (input_time header)."""
+        return [] if self._order is None else self._order.warnings()
 
     def decoded(self, block: MessageBlock, rows: np.ndarray, routes: list[Route]):
         """(row, route, value) of the good messages at rows (on routes), deserialised by rclpy
@@ -594,7 +609,7 @@ class _WheelSamples(_Samples):
                       if rows["name"][0] == joint and "velocity" in rows.dtype.names else None,
                       TWIST: lambda rows: rows["linear"][:, :2]}
 
-    def add(self, block: MessageBlock) -> None:
+    def _add(self, block: MessageBlock) -> None:
         found = {JOINT_STATE: [], TWIST: []}  # per input type: (rows, values (R, 1 or 2)) of the good messages
         for topic, route in self.roles.items():
             rows = block.on(topic)
@@ -675,7 +690,7 @@ class _VehicleSamples(_Samples):
         stamps, values, axes = zip(*self._accelerations)
         return np.array(stamps, dtype=np.int64), np.array(values, float), np.array(axes, bool)
 
-    def add(self, block: MessageBlock) -> None:
+    def _add(self, block: MessageBlock) -> None:
         before = self.estimator.inputs() if self.estimator.running else None
         routes = [self.roles.get(name) for name in block.topics]
         rows = np.flatnonzero(np.array([route is not None for route in routes], dtype=bool)[block.topic])
