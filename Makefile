@@ -24,10 +24,10 @@ test: .venv
 test-fast: .venv
 	$(BIN)/python -m pytest -q -m "not slow" test
 
-# ruff (line length 99, pyproject.toml); not yet part of `make test`: lines over 99 to fold first.
+# ruff (line length 99, pyproject.toml; the test extra installs it); not yet part of `make test`.
+LINTED := lugre_tire_ros test benchmarks scripts bags launch setup.py doc/conf.py
 lint: .venv
-	$(BIN)/pip install -q ruff
-	$(BIN)/ruff check lugre_tire_ros test benchmarks
+	$(BIN)/ruff check $(LINTED)
 
 demo: .venv
 	$(BIN)/lugre-tire demo --out demo_output

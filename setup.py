@@ -60,7 +60,7 @@ setup(
         # `fit` only (imported lazily by that verb).
         "fit": ["scipy>=1.10"],
         "test": ["pytest>=7", "hypothesis>=6", "catkin_pkg>=1.0", "mcap-ros2-support>=0.5",
-                 "matplotlib>=3.6", "Cython>=3"],
+                 "matplotlib>=3.6", "Cython>=3", "ruff>=0.5"],
     },
     zip_safe=False,
     maintainer="lugre_tire_ros maintainers",
