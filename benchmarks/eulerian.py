@@ -23,7 +23,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from lugre_tire_ros.model.base import Kinematics, TireInputs, TireModel, road_on_tire, rolling_direction
+from lugre_tire_ros.model.base import (
+    Kinematics,
+    TireInputs,
+    TireModel,
+    road_on_tire,
+    rolling_direction,
+)
 from lugre_tire_ros.model.friction import FrictionLaw
 from lugre_tire_ros.model.loads import PiecewisePolynomialLoad
 from lugre_tire_ros.model.lumped import _kernel

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from lugre_tire_ros import params as schema
+
 from .tables import Table
 
 #: The issue's workload: bags of BAG_S seconds of 1 kHz input, BAGS of them (quick: fewer, shorter).
@@ -19,8 +20,8 @@ FLEET_HOURS, NODES, CORES_PER_NODE = 10_000.0, 100, 2
 
 def _import_replay() -> None:
     """Import the replay's modules (in a worker, or before the plain loop)."""
-    from lugre_tire_ros.api import replay  # noqa: F401
     from lugre_tire_ros import bag  # noqa: F401
+    from lugre_tire_ros.api import replay  # noqa: F401
 
 
 def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:

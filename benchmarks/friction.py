@@ -11,6 +11,7 @@ import numpy as np
 
 from lugre_tire_ros import params as schema
 from lugre_tire_ros.estimator import NS, TireForceEstimator
+
 from .tables import Table
 
 #: The log's tire (sigma0 x, mu_k, mu_s, v_s away from the default start) and the fit's free parameters.

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import particles
 from lugre_tire_ros.model.base import Kinematics, TireInputs, TireModel, rolling_direction
 from lugre_tire_ros.model.distributed import profile_forces
 from lugre_tire_ros.model.friction import FrictionLaw
 from lugre_tire_ros.model.loads import PiecewisePolynomialLoad
+
+from . import particles
 
 P = np.polynomial.polynomial
 

@@ -150,7 +150,12 @@ def probe(qos: str, topic: str, out: str) -> None:
     from geometry_msgs.msg import WrenchStamped
     from rclpy.signals import SignalHandlerOptions
 
-    from lugre_tire_ros.ros.node import freeze_start_up_objects, make_executor, spin_until, stop_on_signals
+    from lugre_tire_ros.ros.node import (
+        freeze_start_up_objects,
+        make_executor,
+        spin_until,
+        stop_on_signals,
+    )
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()

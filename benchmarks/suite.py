@@ -17,10 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lugre_tire_ros import model as models
-from lugre_tire_ros import params as schema
-from lugre_tire_ros import scenarios
+from lugre_tire_ros import model as models, params as schema, scenarios
 from lugre_tire_ros.scenarios import Excitation
+
 from .fleet import fleet_table
 from .node import memory_run as node_loop, memory_status
 from .tables import SECTIONS, Table, machine

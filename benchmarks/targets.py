@@ -16,13 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lugre_tire_ros import model as models
-from lugre_tire_ros import params as schema
+from lugre_tire_ros import model as models, params as schema
+from lugre_tire_ros.estimator import TireForceEstimator
 
 from .ranges import LUMPED, run_draw, schema_draws
-from .workloads import looping_excitation, make_bag
-from lugre_tire_ros.estimator import TireForceEstimator
 from .tables import Table
+from .workloads import looping_excitation, make_bag
 
 RATE_HZ = 1000.0
 #: The parameters of the exact model's RK4 rows (issue 24).

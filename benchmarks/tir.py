@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from lugre_tire_ros import params as schema
+
 from .friction import _cpu_with_children
 from .tables import Table
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lugre_tire_ros import params as schema
 from lugre_tire_ros.api.car_log import CAR_PARAMETERS, TRUE_TIRES, Manoeuvre, write_car_log
+
 from .tables import Table
 
 FREE = "front.sigma0[1],rear.sigma0[1],mu_k,mu_s"

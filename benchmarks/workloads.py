@@ -5,8 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lugre_tire_ros import params as schema
-from lugre_tire_ros import scenarios
+from lugre_tire_ros import params as schema, scenarios
 from lugre_tire_ros.scenarios import Excitation
 
 BAG_START_NS = 1_700_000_000 * 1_000_000_000

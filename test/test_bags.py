@@ -6,7 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lugre_tire_ros.api.bundled_bags import BAGS, JOINT_STATES_HZ, START_NS, WHEEL_VELOCITY_HZ, generate
+from lugre_tire_ros.api.bundled_bags import (
+    BAGS,
+    JOINT_STATES_HZ,
+    START_NS,
+    WHEEL_VELOCITY_HZ,
+    generate,
+)
 from lugre_tire_ros.bag import open_bag
 
 BAGS_DIR = Path(__file__).resolve().parents[1] / "bags"

@@ -97,7 +97,12 @@ def test_the_node_feed_gives_the_offline_estimate_however_the_steps_are_grouped(
     """The estimate depends on the held inputs and signals of the steps only, not on when the node
     computes them: the feed, given the dry->wet log's steps in groups, gives run_tracked's estimates
     (with input_lowpass_hz to rounding: the node low-passes step by step, replay per series)."""
-    from lugre_tire_ros.identification.level import FrictionLevelTracker, run_tracked, wheel_measurement, wheel_signals
+    from lugre_tire_ros.identification.level import (
+        FrictionLevelTracker,
+        run_tracked,
+        wheel_measurement,
+        wheel_signals,
+    )
 
     p, table, _ = tracking_log()
     p = dict(p, input_lowpass_hz=lowpass_hz)
@@ -292,7 +297,12 @@ def test_vehicle_mode_estimates_theta_from_every_acceleration_source_in_replay_a
 
 def test_a_series_tracked_in_parts_gives_what_the_whole_gives():
     """run_tracked continues across calls (a streaming replay's blocks): pieces end at the update blocks."""
-    from lugre_tire_ros.identification.level import FrictionLevelTracker, run_tracked, wheel_measurement, wheel_signals
+    from lugre_tire_ros.identification.level import (
+        FrictionLevelTracker,
+        run_tracked,
+        wheel_measurement,
+        wheel_signals,
+    )
 
     p = schema.validate({"estimate_friction": True})
     t, omega, vx = plant.braking(duration=0.5, slip=0.08)

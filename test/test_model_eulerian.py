@@ -4,11 +4,10 @@ import functools
 import numpy as np
 import pytest
 
-from lugre_tire_ros import model, params, scenarios
 from benchmarks.eulerian import EulerianModel
+from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.model import TireInputs
 from lugre_tire_ros.model.friction import relax
-
 from model_runs import NORMAL_FORCE, peak_relative_error, run
 
 SCENARIOS = {"braking_ramp": lambda radius: scenarios.braking_ramp(4.0, radius),

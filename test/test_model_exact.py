@@ -5,7 +5,6 @@ import pytest
 from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.model import TireInputs, loads
 from lugre_tire_ros.model.friction import FrictionLaw, relax
-
 from model_runs import acceptance_pair, peak_relative_error, run
 
 FORCE_BAR, TORQUE_BAR = 1e-3, 2e-3

@@ -5,8 +5,7 @@ from hypothesis import given, settings, strategies as st
 
 from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.model import TireInputs
-
-from model_runs import acceptance_pair, peak_relative_error, run
+from model_runs import peak_relative_error, run
 
 
 def test_constant_kappa_is_visibly_off_in_transients_at_low_stiffness():

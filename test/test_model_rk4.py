@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 
 import lugre_tire_ros
+from benchmarks.targets import drive
 from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.api.replay import replay
-from benchmarks.targets import drive
 from lugre_tire_ros.estimator import TireForceEstimator
 from lugre_tire_ros.model import FrictionLaw, Kinematics, TireInputs, _kernel, exact
-
 from model_runs import NORMAL_FORCE, acceptance_pair, peak_relative_error, run
 from test_model_exact import CASES
 from test_replay import BAG, held_inputs

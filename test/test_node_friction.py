@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")

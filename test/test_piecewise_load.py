@@ -8,7 +8,6 @@ import pytest
 from lugre_tire_ros import model, params, scenarios
 from lugre_tire_ros.estimator import TireForceEstimator
 from lugre_tire_ros.model import loads
-
 from model_runs import peak_relative_error, run
 from test_model_exact import FORCE_BAR, TORQUE_BAR, closed_form_steady
 
@@ -154,9 +153,9 @@ def test_config_file_is_the_shape():
 
 @pytest.mark.parametrize("model_name", ["exact", "kappa", "kappa_ss", "distributed"])
 def test_simulate_cli_runs_the_config_file(tmp_path, model_name):
-    from test_simulate_cli import cli, write_csv
     from lugre_tire_ros.api.simulate import simulate
     from lugre_tire_ros.api.tables import InputTable
+    from test_simulate_cli import cli, write_csv
 
     excitation = scenarios.braking_ramp(4.0, rate_hz=200.0, duration=0.2)
     write_csv(tmp_path / "in.csv", excitation.rows())

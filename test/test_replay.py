@@ -254,9 +254,10 @@ def test_third_party_bags_fail_cleanly(name, tmp_path, capsys):
 def test_bulk_decoding_equals_decoding_each_message(tmp_path, monkeypatch):
     """Inputs at and beyond the node's limits, non-finite, of other layouts: the same values held,
     messages dropped and forces as when every message is decoded and checked one by one."""
-    from lugre_tire_ros.core import MAX_SPEED, spin_limit
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
+
+    from lugre_tire_ros.core import MAX_SPEED, spin_limit
 
     first = next(iter(open_bag(BAG).messages())).log_time_ns
     spin = next(m for m in open_bag(BAG).messages() if m.topic == JOINT_STATES).data

@@ -5,11 +5,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from hypothesis import given, settings, strategies as st
 
-from lugre_tire_ros.vehicle import (WHEELS, VehicleGeometry, spin_from_linear, steering_from_wheel_angle,
-                                    wheel_velocities)
+from lugre_tire_ros.vehicle import (
+    WHEELS,
+    VehicleGeometry,
+    spin_from_linear,
+    steering_from_wheel_angle,
+    wheel_velocities,
+)
 
 RAV4 = Path(__file__).resolve().parents[1] / "config" / "rav4_2018.yaml"
 

@@ -1,8 +1,7 @@
 """Quasi-static corner loads, against hand-computed cases and the equilibrium equations."""
 import numpy as np
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
+from hypothesis import given, strategies as st
 
 from lugre_tire_ros.vehicle import LOAD_FLOOR_FRACTION, VehicleGeometry, normal_loads, static_loads
 

@@ -7,7 +7,6 @@ from lugre_tire_ros.estimator import TireForceEstimator
 from lugre_tire_ros.model import TireInputs
 from lugre_tire_ros.vehicle.adapter import VehicleInputs, geometry_from_params
 from lugre_tire_ros.vehicle.loads import normal_loads
-
 from model_runs import peak_relative_error
 
 

@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import params as schema
-from .. import scenarios
+from .. import params as schema, scenarios
 from ..bag import BagWriter, cdr
 from ..estimator import NS
 from ..inputs import JOINT_STATE, TWIST

@@ -23,7 +23,7 @@ import numpy as np
 
 from .. import params as schema
 from ..estimator import NS, TireForceEstimator
-from ..vehicle import G, WHEELS, normal_loads, steering_from_wheel_angle, wheel_velocities
+from ..vehicle import WHEELS, G, normal_loads, steering_from_wheel_angle, wheel_velocities
 from ..vehicle.adapter import VehicleInputs, geometry_from_params
 
 START_NS = 1_717_000_000 * NS
@@ -164,8 +164,8 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
     """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters. plant:
     the tires' model (the distributed reference; "exact", equal to it to rounding and a hundred times
     faster, for timing runs)."""
-    from rclpy.serialization import serialize_message
     from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64
 

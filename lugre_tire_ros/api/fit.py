@@ -28,7 +28,15 @@ import numpy as np
 
 from ..errors import UserError
 from ..estimator import NS, TireForceEstimator, low_passed
-from ..identification.fit import DETERMINED, FitResult, FreeParameter, Problem, Verdict, fit, table_text
+from ..identification.fit import (
+    DETERMINED,
+    FitResult,
+    FreeParameter,
+    Problem,
+    Verdict,
+    fit,
+    table_text,
+)
 from ..identification.level import measured_axes
 from ..model import TireInputs
 from ..params import NODE_NAME, SPECS, imu_axis_names, tire_groups

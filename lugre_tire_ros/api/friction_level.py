@@ -11,8 +11,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..bag.block import MessageBlock, stacked
-from ..identification.level import FrictionLevelTracker, run_tracked, vehicle_measurement, vehicle_signals
-from ..identification.level import wheel_measurement, wheel_signals
+from ..identification.level import (
+    FrictionLevelTracker,
+    run_tracked,
+    vehicle_measurement,
+    vehicle_signals,
+    wheel_measurement,
+    wheel_signals,
+)
 from ..model import TireInputs
 
 TOPIC = "/friction_level"

@@ -83,7 +83,12 @@ def simulate_friction_level(params: dict, table: InputTable):
     """simulate() with the friction-level estimate on (estimate_friction), as the node runs it:
     wheel mode, from the table's torque column. Returns (t (T,), forces (T, 3), {"friction_level":
     theta (T,), "friction_level_std": its standard deviation (T,)}), theta as applied at each step."""
-    from ..identification.level import FrictionLevelTracker, run_tracked, wheel_measurement, wheel_signals
+    from ..identification.level import (
+        FrictionLevelTracker,
+        run_tracked,
+        wheel_measurement,
+        wheel_signals,
+    )
 
     if table.omega.ndim != 1 or TORQUE not in table.extra:
         raise UserError(f"estimate_friction: the input needs a '{TORQUE}' column (wheel torque about the axle, "

@@ -31,8 +31,18 @@ from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Header, Message, S
 from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.summary import Summary
 
-from .block import (HEAD, MAGIC, MESSAGE_INDEX_HEAD, RECORD_PREFIX, BagMessage, MessageBlock, concatenate,
-                    from_messages, heads, ordered)
+from .block import (
+    HEAD,
+    MAGIC,
+    MESSAGE_INDEX_HEAD,
+    RECORD_PREFIX,
+    BagMessage,
+    MessageBlock,
+    concatenate,
+    from_messages,
+    heads,
+    ordered,
+)
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
 

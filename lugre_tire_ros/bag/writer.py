@@ -19,11 +19,32 @@ import numpy as np
 from mcap.data_stream import RecordBuilder
 from mcap.exceptions import UnsupportedCompressionError
 from mcap.opcode import Opcode
-from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, Metadata, MetadataIndex,
-                          Schema, Statistics, SummaryOffset)
+from mcap.records import (
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
+)
 
-from .block import HEAD, MAGIC, MESSAGE_INDEX_HEAD, RECORD_PREFIX, MessageBlock, distinct, from_messages, heads
 from ..errors import output_path_problem
+from .block import (
+    HEAD,
+    MAGIC,
+    MESSAGE_INDEX_HEAD,
+    RECORD_PREFIX,
+    MessageBlock,
+    distinct,
+    from_messages,
+    heads,
+)
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_hash, type_name_of
 

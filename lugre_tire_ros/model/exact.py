@@ -23,7 +23,6 @@ from .loads import PiecewisePolynomialLoad
 from .lumped import KernelModel, _kernel
 
 
-
 @dataclass(frozen=True)
 class MomentLayout:
     """Which moments the state holds and the constant matrices of their ODEs."""
