@@ -9,7 +9,8 @@ from setuptools import Extension, find_packages, setup
 from setuptools.command.build_ext import build_ext
 
 PACKAGE = "lugre_tire_ros"
-#: Cython compiles the pure-Python-mode kernel; these are its directives (the source also runs uncompiled).
+#: Cython compiles the pure-Python-mode kernel; these are its directives (the source
+#: also runs uncompiled).
 KERNEL_DIRECTIVES = {"language_level": 3, "boundscheck": False, "wraparound": False, "cdivision": True,
                      "initializedcheck": False, "infer_types": True}
 
@@ -38,7 +39,8 @@ def kernel_extensions():
 setup(
     name=PACKAGE,
     version="0.1.0",
-    # The product only: benchmarks/ (the harness and its reference solvers) and test/ stay in the repository.
+    # The product only: benchmarks/ (the harness and its reference solvers) and test/
+    # stay in the repository.
     packages=find_packages(include=[PACKAGE, f"{PACKAGE}.*"]),
     ext_modules=kernel_extensions(),
     cmdclass={"build_ext": BuildKernel},

@@ -11,7 +11,8 @@ from lugre_tire_ros import params as schema
 
 from .tables import Table
 
-#: The issue's workload: bags of BAG_S seconds of 1 kHz input, BAGS of them (quick: fewer, shorter).
+#: The issue's workload: bags of BAG_S seconds of 1 kHz input, BAGS of them
+#: (quick: fewer, shorter).
 BAGS, BAG_S = 20, 60.0
 QUICK_BAGS, QUICK_BAG_S = 4, 5.0
 #: The paper estimate: bag hours to replay, nodes, worker processes per node (cores, as here).
@@ -68,7 +69,8 @@ def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
             raise RuntimeError(f"fleet benchmark: {failed[0].name}: {failed[0].error}")
         return started - began, wall, cpu, workers * wall - sum(o.wall_s for o in outcomes)
 
-    runs = []  # (run, workers, (start-up s, wall s, CPU s, idle worker s), load before, load after)
+    # (run, workers, (start-up s, wall s, CPU s, idle worker s), load before, load after)
+    runs = []
     for run, workers, measure in (("plain loop of replay, this process", 0, loop),
                                   ("replay-many, LocalCluster of 1", 1, lambda: on_dask(1)),
                                   ("replay-many, LocalCluster of 2", 2, lambda: on_dask(2))):

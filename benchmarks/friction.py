@@ -14,7 +14,8 @@ from lugre_tire_ros.estimator import NS, TireForceEstimator
 
 from .tables import Table
 
-#: The log's tire (sigma0 x, mu_k, mu_s, v_s away from the default start) and the fit's free parameters.
+#: The log's tire (sigma0 x, mu_k, mu_s, v_s away from the default start) and the
+#: fit's free parameters.
 TRUTH = {"sigma0": [400.0, 500.0], "mu_k": 0.6, "mu_s": 1.0, "stribeck_velocity": 8.0}
 FREE = "sigma0[0],mu_k,mu_s,stribeck_velocity"
 CYCLE_S = 3.0          # one braking ramp to MAX_SLIP and release, then a slip-angle sweep

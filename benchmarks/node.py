@@ -46,7 +46,8 @@ from lugre_tire_ros.params import SPECS
 
 FEED_HZ = 100.0      # Hz, each input
 WARM_UP_S = 2.0
-#: Deadline of each start-up condition, s (a loaded 2-core machine took over 30 s to start the node).
+#: Deadline of each start-up condition, s (a loaded 2-core machine took over
+#: 30 s to start the node).
 STARTUP_TIMEOUT_S = 120.0
 NS = 1_000_000_000
 PR_SET_PDEATHSIG = 1
@@ -460,7 +461,8 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
         feed = _Feed(domain_id, None)
         with _stopped_after(feed, processes, stderr):
             wait_until(lambda: feed.diagnostics, "the node's /diagnostics", processes)
-            # The player waits (up to the same deadline) for the node's subscriptions before playing.
+            # The player waits (up to the same deadline) for the node's
+            # subscriptions before playing.
             processes["player"] = start_process(
                 [*cli, "play", bag, "--loop", "--wait-for-subscribers", f"{STARTUP_TIMEOUT_S:g}"], env=env,
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -18,7 +18,8 @@ from lugre_tire_ros.api.tables import InputTable
 from lugre_tire_ros.core import MAX_SPEED, spin_limit
 
 SEED = 26
-#: The lumped models the cost bound is for (distributed is the PDE reference, not a real-time model).
+#: The lumped models the cost bound is for (distributed is the PDE reference,
+#: not a real-time model).
 LUMPED = ("exact", "kappa", "kappa_ss")
 
 

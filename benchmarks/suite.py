@@ -43,7 +43,8 @@ SERIES = {
 #: Repeat a timed accuracy run (median of 3) when one run takes less CPU than this, s.
 REPEAT_BELOW_S = 3.0
 TARGET_ERROR = 1e-3
-#: The accuracy table's row of the exact model on its offline path, and the runs it is the median of.
+#: The accuracy table's row of the exact model on its offline path, and the runs
+#: it is the median of.
 OFFLINE_ROW = "exact_offline"
 OFFLINE_REPEATS = 5
 #: Steps each TireInputs is held for, per live path.
@@ -361,7 +362,8 @@ def streaming_table(directory: Path, bag_s: float) -> Table:
     return table
 
 
-#: The node section's runs (benchmarks.node.run keywords), full and quick: step_batch 10 only in full.
+#: The node section's runs (benchmarks.node.run keywords), full and quick:
+#: step_batch 10 only in full.
 NODE_RUNS = {"step_batch 1 (default)": {}, "step_batch 10": {"step_batch": 10}, "vehicle, 4 tires": {"mode": "vehicle"},
              "integrator rk4": {"extra_params": "    integrator: rk4\n"}}
 
@@ -437,7 +439,8 @@ def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
     jobs = {"looping replay": (replay_loop, str(bag), bag_s, seconds), "exact model, looping input": (model_loop, seconds),
             "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds)}
     spawn = multiprocessing.get_context("spawn")
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:   # one a job
+    # one a job
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:
         for workload, (function, *args) in jobs.items():
             r = pool.submit(function, *args).result()
             s, e = r["start"], r["end"]

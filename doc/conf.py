@@ -46,9 +46,9 @@ autodoc_default_options = {"members": True, "undoc-members": False}
 html_theme = "alabaster"
 html_title = "lugre_tire_ros"
 
-# The paper's Figures 4-6 (doc/model.md) are drawn by the package itself, not committed: `make docs`
-# draws them first (lugre-tire figures --out doc/_generated); a build without them (rosdoc2) draws
-# them here, in a few seconds.
+# The paper's Figures 4-6 (doc/model.md) are drawn by the package itself, not committed:
+# `make docs` draws them first (lugre-tire figures --out doc/_generated); a build without them
+# (rosdoc2) draws them here, in a few seconds.
 _FIGURES = os.path.join(HERE, "_generated")
 if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4, 5, 6)):
     try:
@@ -63,8 +63,8 @@ if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4,
 
 
 # The performance page's latest results: for each benchmark table, its newest dated run under
-# doc/results/ (written by `make bench`, i.e. `python -m benchmarks --results doc/results`); --quick runs
-# (small sizes) are not shown.
+# doc/results/ (written by `make bench`, i.e. `python -m benchmarks --results doc/results`);
+# --quick runs (small sizes) are not shown.
 _RESULTS = os.path.join(HERE, "results")
 if not os.path.isdir(_RESULTS) and ROOT is not None:
     _RESULTS = os.path.join(ROOT, "doc", "results")

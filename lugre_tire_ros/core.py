@@ -18,7 +18,8 @@ import numpy as np
 from .params import SPECS
 
 MAX_SPIN = 1.0e4      # rad/s: |omega| above this is a corrupt message, not a wheel
-MAX_SPEED = 1.0e3     # m/s: likewise for |vx|, |vy|, and for the wheel's surface speed |omega r| (spin_limit)
+# m/s: likewise for |vx|, |vy|, and for the wheel's surface speed |omega r| (spin_limit)
+MAX_SPEED = 1.0e3
 #: s: |t| of an input table; 1e9 s is 31 years, and the integer nanoseconds the estimator steps in
 #: overflow at 9.22e9 s.
 MAX_TIME = 1.0e9

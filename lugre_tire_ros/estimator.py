@@ -25,7 +25,8 @@ class ForceSample(NamedTuple):
     stamp_ns: int
     step: int
     forces: np.ndarray          # (n, 3)
-    substeps: int               # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
+    # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
+    substeps: int
 
 
 class TireForceEstimator:
@@ -39,7 +40,8 @@ class TireForceEstimator:
         self._normal_force = np.full(n, self.params["normal_force"])
         self._held: models.TireInputs | None = None
         self._smoothed: models.TireInputs | None = None   # input_lowpass_hz: the last step's inputs
-        self._linear: list[LinearHold | None] | None = None  # held_series, input_hold linear: omega, vx, vy, Fn
+        # held_series, input_hold linear: omega, vx, vy, Fn
+        self._linear: list[LinearHold | None] | None = None
         self._t0_ns: int | None = None
         self._k = 0
 
@@ -233,7 +235,8 @@ class TireForceEstimator:
             sampled = np.ones((len(stamps_ns), 4), bool) if sampled is None else np.asarray(sampled, bool)
             for column, table in enumerate(columns):
                 if table is not None:
-                    if holds[column] is None:  # the value held at the start (or now) is its first knot
+                    # the value held at the start (or now) is its first knot
+                    if holds[column] is None:
                         holds[column] = LinearHold(self.step_time_ns(self._k), before[column])
                     holds[column].add(stamps_ns, table, sampled[:, column])
             if not inclusive:

@@ -6,8 +6,9 @@ import zlib
 import pytest
 from hypothesis import settings
 
-# Property tests draw the same examples on every run (a failure reproduces; CI is not a lottery) and
-# have no deadline (timing is not what they test; a loaded machine exceeds hypothesis's 200 ms).
+# Property tests draw the same examples on every run (a failure reproduces; CI is not a
+# lottery) and have no deadline (timing is not what they test; a loaded machine exceeds
+# hypothesis's 200 ms).
 settings.register_profile("deterministic", derandomize=True, deadline=None, database=None)
 settings.load_profile("deterministic")
 

@@ -37,7 +37,8 @@ def test_each_axle_steps_as_a_model_of_its_own_parameters(axle):
     shared = run(schema.validate(VEHICLE))
     tires = slice(0, 2) if axle == "front" else slice(2, 4)
     others = slice(2, 4) if axle == "front" else slice(0, 2)
-    assert np.array_equal(together[:, tires], alone[:, tires])           # bit for bit: the same kernel calls
+    # bit for bit: the same kernel calls
+    assert np.array_equal(together[:, tires], alone[:, tires])
     assert np.array_equal(together[:, others], shared[:, others])
     assert not np.allclose(together[:, tires], shared[:, tires], rtol=1e-3)
 
@@ -78,9 +79,11 @@ def test_a_run_time_change_of_one_axle_takes_effect_next_step_without_reset():
     after = estimator.tick().forces
     assert estimator.model is model                                          # no rebuild
     np.testing.assert_allclose(after[:2], before[:2], rtol=1e-9)             # the front tires held steady
-    assert np.all(np.abs(after[2:, 1]) < np.abs(before[2:, 1]))              # the rear ones slide at less friction
+    # the rear ones slide at less friction
+    assert np.all(np.abs(after[2:, 1]) < np.abs(before[2:, 1]))
     assert estimator.reconfigure({"front.patch_length": 0.2}) == "re-initialise"
-    assert estimator.reconfigure({"front.sigma0": None}) == "next step"     # the rear overrides keep two groups
+    # the rear overrides keep two groups
+    assert estimator.reconfigure({"front.sigma0": None}) == "next step"
     assert schema.tire_groups(estimator.params, 4)[0].params["sigma0"] == (500.0, 500.0)
     shared = TireForceEstimator(schema.validate(VEHICLE), n=4)
     assert shared.reconfigure({"rear.mu_k": 0.4}) == "re-initialise"          # one model becomes two

@@ -28,7 +28,7 @@ def one_line_exit_2(capsys, *argv) -> str:
     return err
 
 
-# --- values the schema accepts but the model cannot use ------------------------------------------------
+# --- values the schema accepts but the model cannot use ------------------------------------------
 
 @pytest.mark.parametrize("overrides, needle", [
     ({"sigma0": [1e-310, 1e-310]}, "sigma0"),
@@ -108,7 +108,7 @@ def test_descriptor_ranges_are_closed_and_quartic_coefficients_has_one():
 
 
 
-# --- files -----------------------------------------------------------------------------------------------
+# --- files ---------------------------------------------------------------------------------------
 
 GOOD_ROWS = "0,60,20,0\n0.01,60,20,0\n"
 
@@ -179,7 +179,7 @@ def test_the_bag_writer_refuses_the_same_paths(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-# --- a bag as an attack ----------------------------------------------------------------------------------
+# --- a bag as an attack --------------------------------------------------------------------------
 
 def chunk_bag(path, records: bytes, stated_size: int | None = None) -> None:
     """An MCAP bag of one Float64 channel (id 1) whose one zstd chunk holds `records` (bytes of MCAP
@@ -267,9 +267,10 @@ def test_stated_sizes_that_disagree_with_the_bytes_are_one_warning(tmp_path, rec
     assert len(warnings) >= 1 and needle in warnings[0] and all("\n" not in line for line in warnings)
 
 
-# --- imu_axes: one meaning in every verb -----------------------------------------------------------------
+# --- imu_axes: one meaning in every verb ---------------------------------------------------------
 
-#: YAML 1.1's booleans (yaml.org/type/bool.html), as ROS's parameter parser reads them; PyYAML omits y and n.
+#: YAML 1.1's booleans (yaml.org/type/bool.html), as ROS's parameter parser reads them;
+#: PyYAML omits y and n.
 YAML_11_BOOLEANS = re.compile(r"y|Y|yes|Yes|YES|n|N|no|No|NO|true|True|TRUE|false|False|FALSE|on|On|ON|off|Off|OFF")
 
 

@@ -738,7 +738,8 @@ def write_raw(path: Path, records) -> Path:
 def test_write_block_writes_what_write_does(tmp_path, records):
     """The blocks of a bag written again: the chunks and summary of its messages written one by
     one in log-time order (blocks of unsorted, overlapping chunks are merged, then re-chunked)."""
-    raw = [(topic, serialize_message(message), t) for topic, message, t in records]  # serialized once
+    # serialized once
+    raw = [(topic, serialize_message(message), t) for topic, message, t in records]
     unsorted = write_raw(tmp_path / "unsorted.mcap", raw)
     blocks = list(BagReader(unsorted).blocks())
     assert len(blocks) > 1

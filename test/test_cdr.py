@@ -13,7 +13,8 @@ from lugre_tire_ros.estimator import NS
 from lugre_tire_ros.inputs import IMU, JOINT_STATE, ODOMETRY, TWIST, WRENCH
 
 STAMP = 1_700_000_000 * NS + 123_456_789
-FRAMES = ["", "w", "wheel", "wheel_fl", "abcdefghijk", "räd"]  # every padding length; a multi-byte name
+# every padding length; a multi-byte name
+FRAMES = ["", "w", "wheel", "wheel_fl", "abcdefghijk", "räd"]
 CLASSES = {TWIST: TwistStamped, WRENCH: WrenchStamped, ODOMETRY: Odometry, IMU: Imu, JOINT_STATE: JointState}
 
 
@@ -134,11 +135,15 @@ def test_decode_reads_a_layout_only_where_every_fixed_field_agrees():
     one = [cdr.encode(JOINT_STATE, [NS + k], joint="wheel", velocity=[[1.5 * k]])[0].tobytes() for k in range(5)]
     messages = one + [
         joint_state(7, ["a", "wheel"], [3.0, -4.0], [1.0, 2.0]),                                  # two names
-        cdr.encode(JOINT_STATE, [8], joint="other", velocity=[[1.0]])[0].tobytes(),               # another joint
+        # another joint
+        cdr.encode(JOINT_STATE, [8], joint="other", velocity=[[1.0]])[0].tobytes(),
         cdr.encode(JOINT_STATE, [9], joint="wheel")[0].tobytes(),                                 # no velocity
-        cdr.encode(JOINT_STATE, [10], "abcdefghij", joint="wheel", velocity=[[2.5]])[0].tobytes(),  # other size
-        cdr.encode(JOINT_STATE, [10], "x", joint="wheel", velocity=[[2.5]])[0].tobytes(),           # same size, unlike
-        cdr.encode(JOINT_STATE, [11], joint="wheek", velocity=[[1.0]])[0].tobytes(),              # same size, no joint
+        # other size
+        cdr.encode(JOINT_STATE, [10], "abcdefghij", joint="wheel", velocity=[[2.5]])[0].tobytes(),
+        # same size, unlike
+        cdr.encode(JOINT_STATE, [10], "x", joint="wheel", velocity=[[2.5]])[0].tobytes(),
+        # same size, no joint
+        cdr.encode(JOINT_STATE, [11], joint="wheek", velocity=[[1.0]])[0].tobytes(),
         b"\x00\x01\x00\x00\x01"]                                                                   # malformed
     assert len({len(m) for m in one + messages[9:11]}) == 1  # the first layout's size
 

@@ -26,8 +26,8 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "
 NO_ROSDEP_KEY = {"mcap", "zstandard", "lz4", "dask"}
 #: Declared for data rather than imports: the types of the rosbag2 project's test bags.
 DATA_ONLY = {"test_msgs"}
-#: Imported by the kernel's source only to compile it (Cython's pure-Python mode; the built extension
-#: does not import it): a build dependency, by its rosdep key.
+#: Imported by the kernel's source only to compile it (Cython's pure-Python mode; the built
+#: extension does not import it): a build dependency, by its rosdep key.
 BUILD_ONLY = {"cython": "cython3"}
 #: ROS packages of the launch file, not on PyPI: the colcon / apt route only.
 APT_ONLY = {"launch", "launch_ros"}
@@ -94,7 +94,8 @@ def test_package_xml_declares_every_import_with_a_rosdep_key():
 def test_package_xml_has_url_author_and_says_how_to_install_the_rest():
     text = (ROOT / "package.xml").read_text()
     assert re.search(r"<url type=\"website\">[^<]+</url>", text) and re.search(r"<author[^>]*>[^<]+</author>", text)
-    for module in NO_ROSDEP_KEY & imported_modules(PACKAGE) - {"zstandard", "lz4"}:    # those come with mcap
+    # those come with mcap
+    for module in NO_ROSDEP_KEY & imported_modules(PACKAGE) - {"zstandard", "lz4"}:
         assert f"pip install {module}" in text and f"pip install {module}" in (ROOT / "README.md").read_text()
 
 

@@ -192,7 +192,8 @@ def test_vehicle_mode_fits_the_summed_forces_to_mass_times_the_imu(tmp_path):
                 writer.write("/imu", "sensor_msgs/msg/Imu", serialize_message(imu), stamp)
 
     write(tmp_path / "plant.mcap", np.zeros(len(stamps)))
-    # the plant's IMU: its summed force / mass (loads without transfer: the plant log's IMU reads 0)
+    # the plant's IMU: its summed force / mass (loads without transfer: the
+    # plant log's IMU reads 0)
     plant_run = replay(open_bag(tmp_path / "plant.mcap"), dict(p, friction_level=0.8))
     at = np.searchsorted(plant_run.stamps_ns, stamps)
     write(tmp_path / "car.mcap", plant_run.forces[np.minimum(at, plant_run.steps - 1), 4, 0] / p["mass"])

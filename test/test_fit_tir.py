@@ -38,8 +38,10 @@ def test_slip_maps_to_inputs_with_the_signs_of_both_conventions(tmp_path):
     params = schema.validate({"normal_force": 4000.0, "wheel_radius": 0.3, "sigma0": [200.0, 150.0]})
     kappa, alpha = np.array([0.1, -0.1, 0.0, 0.0]), np.radians([0.0, 0.0, 3.0, -3.0])
     inputs = fit_tir.slip_inputs(kappa, alpha, 20.0, 0.3, 4000.0)
-    np.testing.assert_allclose(inputs.omega * 0.3 - inputs.vx, 20.0 * kappa, atol=1e-12)   # v_rx = kappa V
-    np.testing.assert_allclose(np.arctan2(inputs.vy, inputs.vx), alpha, atol=1e-15)       # the package's alpha
+    # v_rx = kappa V
+    np.testing.assert_allclose(inputs.omega * 0.3 - inputs.vx, 20.0 * kappa, atol=1e-12)
+    # the package's alpha
+    np.testing.assert_allclose(np.arctan2(inputs.vy, inputs.vx), alpha, atol=1e-15)
     model, magic = fit_tir.steady_forces(params, kappa, alpha, 20.0, 4000.0), mf.pure(4000.0, kappa, alpha, 20.0)
     for forces in (model, magic):
         assert forces.fx[0] > 500.0 and forces.fx[1] < -500.0            # traction, braking
@@ -92,7 +94,8 @@ def test_fitted_fx_and_fy_follow_the_shared_files_within_3_percent_of_the_peak(t
     assert len(printed[1.0, 1.0]) == (6 if tire.has_combined_slip else 3)
     np.testing.assert_allclose(printed[1.0, 1.0][:3], rms, atol=0.006)     # printed with two decimals
     off = [(0.5, 1.0), (1.5, 1.0), (1.0, 0.5), (1.0, 2.0)]                  # the MF's friction falls with load;
-    assert all(max(printed[point][:2]) > 3.0 for point in off)             # the fitted g(v_r) bends with speed
+    # the fitted g(v_r) bends with speed
+    assert all(max(printed[point][:2]) > 3.0 for point in off)
     for default in ("sigma0[0]", "sigma0[1]", "mu_k", "mu_s", "stribeck_velocity"):
         assert re.search(rf"^{re.escape(default)}\s", result.stdout, re.M), default
     assert 10_000 < plot.stat().st_size < 100_000
@@ -112,8 +115,8 @@ def test_fitted_file_writes_floats_as_floats_and_only_the_free_ones_change(tmp_p
     assert "at Fz = 3000 N, V = 15 m/s" in out.read_text() and "V = 15 m/s" in result.stdout
 
 
-#: Bad input: (changes to the synthetic file, arguments, what the one line says). car.yaml: a car with
-#: per-axle tires; csv: a log, not a .tir.
+#: Bad input: (changes to the synthetic file, arguments, what the one line says). car.yaml: a car
+#: with per-axle tires; csv: a log, not a .tir.
 BAD = {
     "missing": ({"PKY1": None}, [], "needs PKY1"),
     "format": ({"FITTYP": "52"}, [], "FITTYP 52"),

@@ -100,7 +100,8 @@ def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_ma
     assert noise(hard, "yaw rate") == pytest.approx(defects.yaw_rate_noise, rel=0.1)
     assert noise(hard, "acceleration y") == pytest.approx(defects.accel_noise, rel=0.1)
     assert noise(hard, "wheel speed") == pytest.approx(defects.wheel_speed_step / np.sqrt(12.0), rel=0.1)
-    assert "suggestion: fit with --fuse-sideslip 0.2" in hard      # an a_y accelerometer and a gyro: fuse
+    # an a_y accelerometer and a gyro: fuse
+    assert "suggestion: fit with --fuse-sideslip 0.2" in hard
     assert noise(quiet, "body vy") < 1e-4 and "suggestion" not in quiet
 
 
@@ -223,5 +224,6 @@ def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp
                  "/vehicle/steering_wheel_angle:=/steering_wheel_angle", "--start-offset", "5", "--duration", "30")
     print(result.stdout, result.stderr)
     assert [line.split()[2] for line in result.stdout.splitlines() if line.startswith("residual RMS")] == ["fx_body:"]
-    # a highway cruise with a phone's IMU: the tires explain almost none of its a_x, and fit says so
+    # a highway cruise with a phone's IMU: the tires explain almost none of its
+    # a_x, and fit says so
     assert result.returncode == 1 and "this log does not measure the tire" in result.stdout

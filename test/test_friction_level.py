@@ -289,7 +289,8 @@ def test_vehicle_mode_estimates_theta_from_every_acceleration_source_in_replay_a
     assert ax < -5.0 and theta[-1] == pytest.approx(0.8, rel=tolerance)
     assert node.theta == pytest.approx(theta[-1], rel=1e-6) and node.excitation > p["friction_min_excitation"]
     if source != "twist":
-        assert result.forces[-1, 4, 0] == pytest.approx(p["mass"] * ax, rel=0.01)    # the model runs at the estimate
+        # the model runs at the estimate
+        assert result.forces[-1, 4, 0] == pytest.approx(p["mass"] * ax, rel=0.01)
     reader = open_bag(tmp_path / "out.mcap")
     last = reader.deserialize(list(reader.messages(["/friction_level"]))[-1])
     assert last.header.frame_id == "base_link" and last.vector.z > p["friction_min_excitation"]
@@ -321,7 +322,8 @@ def test_a_series_tracked_in_parts_gives_what_the_whole_gives():
             parts.append(run_tracked(estimator, tracker, piece, applied[start:end], momentum[start:end]))
         runs.append([np.concatenate([part[k] for part in parts]) for k in range(3)])
     for whole, pieces in zip(*runs):
-        np.testing.assert_allclose(whole, pieces, rtol=1e-9, atol=1e-9)      # the model runs: equal to rounding
+        # the model runs: equal to rounding
+        np.testing.assert_allclose(whole, pieces, rtol=1e-9, atol=1e-9)
     assert runs[0][1][-1] == pytest.approx(0.8, rel=0.01)
 
 

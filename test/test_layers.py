@@ -88,6 +88,7 @@ def test_the_walk_sees_the_imports_it_judges():
     """The walk itself: relative, absolute and function-level imports all resolve to modules."""
     assert "lugre_tire_ros.bag.cdr" in GRAPH["lugre_tire_ros.api.replay"]
     assert "lugre_tire_ros.core" in GRAPH["lugre_tire_ros.inputs"]
-    assert "lugre_tire_ros.model.loads" in GRAPH["lugre_tire_ros.params"]  # imported inside a function
+    # imported inside a function
+    assert "lugre_tire_ros.model.loads" in GRAPH["lugre_tire_ros.params"]
     assert "lugre_tire_ros.ros.node" in GRAPH["lugre_tire_ros.cli"]
     assert all(is_module(imported) for imports in GRAPH.values() for imported in imports)

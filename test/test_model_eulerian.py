@@ -62,7 +62,8 @@ def test_stiff_lock_finite_bounded_and_close(scheme):
     assert error < (0.02 if scheme == "upwind1" else 5e-4), error
     locked = TireInputs.of(0.0, 20.0, 0.0, NORMAL_FORCE)
     kin = m.kinematics(locked)
-    assert m.step(locked) == int(np.ceil(kin.c0.max() * m.period))    # the relaxation limit C0 dt <= 1 binds
+    # the relaxation limit C0 dt <= 1 binds
+    assert m.step(locked) == int(np.ceil(kin.c0.max() * m.period))
 
 
 @pytest.mark.parametrize("scheme, order", [("upwind1", 1.0), ("upwind2", 2.0)])
@@ -78,7 +79,8 @@ def test_steady_state_close_to_closed_form_and_held_by_rk4(scheme, order):
         m = eulerian(p, resolution, scheme)
         m.initialize(u)
         kin = m.kinematics(u)
-        closed_form = relax(kin.vr[0][:, None], kin.c0[0][:, None], m.xi[None, :] / kin.w[0])   # eq. 28
+        # eq. 28
+        closed_form = relax(kin.vr[0][:, None], kin.c0[0][:, None], m.xi[None, :] / kin.w[0])
         profile_errors.append(np.abs(m.z[0] - closed_form).max() / np.abs(closed_form).max())
         force_errors.append(np.abs(m.output(u) - exact.output(u)).max() / np.abs(exact.output(u)).max())
         held = m.z.copy()

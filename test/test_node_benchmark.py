@@ -28,7 +28,8 @@ def test_benchmark_runs_and_reports_every_figure(mode):
         assert 0 < result[f"{qos}_received"] <= result[f"{qos}_steps"]
         assert 0 < result[f"{qos}_p50_ms"] <= result[f"{qos}_p99_ms"] <= result[f"{qos}_max_ms"]
     assert result["bare_timer_cpu_per_tick_ms"] > 0 and result["bare_events_timer_cpu_per_tick_ms"] > 0
-    # The estimator's CPU time, as the node's diagnostics count it, is a part of the node's process CPU.
+    # The estimator's CPU time, as the node's diagnostics count it, is a part of
+    # the node's process CPU.
     assert 0 < result["node_estimator_cpu_per_step_ms"] < result["node_cpu_per_step_ms"]
     assert result["input_to_output_p50_ms"] > 0
 

@@ -17,8 +17,9 @@ from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
 from lugre_tire_ros.ros.node import STATUS_NAME  # noqa: E402
 from test_node import TIMEOUT, beside_the_node, ros_env, write_params  # noqa: E402,F401
 
-# 200 Hz as test_node: on a loaded machine a node that cannot keep up with its step timer (always overdue)
-# starves its 1 Hz diagnostics timer (seen at 500 Hz with load 9 on 2 cores: no diagnostics for 25 s).
+# 200 Hz as test_node: on a loaded machine a node that cannot keep up with its step timer (always
+# overdue) starves its 1 Hz diagnostics timer (seen at 500 Hz with load 9 on 2 cores: no
+# diagnostics for 25 s).
 PARAMS = {"rate_hz": 200.0, "input_timeout": 0.3, "estimate_friction": True}
 OMEGA, VX, ROAD = 60.0, 20.0, 0.7          # rad/s, m/s (10 % braking slip), the road's theta
 
@@ -65,7 +66,8 @@ def test_the_node_tracks_the_road_friction_level_from_the_wheel_torque(ros_env, 
         last = levels[-1]
         assert 0.0 < last.vector.y < 0.3 and last.vector.z > 100.0
         assert last.header.frame_id == "wheel"
-        while abs(forces[-1].wrench.force.x - fx) > 0.02 * abs(fx):          # the model runs at the estimate
+        # the model runs at the estimate
+        while abs(forces[-1].wrench.force.x - fx) > 0.02 * abs(fx):
             assert time.monotonic() < deadline, (forces[-1].wrench.force.x, fx)
             time.sleep(0.05)
         values = {kv.key: kv.value for kv in statuses[-1].values}

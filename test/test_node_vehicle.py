@@ -19,7 +19,8 @@ from lugre_tire_ros.inputs import make_estimator, output_values  # noqa: E402
 from test_node import TIMEOUT, beside_the_node, ros_env, wrench_forces, write_params  # noqa: E402,F401
 
 PARAMS = {"mode": "vehicle", "rate_hz": 200.0, "input_timeout": 0.3, "wheel_speed_unit": "m/s",
-          "wheel_radius": [0.3, 0.3, 0.32, 0.32], "steering_offset": 0.01}   # a list for a float-or-list parameter
+          # a list for a float-or-list parameter
+          "wheel_radius": [0.3, 0.3, 0.32, 0.32], "steering_offset": 0.01}
 SPEEDS, VX, STEER = [19.6, 19.7, 19.5, 19.5], 20.0, 0.2      # m/s, m/s, rad (steering wheel)
 WHEELS = ("fl", "fr", "rl", "rr", "body")
 

@@ -140,7 +140,8 @@ def test_live_reconfiguration_rebuilds_on_a_valid_set_and_refuses_an_invalid_one
     np.testing.assert_allclose(estimator.tick().forces[0], fresh.tick().forces[0], rtol=1e-12)
     before, built = dict(estimator.params), estimator.model
     with pytest.raises(params.ParameterError, match="load_coefficients"):
-        estimator.reconfigure({"load_breakpoints": [0.0, 0.1, 0.2], "load_degree": 1})    # 12 values, 2 x 2 wanted
+        # 12 values, 2 x 2 wanted
+        estimator.reconfigure({"load_breakpoints": [0.0, 0.1, 0.2], "load_degree": 1})
     assert estimator.params == before and estimator.model is built
     assert estimator.reconfigure({"load_breakpoints": [0.0, 0.1, 0.2], "load_degree": 1,
                                   "load_coefficients": [0.0, 1.0, 1.0, -1.0]}) == params.REINITIALISES

@@ -62,7 +62,8 @@ COVERED = {
 }
 MAKE_TARGETS = {"demo": "lugre-tire demo", "figures": "lugre-tire figures", "bench": "python -m benchmarks",
                 "test": "the suite itself", "docs": "run by .ci/run"}
-#: Make targets that run no verb: the suite itself, and the docs build that CI runs (sphinx-build -W).
+#: Make targets that run no verb: the suite itself, and the docs build that CI
+#: runs (sphinx-build -W).
 NOT_A_VERB = {"the suite itself", "run by .ci/run"}
 
 
@@ -132,7 +133,8 @@ def test_demo_writes_an_mcap_a_csv_and_a_png(tmp_path):
     start = max(messages[0][0] for messages in bag.values())
     end = max(messages[-1][0] for messages in bag.values())
     assert stamps[0] == start and len(forces) == (end - start) * 1000 // NS + 1
-    assert min(r.wrench.force.x for _, r in forces) < -1000.0       # the ramp brakes: fx < 0 of the road
+    # the ramp brakes: fx < 0 of the road
+    assert min(r.wrench.force.x for _, r in forces) < -1000.0
     assert_csv_is_the_bag(csv_path, forces)
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 20_000
@@ -171,7 +173,8 @@ def test_simulate_with_the_readme_options(tmp_path):
     assert result.returncode == 0, result.stderr
     header, table = read_csv(out)
     assert header == ["t", "fx", "fy", "mz"]
-    np.testing.assert_allclose(table[:, 0], np.arange(501) / 1000.0, rtol=0, atol=1e-12)   # 1 kHz over 0.5 s
+    # 1 kHz over 0.5 s
+    np.testing.assert_allclose(table[:, 0], np.arange(501) / 1000.0, rtol=0, atol=1e-12)
     _, expected, _ = simulate({**load_file(CONFIG), "model": "kappa"},
                               InputTable(excitation.t, excitation.omega, excitation.vx, excitation.vy))
     np.testing.assert_array_equal(table[:, 1:], expected)
@@ -193,11 +196,13 @@ def test_bench_quick_writes_every_section(tmp_path):
     assert "--quick" in help_text, f"`bench --quick`, which the docs and this test run, is gone:\n{help_text}"
     from benchmarks.tables import SECTIONS
 
-    # --memory-s 2: each memory workload 2 s instead of --quick's 30 (the figures are not judged here).
+    # --memory-s 2: each memory workload 2 s instead of --quick's 30 (the figures
+    # are not judged here).
     result = run([*BENCH, "--quick", "--memory-s", "2", "--out", str(tmp_path)], timeout=1800, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     written = sorted(p.name for p in tmp_path.iterdir())
-    tables = sorted({name.rsplit(".", 1)[0] for name in written})        # a section may add tables of its own
+    # a section may add tables of its own
+    tables = sorted({name.rsplit(".", 1)[0] for name in written})
     assert set(SECTIONS) <= set(tables) and written == sorted(f"{t}.{ext}" for t in tables for ext in ("csv", "md"))
     for section in tables:
         with (tmp_path / f"{section}.csv").open(newline="") as handle:
@@ -303,7 +308,8 @@ def test_node_starts_on_the_readme_params_file(ros_env, command):
         _, stderr = interrupt(node)
     finally:
         listener.close()
-    assert statuses[0].message == "waiting" and statuses[0].level == DiagnosticStatus.WARN   # no inputs yet
+    # no inputs yet
+    assert statuses[0].message == "waiting" and statuses[0].level == DiagnosticStatus.WARN
     startup = [line for line in stderr.splitlines() if "started:" in line]
     assert len(startup) == 1, stderr
     for fact in ("1000 Hz", "exact", "quartic", "4000 N", "joint_states", "wheel_velocity", "tire_force"):
@@ -329,7 +335,8 @@ def readme_commands() -> set[str]:
 
 def test_every_readme_command_is_tested():
     commands = readme_commands()
-    assert {"make demo", "lugre-tire replay", "lugre-tire play", "lugre-tire node"} <= commands  # the reader works
+    # the reader works
+    assert {"make demo", "lugre-tire replay", "lugre-tire play", "lugre-tire node"} <= commands
     makefile = (ROOT / "Makefile").read_text()
     for command in sorted(commands):
         if command.startswith("make "):

@@ -24,7 +24,8 @@ distributed = pytest.importorskip("distributed")
 #: s; generous: Dask's worker processes start slowly on a loaded 2-core machine.
 DEADLINE = 300.0
 RADIUS = defaults()["wheel_radius"]
-#: Good bags (a few seconds each, sensors at 250 and 100 Hz, the model at 1 kHz): name -> excitation.
+#: Good bags (a few seconds each, sensors at 250 and 100 Hz, the model at
+#: 1 kHz): name -> excitation.
 GOOD = {
     "ramp_4deg": scenarios.braking_ramp(4.0, RADIUS),
     "ramp_15deg": scenarios.braking_ramp(15.0, RADIUS),

@@ -12,7 +12,8 @@ from benchmarks.ranges import LUMPED, friction_bound, run_draw, schema_draws
 MAX_PIECES = 32
 #: The RK4 models' sub-step rule (model._kernel.substeps): h |omega r| / L <= 0.5 per sub-step.
 STEP_RATE_LIMIT = 0.5
-#: Hence their most sub-steps a step: |omega r| <= core.MAX_SPEED over the shortest patch at the default rate.
+#: Hence their most sub-steps a step: |omega r| <= core.MAX_SPEED over the shortest patch
+#: at the default rate.
 MAX_SUBSTEPS = math.ceil(1.0e3 / 0.01 / 1000.0 / STEP_RATE_LIMIT)
 
 

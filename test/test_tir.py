@@ -48,7 +48,8 @@ def test_the_shared_files_are_read_as_pac2002_with_their_values(chrono):
     assert chrono.file_version == version and chrono.has_combined_slip is combined
 
 
-#: The slopes at the origin, from the file's values here: Kx (4.E15) and Ky (4.E25, PKY4 = 2 in PAC2002).
+#: The slopes at the origin, from the file's values here: Kx (4.E15) and Ky (4.E25,
+#: PKY4 = 2 in PAC2002).
 STIFFNESS = {
     "X": lambda v, fz, fz0, dfz: fz * (v("PKX1") + v("PKX2") * dfz) * math.exp(v("PKX3") * dfz) * v("LKX"),
     "Y": lambda v, fz, fz0, dfz: v("PKY1") * fz0 * math.sin(2.0 * math.atan(fz / (v("PKY2") * fz0))) * v("LKY"),
@@ -64,7 +65,8 @@ def test_slope_shifts_and_peak_are_the_formula_s(chrono, axis, factor):
     mf = MagicFormula(chrono)
     force = fx if axis == "X" else fy_of_tan
     shift = (v(f"PH{axis}1") + v(f"PH{axis}2") * dfz) * v(f"LH{axis}")                           # 4.E17, 4.E27
-    vertical = fz * (v(f"PV{axis}1") + v(f"PV{axis}2") * dfz) * v(f"LV{axis}") * v(f"LMU{axis}")  # 4.E18, 4.E29
+    # 4.E18, 4.E29
+    vertical = fz * (v(f"PV{axis}1") + v(f"PV{axis}2") * dfz) * v(f"LV{axis}") * v(f"LMU{axis}")
     stiffness = STIFFNESS[axis](v, fz, fz0, dfz)
     slope = (force(mf, fz, -shift + H) - force(mf, fz, -shift - H)) / (2 * H)
     assert slope == pytest.approx(stiffness, rel=1e-6)
@@ -73,7 +75,8 @@ def test_slope_shifts_and_peak_are_the_formula_s(chrono, axis, factor):
     values = force(mf, fz, np.linspace(-1.0, 1.0, 200_001)) - vertical
     assert np.max(values) == pytest.approx(peak, rel=1e-6) and np.min(values) == pytest.approx(-peak, rel=1e-6)
     if axis == "Y":
-        assert stiffness < 0.0 and mf.cornering_stiffness(fz) == pytest.approx(stiffness, rel=1e-12)   # ISO signs
+        # ISO signs
+        assert stiffness < 0.0 and mf.cornering_stiffness(fz) == pytest.approx(stiffness, rel=1e-12)
 
 
 def test_trail_and_residual_moment_at_their_own_zero_slip_are_their_peaks(chrono):
@@ -104,7 +107,8 @@ def test_combined_slip_is_pure_on_the_axes_and_weakens_each_force_off_them():
     both = mf.combined(fz, np.full(13, 0.1), alpha, 16.7)
     alone = mf.pure(fz, np.full(13, 0.1), alpha, 16.7)
     off_axis = np.abs(alpha) > np.radians(3.0)
-    assert np.all(np.abs(both.fx[off_axis]) < 0.9 * np.abs(alone.fx[off_axis]))       # a friction ellipse of sorts
+    # a friction ellipse of sorts
+    assert np.all(np.abs(both.fx[off_axis]) < 0.9 * np.abs(alone.fx[off_axis]))
     assert np.all(np.abs(both.fy[off_axis]) < 0.95 * np.abs(alone.fy[off_axis]))
     sedan = shared("sedan_245_40R18_Pac02.tir")
     with pytest.raises(ValueError, match="no combined-slip coefficients"):

@@ -40,14 +40,16 @@ def test_straight_driving_all_wheels_roll_forward():
 
 
 def test_pure_yaw_about_cg():
-    # v = r e_z x p = (-r y, r x) with r = 0.5 rad/s: fl (1.2, 0.8) -> (-0.4, 0.6), backward and left.
+    # v = r e_z x p = (-r y, r x) with r = 0.5 rad/s: fl (1.2, 0.8) -> (-0.4,
+    # 0.6), backward and left.
     vx, vy = wheel_velocities(CAR, 0.0, 0.0, 0.5, 0.0)
     np.testing.assert_allclose(vx, [-0.4, 0.4, -0.375, 0.375])
     np.testing.assert_allclose(vy, [0.6, 0.6, -0.8, -0.8])
 
 
 def test_steady_cornering_with_front_steer():
-    # vx = 15, vy = 0, r = 0.3, delta = 0.05 on the fronts; cos 0.05 = 0.99875026, sin 0.05 = 0.04997917.
+    # vx = 15, vy = 0, r = 0.3, delta = 0.05 on the fronts; cos 0.05 = 0.99875026,
+    # sin 0.05 = 0.04997917.
     # body frame: fl (15 - 0.3*0.8, 0.3*1.2) = (14.76, 0.36); fr (15.24, 0.36);
     #             rl (15 - 0.3*0.75, -0.3*1.6) = (14.775, -0.48); rr (15.225, -0.48).
     # fl wheel frame: vx = 0.99875026*14.76 + 0.04997917*0.36 = 14.7595463,
@@ -76,7 +78,8 @@ def test_reference_point_not_at_cg():
     np.testing.assert_allclose(vy_cg, vy, atol=1e-12)
 
 
-@settings(deadline=None)      # timing is not what these test; a loaded machine exceeds the 200 ms default
+# timing is not what these test; a loaded machine exceeds the 200 ms default
+@settings(deadline=None)
 @given(st.floats(-40, 40), st.floats(-5, 5), st.floats(-2, 2), st.floats(-3, 3), st.floats(-3, 3))
 def test_reference_point_is_a_change_of_description_only(vx, vy, r, x_ref, y_ref):
     moved = VehicleGeometry(**PARAMS, reference_point=(x_ref, y_ref))
@@ -106,8 +109,9 @@ def test_steering_from_wheel_angle_parallel():
 
 
 def test_steering_ackermann():
-    # delta = 0.1: tan(delta) = 0.1003347, turn radius at the rear-axle centre R = 2.8 / 0.1003347 = 27.906604;
-    # delta_l = atan(2.8 / (R - 0.8)) = 0.1029308 (inner), delta_r = atan(2.8 / (R + 0.8)) = 0.0972310.
+    # delta = 0.1: tan(delta) = 0.1003347, turn radius at the rear-axle centre
+    # R = 2.8 / 0.1003347 = 27.906604; delta_l = atan(2.8 / (R - 0.8)) = 0.1029308 (inner),
+    # delta_r = atan(2.8 / (R + 0.8)) = 0.0972310.
     angles = steering_from_wheel_angle(1.4, 14.0, CAR)
     np.testing.assert_allclose(angles, [0.1029308, 0.0972310, 0.0, 0.0], atol=1e-7)
     # cot(delta_r) - cot(delta_l) = track / wheelbase; mirror image for a right turn.
@@ -120,7 +124,8 @@ def test_steering_ackermann():
 @settings(deadline=None)
 @given(st.floats(-0.6, 0.6), st.floats(0.5, 40.0))
 def test_ackermann_wheels_roll_without_side_slip(delta, speed):
-    # Kinematic turn about a centre on the rear-axle line: rear-axle centre moves at (v, 0), r = v tan(delta) / L.
+    # Kinematic turn about a centre on the rear-axle line: rear-axle centre moves at (v, 0),
+    # r = v tan(delta) / L.
     at_rear_axle = VehicleGeometry(**PARAMS, reference_point=(-1.6, 0.0))
     steer = steering_from_wheel_angle(delta, 1.0, CAR)
     _, vy = wheel_velocities(at_rear_axle, speed, 0.0, speed * math.tan(delta) / 2.8, steer)
@@ -168,5 +173,6 @@ def test_rav4_parameter_file():
     assert all(isinstance(section[key], (float, list)) for key in GEOMETRY_KEYS)
     rav4 = geometry_from_params(load_file(RAV4))
     assert rav4.wheelbase == pytest.approx(2.660)
-    assert rav4.cg_to_rear_axle / rav4.wheelbase == pytest.approx(0.59, abs=0.001)   # front axle share
+    # front axle share
+    assert rav4.cg_to_rear_axle / rav4.wheelbase == pytest.approx(0.59, abs=0.001)
     assert max(rav4.wheel_radius) < 0.0254 * 17 / 2 + 0.65 * 0.225                    # below unloaded 225/65R17

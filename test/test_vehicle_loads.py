@@ -9,7 +9,8 @@ from lugre_tire_ros.vehicle import LOAD_FLOOR_FRACTION, VehicleGeometry, normal_
 CAR = VehicleGeometry(mass=1500.0, cg_to_front_axle=1.2, cg_to_rear_axle=1.6, track_front=1.6,
                       track_rear=1.5, cg_height=0.5, wheel_radius=0.3)
 MG = 1500.0 * 9.80665                      # 14709.975 N
-STATIC = [4202.85, 4202.85, 3152.1375, 3152.1375]   # m g b / L / 2 = 8405.7 / 2, m g a / L / 2 = 6304.275 / 2
+# m g b / L / 2 = 8405.7 / 2, m g a / L / 2 = 6304.275 / 2
+STATIC = [4202.85, 4202.85, 3152.1375, 3152.1375]
 
 
 def test_static_split():
@@ -19,7 +20,8 @@ def test_static_split():
 
 
 def test_longitudinal_transfer_under_acceleration():
-    # ax = 2: m ax h / L = 1500 * 2 * 0.5 / 2.8 = 535.7142857 off the front axle, 267.8571429 per wheel.
+    # ax = 2: m ax h / L = 1500 * 2 * 0.5 / 2.8 = 535.7142857 off the front axle,
+    # 267.8571429 per wheel.
     loads = normal_loads(CAR, ax=2.0)
     np.testing.assert_allclose(loads, [3934.9928571, 3934.9928571, 3419.9946429, 3419.9946429])
     # braking moves it forward
@@ -27,8 +29,8 @@ def test_longitudinal_transfer_under_acceleration():
 
 
 def test_lateral_transfer_loads_the_right_wheels_for_positive_ay():
-    # ay = 3 (to the left): front per wheel (b/L) m ay h / t_f = (1.6/2.8) * 2250 / 1.6 = 803.5714286,
-    # rear per wheel (a/L) m ay h / t_r = (1.2/2.8) * 2250 / 1.5 = 642.8571429.
+    # ay = 3 (to the left): front per wheel (b/L) m ay h / t_f = (1.6/2.8) * 2250 / 1.6
+    # = 803.5714286, rear per wheel (a/L) m ay h / t_r = (1.2/2.8) * 2250 / 1.5 = 642.8571429.
     loads = normal_loads(CAR, ay=3.0)
     np.testing.assert_allclose(loads, [3399.2785714, 5006.4214286, 2509.2803571, 3794.9946429])
     # roll moment: 803.5714 * 1.6 + 642.8571 * 1.5 = 2250 = m ay h
@@ -43,7 +45,8 @@ def test_combined_transfer():
 
 @given(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
 def test_equilibrium_while_no_wheel_is_clamped(ax, ay):
-    # sum Fn = m g; pitch and roll moments about the CG balance the inertial ones (-m ax h, -m ay h).
+    # sum Fn = m g; pitch and roll moments about the CG balance the inertial
+    # ones (-m ax h, -m ay h).
     loads = normal_loads(CAR, ax, ay)
     assert np.all(loads > LOAD_FLOOR_FRACTION * np.array(STATIC))
     positions = CAR.wheel_positions

@@ -142,7 +142,8 @@ def test_standstill_with_mm_per_s_noise_stays_within_5_percent_of_the_load():
     magnitude = np.hypot(forces[..., 0], forces[..., 1])
     assert steps[-1] - steps[0] >= 9.9 * NS
     assert np.max(magnitude / load[0]) <= 0.05
-    # the paper's model (standstill_speed 0) winds up to the friction limit on the same noise (first 2 s)
+    # the paper's model (standstill_speed 0) winds up to the friction limit on the
+    # same noise (first 2 s)
     paper = TireForceEstimator(dict(estimator.params, standstill_speed=0.0), n=4)
     _, forces, _ = paper.run_series(stamps[:50], omega[:50], vx[:50], vy[:50], load[:50])
     assert np.max(np.hypot(forces[..., 0], forces[..., 1]) / load[0]) > 0.5
@@ -279,7 +280,8 @@ def test_front_and_rear_radii_in_rad_per_s():
     car.hold_wheel_speeds(20.0 / np.array(radii))
     car.hold_body_twist(20.0, 0.0, 0.0)
     single.start(0)
-    assert np.all(single.advance_to(int(0.05 * NS))[-1].forces[2:, 0] < -100.0)    # rear read as braking
+    # rear read as braking
+    assert np.all(single.advance_to(int(0.05 * NS))[-1].forces[2:, 0] < -100.0)
     with pytest.raises(params.ParameterError, match="mode: vehicle"):
         params.validate({"wheel_radius": radii})
 
@@ -320,7 +322,8 @@ def test_the_input_low_pass_is_the_same_live_and_offline_and_keeps_a_held_jump_w
     np.testing.assert_allclose(np.array([s.forces for s in samples]), offline, rtol=1e-9, atol=1e-6)
     smoothed = low_passed((speed / p["wheel_radius"])[np.searchsorted(stamps, steps, side="right") - 1, None],
                           np.exp(-2.0 * np.pi * 20.0 / p["rate_hz"]))[:, 0]
-    assert np.all(np.diff(smoothed[319:330]) > 0.0) and smoothed[330] < omega[8]       # the jump is smoothed
+    # the jump is smoothed
+    assert np.all(np.diff(smoothed[319:330]) > 0.0) and smoothed[330] < omega[8]
     assert bristle_excess(p, steps, smoothed, 15.8, 0.0, 4000.0, offline) <= 1.0 + 1e-12
 
 

@@ -10,7 +10,8 @@ import pytest
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tir"
 SHARED_FILES = ("sedan_245_40R18_Pac02.tir", "microbus_185_80R14_Pac02.tir")
 
-#: A made-up PAC2002 tire: every required coefficient and a few more, CRLF line ends, comments, a table.
+#: A made-up PAC2002 tire: every required coefficient and a few more, CRLF line
+#: ends, comments, a table.
 SYNTHETIC = """[MDI_HEADER]
 FILE_TYPE                ='tir'
 FILE_VERSION             =3.0

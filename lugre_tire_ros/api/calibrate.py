@@ -44,12 +44,13 @@ MIN_SECONDS = 2.0           # s
 #: Slip-velocity noise times sigma1 above this share of the load is worth smoothing for fit.
 NOISY_DAMPING = 0.05
 SMOOTHING_FACTOR = 4.0
-#: The complementary filter's crossover (Hz): below it the twist's lateral velocity, above it the
-#: accelerometer's and gyro's; its noise is the sensor's low-passed there (0.1 m/s -> about 0.011 m/s
-#: at 50 Hz), the accelerometer's bias after calibration a constant error of bias / (2 pi f).
+#: The complementary filter's crossover (Hz): below it the twist's lateral velocity, above it
+#: the accelerometer's and gyro's; its noise is the sensor's low-passed there
+#: (0.1 m/s -> about 0.011 m/s at 50 Hz), the accelerometer's bias after calibration a
+#: constant error of bias / (2 pi f).
 FUSION_HZ = 0.2
-#: A periodogram bin counts as signal above this many times the white noise's level (its bins scatter
-#: exponentially about sigma^2: above 3 sigma^2 a noise bin leaves e^-3 of its power).
+#: A periodogram bin counts as signal above this many times the white noise's level (its bins
+#: scatter exponentially about sigma^2: above 3 sigma^2 a noise bin leaves e^-3 of its power).
 NOISE_FLOOR_MARGIN = 3.0
 SMOOTHING_RANGE = (1.0, 10.0)   # Hz
 
@@ -152,7 +153,8 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
     estimator, routes, vehicle = make_estimator(neutral)
     roles = input_topics(reader, remaps or {}, routes)
     unit_radius = vehicle.geometry.wheel_radii if neutral["wheel_speed_unit"] == "rad/s" else np.ones(4)
-    rows = []   # (log ns, measured linear (4), wheel vx (4), ax, ay, yaw rate, body vx, steering input)
+    # (log ns, measured linear (4), wheel vx (4), ax, ay, yaw rate, body vx, steering input)
+    rows = []
     raw: dict[str, list] = {}   # {route topic: [(log ns, value)]}: the signals, for their noise
     first = last = None
     for message in reader.messages(topics=list(roles)):
@@ -210,7 +212,8 @@ def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | 
         return None
     step = float(np.mean(np.diff(stamps_ns))) / 1e9
     power = np.abs(np.fft.rfft(values - values.mean())) ** 2 / len(values)
-    floor = NOISE_FLOOR_MARGIN * noise ** 2    # a white noise's periodogram, exponential about sigma^2
+    # a white noise's periodogram, exponential about sigma^2
+    floor = NOISE_FLOOR_MARGIN * noise ** 2
     excess = np.maximum(power[1:] - floor, 0.0)
     if excess.sum() <= 0.0:
         return None

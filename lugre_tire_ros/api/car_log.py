@@ -41,7 +41,8 @@ CAR_PARAMETERS = {
     "cg_to_front_axle": 0.95, "cg_to_rear_axle": 1.45, "track_front": 1.45, "track_rear": 1.43,
     "cg_height": 0.52, "wheel_radius": 0.29, "input_hold": "linear", "yaw_inertia": 1600.0,
 }
-#: The true tires: the defaults but for the stiffness (front 30 % below rear) and the friction levels.
+#: The true tires: the defaults but for the stiffness (front 30 % below rear) and
+#: the friction levels.
 TRUE_TIRES = {"front.sigma0": (210.0, 210.0), "rear.sigma0": (300.0, 300.0), "mu_k": 0.6, "mu_s": 0.8}
 
 

@@ -44,33 +44,38 @@ from .tables import read_inputs, write_atomically
 
 CHANNELS = ("fx", "fy", "mz")
 BODY_CHANNELS = ("fx_body", "fy_body")
-#: Vehicle mode's yaw balance: yaw_inertia times the yaw acceleration against the tires' yaw moment about the CG.
+#: Vehicle mode's yaw balance: yaw_inertia times the yaw acceleration against the tires' yaw
+#: moment about the CG.
 YAW_CHANNEL = "mz_body"
 #: A log must hold at least this many measured samples per free parameter, and span this long (s).
 SAMPLES_PER_PARAMETER = 20
 MIN_DURATION = 0.05
-#: A CSV log longer than this (s) is fitted first on COARSE_WINDOWS windows of COARSE_WINDOW_S (s) spread
-#: over it, each from the steady state at its start, its first COARSE_SETTLE_S (s) not compared.
+#: A CSV log longer than this (s) is fitted first on COARSE_WINDOWS windows of
+#: COARSE_WINDOW_S (s) spread over it, each from the steady state at its start, its first
+#: COARSE_SETTLE_S (s) not compared.
 COARSE_MIN_DURATION = 20.0
 COARSE_WINDOWS = 12
 COARSE_WINDOW_S = 0.5
 COARSE_SETTLE_S = 0.1
-#: A vehicle log of COARSE_MIN_DURATION or more is fitted first with the model at rate_hz / COARSE_DECIMATION
-#: (every COARSE_DECIMATION-th step's held inputs), then from there on the whole log at rate_hz.
+#: A vehicle log of COARSE_MIN_DURATION or more is fitted first with the model at
+#: rate_hz / COARSE_DECIMATION (every COARSE_DECIMATION-th step's held inputs), then from there on
+#: the whole log at rate_hz.
 COARSE_DECIMATION = 8
-#: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with a periodic manoeuvre.
+#: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with
+#: a periodic manoeuvre.
 GOLDEN = (5.0 ** 0.5 - 1.0) / 2.0
-#: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted and
-#: tested (a tail held out would test on another manoeuvre), and a block is long against the tire's
-#: memory (relaxation length over speed, 0.01-0.1 s) and the body-acceleration filter's, so that a
-#: held-out sample is not a near copy of its fitted neighbours.
+#: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted
+#: and tested (a tail held out would test on another manoeuvre), and a block is long against the
+#: tire's memory (relaxation length over speed, 0.01-0.1 s) and the body-acceleration filter's, so
+#: that a held-out sample is not a near copy of its fitted neighbours.
 HOLDOUT_BLOCK_S = 2.0
 #: The holdout's fraction of the log lies in (0, MAX_HOLDOUT].
 MAX_HOLDOUT = 0.5
-#: Friction acts as a clamp when on more than CLAMP_SHARE of the samples a tire sits at CLAMP_UTILISATION
-#: of its friction limit (theta mu_s Fn) while the measured force is below CLAMP_MEASURED of the limit
-#: (theta mu_k g per unit mass): the limit caps noise, it is not what the log measured. Or on more than
-#: CLAMP_SHARE_STIFF of them while a free stiffness (sigma0) is not determined.
+#: Friction acts as a clamp when on more than CLAMP_SHARE of the samples a tire sits at
+#: CLAMP_UTILISATION of its friction limit (theta mu_s Fn) while the measured force is below
+#: CLAMP_MEASURED of the limit (theta mu_k g per unit mass): the limit caps noise, it is not
+#: what the log measured. Or on more than CLAMP_SHARE_STIFF of them while a free stiffness
+#: (sigma0) is not determined.
 CLAMP_SHARE = 0.5
 CLAMP_SHARE_STIFF = 0.1
 CLAMP_UTILISATION = 0.9
@@ -100,7 +105,8 @@ class FitLog:
     channels: tuple[str, ...]
     run: Callable[[dict], ModelRun]
     limit_scale: np.ndarray
-    coarse: Callable[[dict], Problem] | None = None   # params -> Problem on windows of the log (None: none)
+    # params -> Problem on windows of the log (None: none)
+    coarse: Callable[[dict], Problem] | None = None
 
     def model_forces(self, params: dict) -> np.ndarray:
         return self.run(params).values
@@ -368,7 +374,8 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     offset = 0
     for stream in streams:
         values = stream.values
-        if params["input_lowpass_hz"] > 0.0:   # the model's inputs are low-passed: its forces lag as the signal would
+        # the model's inputs are low-passed: its forces lag as the signal would
+        if params["input_lowpass_hz"] > 0.0:
             values = _low_passed_columns(values[:, None], stream.stamps_ns, params["input_lowpass_hz"])[:, 0]
         measured[offset:offset + len(values), stream.channel] = values
         offset += len(values)

@@ -38,18 +38,19 @@ POINTS = 61
 #: The default free set: the stiffness per axis (the slopes at the origin, Kx and Ky, which MF
 #: gives per axis) and the friction curve g(v_r) (the peaks and the fall beyond them).
 DEFAULT_FREE = "sigma0[0],sigma0[1],mu_k,mu_s,stribeck_velocity"
-#: The operating points of the reported differences: (load, speed) as fractions of the fitting ones. The
-#: model's forces scale with the load, where the MF's friction and stiffness do not; its fitted friction
-#: curve g(v_r) makes its curves depend on the speed, where a PAC2002 / MF 5.2 tire's do not.
+#: The operating points of the reported differences: (load, speed) as fractions of the
+#: fitting ones. The model's forces scale with the load, where the MF's friction and
+#: stiffness do not; its fitted friction curve g(v_r) makes its curves depend on the speed,
+#: where a PAC2002 / MF 5.2 tire's do not.
 OPERATING_FACTORS = ((0.5, 1.0), (1.0, 1.0), (1.5, 1.0), (1.0, 0.5), (1.0, 2.0))
 #: The combined-slip grid of the reported differences: kappa x alpha, both ranges.
 COMBINED_KAPPAS = 13
 COMBINED_ALPHAS = 9
-#: The start's mu_s and mu_k, relative to the MF's peak mu and its mean mu at the ends of the ranges. The
-#: MF's knee is sharper than the model's steady state at one friction value: on the shared PAC2002
-#: files the fit settles at mu_s about 3 x the peak, mu_k about 0.8-0.95 x the end value and v_s about
-#: 1 m/s; started with mu_s near mu_k, or v_s large, it ends at v_s -> 0 (one friction value, about
-#: twice the RMS difference) or on the mu_s >= mu_k wall.
+#: The start's mu_s and mu_k, relative to the MF's peak mu and its mean mu at the ends of the
+#: ranges. The MF's knee is sharper than the model's steady state at one friction value: on the
+#: shared PAC2002 files the fit settles at mu_s about 3 x the peak, mu_k about 0.8-0.95 x the end
+#: value and v_s about 1 m/s; started with mu_s near mu_k, or v_s large, it ends at v_s -> 0 (one
+#: friction value, about twice the RMS difference) or on the mu_s >= mu_k wall.
 START_MU_S = 2.0
 START_MU_K = 0.85
 #: Slip of the model's slopes at the origin (the start's sigma0): kappa, and tan(alpha).

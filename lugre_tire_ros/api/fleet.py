@@ -206,8 +206,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     import dask
 
     # Dask gives worker processes MALLOC_TRIM_THRESHOLD_=65536, which stops glibc from moving its
-    # mmap threshold up: every large NumPy temporary of the model is then mapped and unmapped (a 60 s
-    # bag's replay: 4.5x the page faults, 1.6x the CPU time). Unset for these workers.
+    # mmap threshold up: every large NumPy temporary of the model is then mapped and unmapped (a
+    # 60 s bag's replay: 4.5x the page faults, 1.6x the CPU time). Unset for these workers.
     with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}), \
             LocalCluster(n_workers=workers or local_workers(), threads_per_worker=1, processes=True,
                          dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
@@ -224,7 +224,8 @@ def replay_many(jobs: list[BagJob], params: dict, remaps: dict[str, str], not_be
     """
     from dask.distributed import as_completed
 
-    run = uuid.uuid4().hex[:8]  # keys are the cluster's: distinct from those of any other run on it
+    # keys are the cluster's: distinct from those of any other run on it
+    run = uuid.uuid4().hex[:8]
     began = time.perf_counter()
     futures = {client.submit(replay_job, job, params, remaps, not_before, key=f"replay-{job.name}-{run}"): job
                for job in jobs}

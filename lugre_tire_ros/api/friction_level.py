@@ -42,7 +42,8 @@ class OfflineLevel:
         self.width = 1 if vehicle is None else 2
         measurement_of = wheel_measurement if vehicle is None else vehicle_measurement(vehicle.body_wrench)
         self.tracker = FrictionLevelTracker(estimator.params, estimator.n, measurement_of)
-        self._signal: list[tuple[int, tuple]] = []   # (log ns, value) from the one held before the next part
+        # (log ns, value) from the one held before the next part
+        self._signal: list[tuple[int, tuple]] = []
 
     def hold_signal(self, log_ns: int, value) -> None:
         self._signal.append((int(log_ns), value))

@@ -75,7 +75,8 @@ def _parameters(params, overrides: dict) -> dict:
     raise ValueError(f"params: expected a parameters YAML path or a dict, got {type(params).__name__}")
 
 
-#: The measured column the friction-level estimate needs in a one-tire table (N m, drive minus brake).
+#: The measured column the friction-level estimate needs in a one-tire table (N
+#: m, drive minus brake).
 TORQUE = "torque"
 
 

@@ -46,9 +46,10 @@ from .block import (
 from .errors import BagError
 from .typesupport import message_class, normalize_type_name
 
-#: The most a chunk may inflate to, bytes: 256 MiB, over 300 times rosbag2's default chunk (768 KiB)
-#: and the mcap writers' (1 MiB; this package's), room for a chunk of camera images, and the memory one
-#: chunk may take however small its compressed bytes (a chunk of zeros inflates some 30 000 times).
+#: The most a chunk may inflate to, bytes: 256 MiB, over 300 times rosbag2's default chunk
+#: (768 KiB) and the mcap writers' (1 MiB; this package's), room for a chunk of camera images,
+#: and the memory one chunk may take however small its compressed bytes (a chunk of zeros
+#: inflates some 30 000 times).
 MAX_CHUNK_BYTES = 256 * 1024 * 1024
 MESSAGE_ENCODING = "cdr"
 SCHEMA_ENCODINGS = ("ros2msg", "ros2idl")
@@ -413,7 +414,8 @@ def _read_summary(path: Path, size: int) -> tuple[Summary | None, str | None]:
             stream.seek(size - len(MAGIC) - FOOTER_SIZE)
             footer = next(StreamReader(stream, skip_magic=True).records)
             stream.seek(footer.summary_start or size - len(MAGIC) - FOOTER_SIZE)
-            section = stream.read(size - len(MAGIC) - 4 - stream.tell())  # up to the footer's CRC field
+            # up to the footer's CRC field
+            section = stream.read(size - len(MAGIC) - 4 - stream.tell())
             if footer.summary_crc and zlib.crc32(section) != footer.summary_crc:
                 raise ValueError("summary CRC mismatch")
             summary = reader.get_summary()
@@ -493,7 +495,8 @@ def _sniff(path: Path) -> tuple[int, bool, bool]:
     try:
         Header.read(ReadDataStream(io.BytesIO(start[at:at + length])))
         header_intact = start[len(MAGIC)] == Opcode.HEADER and len(start) >= at + length
-    except (EndOfFile, UnicodeDecodeError, ValueError, struct.error):   # struct: cut inside a length prefix
+    except (EndOfFile, UnicodeDecodeError, ValueError, struct.error):
+        # struct: cut inside a length prefix
         header_intact = False
     return size, size > len(MAGIC) and tail == MAGIC, header_intact
 

@@ -48,7 +48,8 @@ from .block import (
 from .errors import BagError
 from .typesupport import message_definition, normalize_type_name, type_hash, type_name_of
 
-COMPRESSIONS = {"zstd": "zstandard", "lz4": "lz4.frame", "none": None}  # name -> the module compressing it
+# name -> the module compressing it
+COMPRESSIONS = {"zstd": "zstandard", "lz4": "lz4.frame", "none": None}
 ZSTD_LEVEL = 1  # the mcap C++ writer's default, which rosbag2 records with
 DEFAULT_COMPRESSION = "zstd" if importlib.util.find_spec("zstandard") else "none"
 LIBRARY = "lugre_tire_ros"
@@ -100,14 +101,16 @@ class BagWriter:
             self._stream = self._temporary.open("xb")  # the umask's mode, as every output
         except OSError as exc:
             raise BagError(self.path, f"cannot create ({exc.strerror})") from None
-        self._compression = "" if compression == "none" else compression  # as chunk records name it
+        # as chunk records name it
+        self._compression = "" if compression == "none" else compression
         self._chunk_size = chunk_size
         self._schemas: dict[str, Schema] = {}
         self._channels: dict[str, Channel] = {}       # by topic
         self._type_names: dict[str, str] = {}         # of each topic
         self._sequences: dict[int, int] = {}          # messages so far, by channel id
         self._chunk_indexes: list[ChunkIndex] = []
-        self._parts: list[tuple] = []  # of the open chunk: records, then their log times, channel ids, sizes
+        # of the open chunk: records, then their log times, channel ids, sizes
+        self._parts: list[tuple] = []
         self._part_bytes = 0
         self._stream.write(MAGIC + _serialised(Header(profile="ros2", library=LIBRARY)))
 
@@ -248,7 +251,8 @@ class BagWriter:
             summary += group
         footer = Footer(summary_start=summary_start, summary_offset_start=summary_start + len(summary), summary_crc=0)
         summary += _serialised(*offsets)
-        footer.summary_crc = zlib.crc32(summary + _serialised(footer)[:-4])  # all up to the CRC itself
+        # all up to the CRC itself
+        footer.summary_crc = zlib.crc32(summary + _serialised(footer)[:-4])
         self._stream.write(summary + _serialised(footer) + MAGIC)
 
     def _channel(self, topic: str, type_name: str) -> Channel:

@@ -24,23 +24,27 @@ import numpy as np
 from ..errors import UserError
 from ..params import AXLE_PARAMETERS, AXLES, SPECS, ParameterError, validate
 
-#: Pairs correlated above this are reported: this input hardly tells them apart. A parameter of such a
-#: pair whose interval is also wider than CORRELATED_HALF_WIDTH of its value is not determined (its
-#: interval, marginal, already holds its partner's uncertainty: a correlated pair both of whose
-#: intervals are tight is determined, with the warning).
+#: Pairs correlated above this are reported: this input hardly tells them apart. A parameter of
+#: such a pair whose interval is also wider than CORRELATED_HALF_WIDTH of its value is not
+#: determined (its interval, marginal, already holds its partner's uncertainty: a correlated pair
+#: both of whose intervals are tight is determined, with the warning).
 CORRELATION_WARNING = 0.95
 CORRELATED_HALF_WIDTH = 0.1
 #: 95 % two-sided normal quantile.
 Z95 = 1.959963984540054
-#: A parameter whose 95 % interval is wider than its value (half-width above this fraction) is not determined.
+#: A parameter whose 95 % interval is wider than its value (half-width above this
+#: fraction) is not determined.
 IDENTIFIABLE_HALF_WIDTH = 0.5
-#: A 95 % half-width below this fraction of the value is of zero width: no noise could make it so, only
-#: an active bound or a kink of the model (the friction bound, mu_s = mu_k) that the Jacobian sits on.
+#: A 95 % half-width below this fraction of the value is of zero width: no noise could make
+#: it so, only an active bound or a kink of the model (the friction bound, mu_s = mu_k) that
+#: the Jacobian sits on.
 ZERO_WIDTH = 1e-9
-#: Fitted forces that explain less than this share of every channel's sum of squares (against the zero-force
-#: predictor) are no measurement of the tire: every free parameter is then not determined.
+#: Fitted forces that explain less than this share of every channel's sum of squares
+#: (against the zero-force predictor) are no measurement of the tire: every free parameter
+#: is then not determined.
 EXPLAINED_MIN = 0.5
-#: A log the model reproduces to this fraction of its sum of squares has no noise to give an interval.
+#: A log the model reproduces to this fraction of its sum of squares has no noise
+#: to give an interval.
 EXACT_FIT = 1e-12
 #: A value within this fraction of a bound's distance scale (max(|bound|, 1)) is at the bound.
 AT_BOUND = 1e-6
@@ -165,7 +169,8 @@ class FitResult:
         as a clamp); a correlation above CORRELATION_WARNING with another free parameter and an
         interval wider than CORRELATED_HALF_WIDTH of the value."""
         clamped = clamped or {}
-        exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))   # no noise: a zero width is the truth's
+        # no noise: a zero width is the truth's
+        exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))
         best = float(np.max(self.explained_after))
         if best < EXPLAINED_MIN:
             return [Verdict(NOT_DETERMINED, f"the fitted forces explain {100 * max(best, 0.0):.0f} % of the measured "
@@ -228,7 +233,8 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
 
     measured = np.asarray(measured, float)
     whole = Problem(model_forces, measured)
-    # the solver's coordinates x: the values = to_values @ x (mu_s as its excess over mu_k when both are free)
+    # the solver's coordinates x: the values = to_values @ x (mu_s as its excess over
+    # mu_k when both are free)
     to_values = _excess_map(free)
     value_lower, value_upper = (np.array(side) for side in zip(*(p.bounds() for p in free)))
     initial_values = np.clip([p.value(params) for p in free], value_lower, value_upper)
@@ -278,7 +284,8 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         rough, _, _ = solve(coarse, initial)
         residuals = _residuals(params, free, whole, to_values)
         steps, shifted = _difference_points(rough, upper)
-        with _Columns(residuals, workers) as columns:      # the start's residual beside the Jacobian's runs
+        # the start's residual beside the Jacobian's runs
+        with _Columns(residuals, workers) as columns:
             rough_residual, start, *columns_f = columns.map([rough, initial, *shifted])
         jac = _difference_jacobian(rough_residual, columns_f, steps)
         x = rough + _gauss_newton_step(jac, rough_residual, rough, lower, upper)
@@ -334,7 +341,8 @@ def _gauss_newton_step(jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray
 def _below_noise(step: np.ndarray, jacobian: np.ndarray, residual: np.ndarray) -> bool:
     """Whether the step moves every parameter by less than CONVERGED_STEP of its standard error
     (those the Jacobian does not see: any step)."""
-    std, _ = _covariance(jacobian, residual, len(step), int(np.count_nonzero(residual)))   # masked rows: exactly 0
+    # masked rows: exactly 0
+    std, _ = _covariance(jacobian, residual, len(step), int(np.count_nonzero(residual)))
     return bool(np.all(np.abs(step) <= CONVERGED_STEP * std))
 
 
@@ -375,7 +383,8 @@ def _residuals(params: dict, free: list[FreeParameter], problem: Problem,
 
 #: Model runs (residual evaluations) of one least_squares at most.
 MAX_EVALUATIONS = 100
-#: The fit has converged when the next Gauss-Newton step is below this fraction of every standard error.
+#: The fit has converged when the next Gauss-Newton step is below this fraction of
+#: every standard error.
 CONVERGED_STEP = 0.1
 #: Relative step of the Jacobian's forward differences.
 DIFF_STEP = 1e-4

@@ -46,10 +46,12 @@ RESTARTS_FILTER = ("friction_level", "friction_level_std", "friction_level_rate_
 RELATIVE_DELTA = 0.01
 #: The estimate is kept within [THETA_MIN, the schema's maximum].
 THETA_MIN = 0.05
-#: The linearisation models move to the estimate when it is more than this (relative) away from them.
+#: The linearisation models move to the estimate when it is more than this
+#: (relative) away from them.
 RELINEARISE = 0.02
-#: After a move (or a change of the friction law) the linearisation models settle for TRANSITS patch
-#: lengths rolled and at least MIN_TIME_CONSTANT (s): the bristles then carry the new level only.
+#: After a move (or a change of the friction law) the linearisation models settle for
+#: TRANSITS patch lengths rolled and at least MIN_TIME_CONSTANT (s): the bristles then
+#: carry the new level only.
 TRANSITS = 3.0
 MIN_TIME_CONSTANT = 0.03
 
@@ -194,7 +196,8 @@ class FrictionLevelTracker:
         self.filter = self._new_filter()
         self.reference = self.filter.theta      # theta_r of the linearisation models
         self._models: tuple[TireForceEstimator, TireForceEstimator] | None = None
-        self._previous: tuple | None = None       # last step of the previous block: applied, momentum, h, h'
+        # last step of the previous block: applied, momentum, h, h'
+        self._previous: tuple | None = None
         self._block = _Block()
         self._settling = (0.0, 0.0)               # (m rolled, s) since the linearisation models last moved
         self.steps = 0                            # steps added since the tracker was made

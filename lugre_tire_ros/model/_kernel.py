@@ -31,14 +31,15 @@ from cython.cimports.libc.math import ceil, exp, expm1, hypot
 COMPILED = cython.compiled
 
 #: Largest h * (rate) per sub-step of the rates an RK4 samples rather than takes exactly (the
-#: coupling |omega r| / L of the approximate models; the decay C0 and the transport |omega r| / l of
-#: the exact model's classical RK4, l its shortest load segment): 0.5 keeps a sub-step's transient
-#: error below 3e-4 (RK4's 1 - x + x^2/2 - x^3/6 + x^4/24 against exp(-x): 2.4e-4 at x = 0.5, well
-#: inside its stability interval [-2.785, 0]); and the most sub-steps of a step.
+#: coupling |omega r| / L of the approximate models; the decay C0 and the transport |omega r| / l
+#: of the exact model's classical RK4, l its shortest load segment): 0.5 keeps a sub-step's
+#: transient error below 3e-4 (RK4's 1 - x + x^2/2 - x^3/6 + x^4/24 against exp(-x): 2.4e-4
+#: at x = 0.5, well inside its stability interval [-2.785, 0]); and the most sub-steps of a step.
 STEP_RATE_LIMIT = cython.declare(cython.double, 0.5)
 MAX_SUBSTEPS = cython.declare(cython.int, 100000)
-#: Where the moment ODEs could amplify round-off more than RESYNC_GROWTH times (ExactKernel.resync_damping)
-#: the moments are re-derived from the closure, every RESYNC_PER_TRANSIT transit times.
+#: Where the moment ODEs could amplify round-off more than RESYNC_GROWTH times
+#: (ExactKernel.resync_damping) the moments are re-derived from the closure, every
+#: RESYNC_PER_TRANSIT transit times.
 RESYNC_GROWTH = 1e3
 RESYNC_PER_TRANSIT = cython.declare(cython.double, 2.0)
 #: A duration standing for "since ever" (the steady state), s; c0 dt below TINY: limit vr dt.
@@ -48,23 +49,25 @@ INF = cython.declare(cython.double, float("inf"))
 #: Particles of the history's anchor when it is first made, and the most it may hold.
 ANCHOR_POINTS = cython.declare(cython.int, 256)
 ANCHOR_CAPACITY = cython.declare(cython.int, 8192)
-#: Most anchor particles a step's pieces are aligned with, per segment end (beyond, the anchor's profile
-#: is taken linear across them). Every record's end met is aligned with (ExactKernel.kinks).
+#: Most anchor particles a step's pieces are aligned with, per segment end (beyond, the anchor's
+#: profile is taken linear across them). Every record's end met is aligned with
+#: (ExactKernel.kinks).
 PARTICLE_KINKS = cython.declare(cython.int, 64)
 
 #: Read-only inputs (n,) and series (T, n).
-#: Rows of ExactKernel.boundary: z_d(t, b_e) over a piece as held + exp(C0 u) (decaying - ramp u / span +
-#: exp(-beta u) inflow) (_boundary_terms).
+#: Rows of ExactKernel.boundary: z_d(t, b_e) over a piece as held + exp(C0 u) (decaying - ramp
+#: u / span + exp(-beta u) inflow) (_boundary_terms).
 HELD = cython.declare(cython.int, 0)
 DECAYING = cython.declare(cython.int, 1)
 RAMP = cython.declare(cython.int, 2)
 INFLOW = cython.declare(cython.int, 3)
-#: Rows of ExactKernel.nodes: z_d(t, b_e) at an RK4 sub-step's start, middle and end (_node_values).
+#: Rows of ExactKernel.nodes: z_d(t, b_e) at an RK4 sub-step's start, middle
+#: and end (_node_values).
 NODE_START = cython.declare(cython.int, 0)
 NODE_MIDDLE = cython.declare(cython.int, 1)
 NODE_END = cython.declare(cython.int, 2)
-#: Rows of LumpedKernel.stage (_rk4): the rates N_u, N_a, N_b, N_c at the sub-step's start, middle (twice)
-#: and end, the trial state a stage is evaluated at, the state u, and stage a.
+#: Rows of LumpedKernel.stage (_rk4): the rates N_u, N_a, N_b, N_c at the sub-step's start, middle
+#: (twice) and end, the trial state a stage is evaluated at, the state u, and stage a.
 RATE_START = cython.declare(cython.int, 0)
 RATE_MIDDLE_A = cython.declare(cython.int, 1)
 RATE_MIDDLE_B = cython.declare(cython.int, 2)
@@ -96,11 +99,12 @@ def relax(vr: cython.double, c0: cython.double, dt: cython.double) -> cython.dou
     return vr * dt
 
 
-#: Terms of the phi-function series of LumpedKernel._set_weights: coefficients 1 / (n + k)!, n < PHI_TERMS.
+#: Terms of the phi-function series of LumpedKernel._set_weights: coefficients
+#: 1 / (n + k)!, n < PHI_TERMS.
 PHI_TERMS = cython.declare(cython.int, 17)
 PHI_SERIES = np.array([[1.0 / math.factorial(n + k) for n in range(PHI_TERMS)] for k in (1, 2, 3)])
-#: 1 / k (0 at k = 0) for the series of LumpedKernel._exponential_moments: to x = 2 they end by n = 30,
-#: and n + k + 2 < 64 for loads of degree up to 4 and beyond.
+#: 1 / k (0 at k = 0) for the series of LumpedKernel._exponential_moments: to x = 2 they end by
+#: n = 30, and n + k + 2 < 64 for loads of degree up to 4 and beyond.
 RECIPROCALS = np.array([0.0] + [1.0 / k for k in range(1, 64)])
 
 
@@ -133,7 +137,8 @@ class LumpedKernel:
     mu_s: cython.double
     stribeck_velocity: cython.double
     stribeck_exponent: cython.double
-    standstill_speed: cython.double    # v_0, m/s: low-speed regularisation of v_r and C0 (_hold_tire); 0: off
+    # v_0, m/s: low-speed regularisation of v_r and C0 (_hold_tire); 0: off
+    standstill_speed: cython.double
     bound: cython.bint                 # limit the bristle force to theta mu_s Fn (_bound_tire)
     theta: cython.double[::1]          # (n,) friction level: g_theta = theta g
     omega: cython.double[::1]          # (n,) held inputs, rad/s, m/s, m/s, N
@@ -146,14 +151,17 @@ class LumpedKernel:
     w: cython.double[::1]              # (n,) |omega r|, m/s
     roll: cython.double[::1]           # (n,) +1 rolling forward, -1 backward
     counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact closed form: pieces)
-    state: cython.double[:, ::1]       # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
-    forces: cython.double[:, ::1]      # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
+    # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
+    state: cython.double[:, ::1]
+    # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
+    forces: cython.double[:, ::1]
     forces_array: object
     entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
     relax_moments: cython.double[::1]     # (terms,) F_k
     reciprocals: cython.double[::1]       # RECIPROCALS
     stage: cython.double[:, ::1]          # (7, S) _rk4's rows RATE_START .. STAGE_A of S states
-    linear: cython.double[:, ::1]         # (n, S) each one's decay the exponential RK4 takes exactly, 1/s (0: classical)
+    # (n, S) each one's decay the exponential RK4 takes exactly, 1/s (0: classical)
+    linear: cython.double[:, ::1]
     weights: cython.double[:, ::1]        # (S, 6) _set_weights of each for a sub-step
     weights_of: cython.double[:, ::1]     # (S, 2) the rate and sub-step the weights are of
     series: cython.double[:, ::1]         # PHI_SERIES
@@ -466,7 +474,8 @@ class LumpedKernel:
         for c in range(self.weights.shape[0]):
             if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
                 continue
-            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:      # alike (x and y of isotropic sigma0)
+            # alike (x and y of isotropic sigma0)
+            if c > 0 and self.linear[i, c] == self.linear[i, c - 1]:
                 for m in range(6):
                     self.weights[c, m] = self.weights[c - 1, m]
             else:
@@ -801,10 +810,12 @@ class ExactKernel(LumpedKernel):
     direction: cython.int[::1]
     shift: cython.double[::1]          # (K,) p / l, 1/m
     source: cython.double[::1]         # (K,) l / (p + 1), m
-    ends: cython.double[::1]           # (E,) segment right ends, m (segment sg flows out at end sg, in at sg - 1)
+    # (E,) segment right ends, m (segment sg flows out at end sg, in at sg - 1)
+    ends: cython.double[::1]
     segment_start: cython.double[::1]  # (S,)
     segment_stop: cython.double[::1]
-    row_first: cython.int[:, ::1]      # (2, S) the first moment row of each direction and segment (powers 0, 1, .. follow)
+    # (2, S) the first moment row of each direction and segment (powers 0, 1, .. follow)
+    row_first: cython.int[:, ::1]
     row_count: cython.int[:, ::1]      # (2, S) its number of powers
     output_weights: cython.double[:, ::1]   # (K + 2E, 6) see MomentLayout.state_output_weights
     source_output: cython.double[::1]       # (3,)
@@ -813,17 +824,21 @@ class ExactKernel(LumpedKernel):
     resync_damping: cython.double           # C0 L / |omega r| at and below which the moments are re-derived
     resyncs: cython.long
     history: History
-    boundary: cython.double[:, :, ::1]      # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): rows HELD .. INFLOW
+    # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): rows HELD .. INFLOW
+    boundary: cython.double[:, :, ::1]
     inflow_decay: cython.double[:, ::1]     # (2, E) the inflow part's rate times the piece's span
     inverse_factorial: cython.double[::1]   # (P + 1,) 1 / m!, P the largest power
     horner: cython.double[::1]              # (K,) _propagate's sum; _moments_from_profile's terms
     binomial: cython.double[:, ::1]         # (P + 1, P + 1) C(p, k)
-    kinks: cython.double[::1]               # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
+    # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
+    kinks: cython.double[::1]
     scratch: cython.double[::1]             # (K,) moments of a re-derivation
     steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
     rk4: cython.bint                        # integrator rk4: classical RK4 (_rk4) instead of _propagate
-    transport_scale: cython.double          # 1 / the shortest load segment, 1/m: |omega r| times it is the RK4's transport rate
-    nodes: cython.double[:, :, ::1]         # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's NODE_START, _MIDDLE, _END
+    # 1 / the shortest load segment, 1/m: |omega r| times it is the RK4's transport rate
+    transport_scale: cython.double
+    # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's NODE_START, _MIDDLE, _END
+    nodes: cython.double[:, :, ::1]
 
     def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
                  segment_start, segment_stop, output_weights, source_output, viscous):
@@ -842,8 +857,9 @@ class ExactKernel(LumpedKernel):
         self.state = np.zeros((n, self.size))
         self.since = np.full(n, INF)
         self.resyncs = 0
-        # a round-off delta in M_0 reaches M_P as delta (n L / l)^P / P! exp(-D n) after n transits, D = C0 L / |omega r|:
-        # at most (P (L / l) / (e D))^P / P!, which stays below RESYNC_GROWTH for D above this
+        # a round-off delta in M_0 reaches M_P as delta (n L / l)^P / P! exp(-D n) after n
+        # transits, D = C0 L / |omega r|: at most (P (L / l) / (e D))^P / P!, which stays below
+        # RESYNC_GROWTH for D above this
         top = max(int(np.max(power)), 1)
         self.resync_damping = (top * length / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
                                / (math.e * (RESYNC_GROWTH * math.factorial(top)) ** (1.0 / top)))
@@ -1061,7 +1077,8 @@ class ExactKernel(LumpedKernel):
                 for d in range(2):
                     self.boundary[HELD, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
                 continue
-            s_query = (now + w * end) - self.ends[e]          # the characteristic at b_e at the piece's end
+            # the characteristic at b_e at the piece's end
+            s_query = (now + w * end) - self.ends[e]
             anchored = hist.anchor_count[i] > 0 and s_query - 0.5 * w * span < hist.anchor_s[i]
             if not anchored:
                 j = hist.entry(i, s_query - 0.5 * w * span, stop)
@@ -1119,7 +1136,8 @@ class ExactKernel(LumpedKernel):
                 if sg > 0:
                     inflow_row = self._inflow_row(d, sg - 1)
                 for m in range(count - 1, -1, -1):
-                    # the forcing: -|omega r| z(t, b) into every power, + |omega r| z(t, a) into power 0 past the first segment
+                    # the forcing: -|omega r| z(t, b) into every power, + |omega r| z(t, a) into
+                    # power 0 past the first segment
                     forced = self.entry_moments[decay_row, m] * self.vr[i, d]
                     common = -w * (self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg]
                                    + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg]
@@ -1132,7 +1150,8 @@ class ExactKernel(LumpedKernel):
                                         - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg - 1]
                                         + self.entry_moments[inflow_row, m] * self.boundary[INFLOW, d, sg - 1])
                     kept, gain = self.inverse_factorial[m] * decay, self.inverse_factorial[m] * span
-                    for r in range(first + count - 1 - m, first, -1):     # descending: N reads row r - 1 first
+                    # descending: N reads row r - 1 first
+                    for r in range(first + count - 1 - m, first, -1):
                         self.horner[r] = (kept * self.state[i, r] + gain * (forced * self.source[r] + common)
                                           + coupling * self.shift[r] * self.horner[r - 1])
                     self.horner[first] = kept * self.state[i, first] + gain * (forced * self.source[first] + common
@@ -1193,7 +1212,8 @@ class ExactKernel(LumpedKernel):
                 if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i] < lowest + w * h:
                     self.kinks[found] = (hist.anchor_s[i] - lowest) / w
                     found += 1
-                if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i]:    # the anchor's particles met
+                # the anchor's particles met
+                if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i]:
                     reach = hist.anchor_s[i] - lowest                          # their position at the step's start
                     p = hist.particle_at(i, reach - w * h)
                     last = min(hist.anchor_count[i], p + PARTICLE_KINKS)
@@ -1286,11 +1306,13 @@ class ExactKernel(LumpedKernel):
                 for d in range(2):
                     held = hist.y[i, last, d] + hist.parts[d, 0]
                     fading = 0.0
-                    if hist.parts[d, 1] != 0.0 and hist.alpha[i, j, d] < INF:   # (alpha inf: a band of width 0)
+                    # (alpha inf: a band of width 0)
+                    if hist.parts[d, 1] != 0.0 and hist.alpha[i, j, d] < INF:
                         fading = hist.parts[d, 1] * exp(-hist.alpha[i, j, d] * (x0 - young))
                         self._exponential_moments(hist.alpha[i, j, d] * (x1 - x0), 0, False)
                     power = 1.0                                  # delta^k
-                    for k in range(self.row_count[d, sg]):       # G_k delta^k into the rows' scratch of horner
+                    # G_k delta^k into the rows' scratch of horner
+                    for k in range(self.row_count[d, sg]):
                         self.horner[self.row_first[d, sg] + k] = (held * self.reciprocals[k + 1]
                                                                   + fading * self.entry_moments[0, k]) * power
                         power *= (x1 - x0) / span

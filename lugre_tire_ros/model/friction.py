@@ -23,7 +23,8 @@ class FrictionLaw:
     stribeck_velocity: float    # v_s, m/s
     stribeck_exponent: float    # gamma
     friction_level: float = 1.0  # theta: g_theta = theta g (road friction level)
-    standstill_speed: float = 0.0  # v_0, m/s: low-speed regularisation (the kernel's _hold_tire, Kinematics.of); 0: off
+    # v_0, m/s: low-speed regularisation (the kernel's _hold_tire, Kinematics.of); 0: off
+    standstill_speed: float = 0.0
 
     @classmethod
     def from_params(cls, p: dict) -> "FrictionLaw":

@@ -43,7 +43,8 @@ class VehicleInputs:
         self._steering: tuple[str, object] | None = None
         self._twist: tuple[float, float, float] | None = None
         self._acceleration = [0.0, 0.0]
-        self._last_twist: tuple[int, float, float, float] | None = None   # (t ns, CG vx, vy, yaw rate)
+        # (t ns, CG vx, vy, yaw rate)
+        self._last_twist: tuple[int, float, float, float] | None = None
         estimator.hold_normal_force(static_loads(self.geometry))
 
     @property
@@ -216,5 +217,6 @@ class VehicleInputs:
             _, drag = aerodynamic_forces(self.airspeed if airspeed is None else airspeed, p["air_density"], 0.0,
                                          p["aero_drag_coefficient"])
             wrench[0] -= drag
-            wrench[2] -= self.geometry.reference_point[1] * drag    # arm from reference_point to the CG: -ref
+            # arm from reference_point to the CG: -ref
+            wrench[2] -= self.geometry.reference_point[1] * drag
         return wrench

@@ -31,7 +31,8 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     source = bundled_bag(args.bag)
     mcap, csv = out / "tire_force.mcap", out / "tire_force.csv"
-    # The replay verb's own parser fills every option's default, so the demo never lags its options.
+    # The replay verb's own parser fills every option's default, so the demo
+    # never lags its options.
     replay_parser = argparse.ArgumentParser(prog="lugre-tire replay")
     replay.add_arguments(replay_parser)
     replay_args = replay_parser.parse_args([str(source), "--output", str(mcap), "--csv", str(csv)])
