@@ -1,4 +1,5 @@
 """ament_python package setup for lugre_tire_ros, with its compiled model kernel (Cython)."""
+
 import os
 import shutil
 import sys
@@ -11,8 +12,14 @@ from setuptools.command.build_ext import build_ext
 PACKAGE = "lugre_tire_ros"
 #: Cython compiles the pure-Python-mode kernel; these are its directives (the source
 #: also runs uncompiled).
-KERNEL_DIRECTIVES = {"language_level": 3, "boundscheck": False, "wraparound": False, "cdivision": True,
-                     "initializedcheck": False, "infer_types": True}
+KERNEL_DIRECTIVES = {
+    "language_level": 3,
+    "boundscheck": False,
+    "wraparound": False,
+    "cdivision": True,
+    "initializedcheck": False,
+    "infer_types": True,
+}
 
 
 class BuildKernel(build_ext):
@@ -22,8 +29,10 @@ class BuildKernel(build_ext):
         compiler = getattr(self.compiler, "compiler_so", None) or ["cc"]
         headers = os.path.join(sysconfig.get_paths()["include"], "Python.h")
         if shutil.which(compiler[0]) is None or not os.path.exists(headers):
-            sys.exit(f"{PACKAGE}: error: building the model kernel needs a C compiler and the Python headers "
-                     "(e.g. apt install gcc python3-dev)")
+            sys.exit(
+                f"{PACKAGE}: error: building the model kernel needs a C compiler and the Python headers "
+                "(e.g. apt install gcc python3-dev)"
+            )
         super().build_extensions()
 
 
@@ -31,10 +40,16 @@ def kernel_extensions():
     try:
         from Cython.Build import cythonize
     except ImportError:
-        sys.exit(f"{PACKAGE}: error: building the model kernel needs Cython >= 3 (pip install 'Cython>=3', "
-                 "or apt install cython3)")
-    return cythonize([Extension(f"{PACKAGE}.model._kernel", [f"{PACKAGE}/model/_kernel.py"])],
-                     compiler_directives=KERNEL_DIRECTIVES, quiet=True)
+        sys.exit(
+            f"{PACKAGE}: error: building the model kernel needs Cython >= 3 (pip install 'Cython>=3', "
+            "or apt install cython3)"
+        )
+    return cythonize(
+        [Extension(f"{PACKAGE}.model._kernel", [f"{PACKAGE}/model/_kernel.py"])],
+        compiler_directives=KERNEL_DIRECTIVES,
+        quiet=True,
+    )
+
 
 setup(
     name=PACKAGE,
@@ -61,8 +76,15 @@ setup(
         "fleet": ["dask>=2023.1", "distributed>=2023.1"],
         # `fit` only (imported lazily by that verb).
         "fit": ["scipy>=1.10"],
-        "test": ["pytest>=7", "hypothesis>=6", "catkin_pkg>=1.0", "mcap-ros2-support>=0.5",
-                 "matplotlib>=3.6", "Cython>=3", "ruff>=0.5"],
+        "test": [
+            "pytest>=7",
+            "hypothesis>=6",
+            "catkin_pkg>=1.0",
+            "mcap-ros2-support>=0.5",
+            "matplotlib>=3.6",
+            "Cython>=3",
+            "ruff>=0.5",
+        ],
     },
     zip_safe=False,
     maintainer="lugre_tire_ros maintainers",

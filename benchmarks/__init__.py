@@ -5,6 +5,7 @@ here, replay, the node in real time, memory, Dask, friction, fits) writes its ta
 Markdown and, with --results, as dated result files (doc/results/, shown on doc/performance.md).
 Run from the repository's root (the directory holding this folder), with the package installed.
 """
+
 from pathlib import Path
 
 #: The repository's root: children started by the benchmarks get it on PYTHONPATH.

@@ -19,6 +19,7 @@ larger C0 dt leaves RK4's relaxation visibly slow there). Forces: the trapezoida
 the nodes against fn and fn (L/2 - xi) (eqs. 3-4), with dz/dt at the nodes from the
 semi-discrete right-hand side; the sigma2 terms use the load's exact integrals.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -47,15 +48,29 @@ class EulerianModel(TireModel):
     """Method-of-lines (upwind finite differences + RK4) solution of the distributed model
     for n tires at a fixed period, on `resolution` grid intervals over the patch."""
 
-    def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
-                 period: float, n: int = 1, resolution: int = 500, scheme: str = "upwind2"):
+    def __init__(
+        self,
+        law: FrictionLaw,
+        load: PiecewisePolynomialLoad,
+        wheel_radius: float,
+        period: float,
+        n: int = 1,
+        resolution: int = 500,
+        scheme: str = "upwind2",
+    ):
         if scheme not in SCHEMES:
             raise ValueError(f"unknown scheme {scheme!r} (one of {', '.join(SCHEMES)})")
-        self.law, self.load, self.wheel_radius, self.period, self.n = law, load, float(wheel_radius), float(period), n
+        self.law, self.load, self.wheel_radius, self.period, self.n = (
+            law,
+            load,
+            float(wheel_radius),
+            float(period),
+            n,
+        )
         self.resolution, self.scheme = int(resolution), scheme
         self.weights = np.asarray(SCHEMES[scheme], float)
-        self.spacing = load.patch_length / self.resolution                  # dxi, m
-        self.symbol_radius = float(np.sum(np.abs(self.weights)))            # max |symbol|: 2 or 4
+        self.spacing = load.patch_length / self.resolution  # dxi, m
+        self.symbol_radius = float(np.sum(np.abs(self.weights)))  # max |symbol|: 2 or 4
         self.xi = np.linspace(0.0, load.patch_length, self.resolution + 1)
         trapezoid = np.full(self.resolution + 1, self.spacing)
         trapezoid[[0, -1]] *= 0.5
@@ -63,7 +78,7 @@ class EulerianModel(TireModel):
         # (N + 1, 2): int z fn and int z fn (L/2 - xi) as weights of the nodes.
         self.output_weights = np.column_stack([fn, fn * (0.5 * load.patch_length - self.xi)])
         self.torque_viscous = 0.5 * load.patch_length - load.integral_of_power(1)
-        self.z = np.zeros((n, 2, self.resolution + 1))                    # z_0 = 0 stays
+        self.z = np.zeros((n, 2, self.resolution + 1))  # z_0 = 0 stays
         shape = (n, 2, self.resolution)
         self._rate, self._stage, self._next, self._product = (np.empty(shape) for _ in range(4))
 
@@ -84,15 +99,19 @@ class EulerianModel(TireModel):
             s = self.weights if j >= len(self.weights) - 1 else FIRST_ORDER
             upstream = sum(s[k] * self.z[..., j - k] for k in range(1, len(s)))
             denominator = c0 + transport * s[0]
-            np.divide(vr - transport * upstream, denominator, out=self.z[..., j], where=denominator > 0.0)
+            np.divide(
+                vr - transport * upstream, denominator, out=self.z[..., j], where=denominator > 0.0
+            )
 
     def operator(self, kin: Kinematics):
         """A of the interior nodes xi_1..xi_N: its diagonal (n, 2, N) and the coefficients
         (n, 1, 1) of z_{j-k}, k >= 1 (uniform: the first-order node xi_1 has no z_{1-k} inside), 1/s."""
         transport = (kin.w / self.spacing)[:, None, None]
         c0 = kin.c0[..., None]
-        diagonal = np.broadcast_to(-(c0 + transport * self.weights[0]), (self.n, 2, self.resolution)).copy()
-        first = len(self.weights) - 2                          # nodes xi_1 .. xi_first: first order
+        diagonal = np.broadcast_to(
+            -(c0 + transport * self.weights[0]), (self.n, 2, self.resolution)
+        ).copy()
+        first = len(self.weights) - 2  # nodes xi_1 .. xi_first: first order
         diagonal[..., :first] = -(c0 + transport * FIRST_ORDER[0])
         return diagonal, [-transport * s for s in self.weights[1:]]
 
@@ -114,9 +133,11 @@ class EulerianModel(TireModel):
     def substeps(self, kin: Kinematics) -> np.ndarray:
         """RK4 sub-steps per tire (n,) from the stability and relaxation limits (module doc)."""
         relaxation = np.max(kin.c0, axis=1)
-        rate = np.maximum((relaxation + self.symbol_radius * kin.w / self.spacing) / STABLE_RATE,
-                          relaxation / RELAXATION_LIMIT)
-        counts = np.ceil(rate * self.period)                                   # rate: already per limit
+        rate = np.maximum(
+            (relaxation + self.symbol_radius * kin.w / self.spacing) / STABLE_RATE,
+            relaxation / RELAXATION_LIMIT,
+        )
+        counts = np.ceil(rate * self.period)  # rate: already per limit
         return np.clip(counts, 1.0, _kernel.SUBSTEP_RULE["max_substeps"]).astype(np.int64)
 
     def step(self, inputs: TireInputs) -> int:
@@ -129,13 +150,19 @@ class EulerianModel(TireModel):
         done = 0
         for count in np.unique(counts):
             dt = np.where(counts >= count, self.period / counts, 0.0)[:, None, None]
-            horner = [(diagonal * (dt / k), [c * (dt / k) for c in lower]) for k in (4.0, 3.0, 2.0)]
+            horner = [
+                (diagonal * (dt / k), [c * (dt / k) for c in lower]) for k in (4.0, 3.0, 2.0)
+            ]
             for _ in range(count - done):
                 rate = self.rate(kin, operator)
                 stage = rate
                 for scaled_diagonal, scaled_lower in horner:
-                    stage = self._apply(scaled_diagonal, scaled_lower, stage,
-                                        self._next if stage is not self._next else self._stage)
+                    stage = self._apply(
+                        scaled_diagonal,
+                        scaled_lower,
+                        stage,
+                        self._next if stage is not self._next else self._stage,
+                    )
                     stage += rate
                 stage *= dt
                 interior += stage
@@ -146,12 +173,20 @@ class EulerianModel(TireModel):
         """[fx, fy, mz] (n, 3), N and N m, of the current profile under the inputs (eqs. 2-4)."""
         kin = self.kinematics(inputs)
         weights = self.output_weights
-        z_integrals = self.z @ weights                                      # (n, 2, 2)
-        zdot_integrals = self.rate(kin) @ weights[1:]                       # dz_0/dt = 0
+        z_integrals = self.z @ weights  # (n, 2, 2)
+        zdot_integrals = self.rate(kin) @ weights[1:]  # dz_0/dt = 0
         law, out = self.law, np.empty((self.n, 3))
-        out[:, :2] = road_on_tire(law.sigma0, law.sigma1, law.sigma2, z_integrals[..., 0], zdot_integrals[..., 0],
-                                  kin.vr)
-        out[:, 2] = road_on_tire(law.sigma0[1], law.sigma1[1], law.sigma2[1], z_integrals[:, 1, 1],
-                                 zdot_integrals[:, 1, 1], kin.vr[:, 1], self.torque_viscous)
+        out[:, :2] = road_on_tire(
+            law.sigma0, law.sigma1, law.sigma2, z_integrals[..., 0], zdot_integrals[..., 0], kin.vr
+        )
+        out[:, 2] = road_on_tire(
+            law.sigma0[1],
+            law.sigma1[1],
+            law.sigma2[1],
+            z_integrals[:, 1, 1],
+            zdot_integrals[:, 1, 1],
+            kin.vr[:, 1],
+            self.torque_viscous,
+        )
         out[:, 2] *= rolling_direction(inputs)
         return inputs.normal_force[:, None] * out

@@ -1,5 +1,6 @@
 """The `fleet` section of the benchmarks (`python -m benchmarks`): `replay-many` on 1 and 2 local Dask workers against a
 plain loop of the single-bag replay in this process, and what that implies for a cluster."""
+
 from __future__ import annotations
 
 import os
@@ -34,12 +35,28 @@ def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
     inputs = directory / "fleet_inputs"
     inputs.mkdir()
     first = make_bag(inputs, seconds)
-    sources = [first] + [shutil.copyfile(first, inputs / f"bag_{k:02d}.mcap") for k in range(1, count)]
+    sources = [first] + [
+        shutil.copyfile(first, inputs / f"bag_{k:02d}.mcap") for k in range(1, count)
+    ]
     params = schema.defaults()
-    table = Table("fleet", f"replay-many: {count} bags of {seconds:g} s at 1 kHz, exact quartic",
-                  ["run", "workers", "bags", "start_up_s", "wall_s", "wall_s_per_bag", "cpu_s_per_bag",
-                   "idle_worker_s_per_bag", "simulated_h_per_wall_h", "speedup_vs_1_worker", "load_1min_before",
-                   "load_1min_after"])
+    table = Table(
+        "fleet",
+        f"replay-many: {count} bags of {seconds:g} s at 1 kHz, exact quartic",
+        [
+            "run",
+            "workers",
+            "bags",
+            "start_up_s",
+            "wall_s",
+            "wall_s_per_bag",
+            "cpu_s_per_bag",
+            "idle_worker_s_per_bag",
+            "simulated_h_per_wall_h",
+            "speedup_vs_1_worker",
+            "load_1min_before",
+            "load_1min_after",
+        ],
+    )
 
     def loop() -> tuple[float, float, float, float]:
         """(start-up s, wall s, CPU s, worker s not replaying) of the plain loop."""
@@ -61,9 +78,13 @@ def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
             client.run(_import_replay)  # the workers' one-time imports: start-up, not a bag's cost
             worker_cpu = client.run(time.process_time)
             started, cpu = time.perf_counter(), time.process_time()
-            outcomes = fleet.replay_many(fleet.plan(sources, out_dir, csv_too=False), params, {}, 0.0, client)
+            outcomes = fleet.replay_many(
+                fleet.plan(sources, out_dir, csv_too=False), params, {}, 0.0, client
+            )
             wall, cpu = time.perf_counter() - started, time.process_time() - cpu
-            cpu += sum(now - worker_cpu[address] for address, now in client.run(time.process_time).items())
+            cpu += sum(
+                now - worker_cpu[address] for address, now in client.run(time.process_time).items()
+            )
         failed = [o for o in outcomes if o.status != fleet.OK]
         if failed:
             raise RuntimeError(f"fleet benchmark: {failed[0].name}: {failed[0].error}")
@@ -71,21 +92,42 @@ def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
 
     # (run, workers, (start-up s, wall s, CPU s, idle worker s), load before, load after)
     runs = []
-    for run, workers, measure in (("plain loop of replay, this process", 0, loop),
-                                  ("replay-many, LocalCluster of 1", 1, lambda: on_dask(1)),
-                                  ("replay-many, LocalCluster of 2", 2, lambda: on_dask(2))):
+    for run, workers, measure in (
+        ("plain loop of replay, this process", 0, loop),
+        ("replay-many, LocalCluster of 1", 1, lambda: on_dask(1)),
+        ("replay-many, LocalCluster of 2", 2, lambda: on_dask(2)),
+    ):
         before = os.getloadavg()[0]
         runs.append((run, workers, measure(), before, os.getloadavg()[0]))
-    (_, loop_s, loop_cpu, _), (_, one_s, one_cpu, one_idle), (_, two_s, _, _) = (m for _, _, m, _, _ in runs)
+    (_, loop_s, loop_cpu, _), (_, one_s, one_cpu, one_idle), (_, two_s, _, _) = (
+        m for _, _, m, _, _ in runs
+    )
     for run, workers, (start_s, wall_s, cpu_s, idle_s), before, after in runs:
-        table.rows.append([run, workers, count, start_s, wall_s, wall_s / count, cpu_s / count, idle_s / count,
-                           count * seconds / wall_s, one_s / wall_s if workers else float("nan"), before, after])
+        table.rows.append(
+            [
+                run,
+                workers,
+                count,
+                start_s,
+                wall_s,
+                wall_s / count,
+                cpu_s / count,
+                idle_s / count,
+                count * seconds / wall_s,
+                one_s / wall_s if workers else float("nan"),
+                before,
+                after,
+            ]
+        )
 
-    cpu_per_bag = one_cpu / count                 # a bag's cost, Dask's overhead included
+    cpu_per_bag = one_cpu / count  # a bag's cost, Dask's overhead included
     bags_needed = FLEET_HOURS * 3600.0 / seconds
     cores = NODES * CORES_PER_NODE
     cluster_h = bags_needed * cpu_per_bag / cores / 3600.0
-    in_mb, out_mb = first.stat().st_size / 1e6, (directory / "fleet_loop" / f"{first.stem}.mcap").stat().st_size / 1e6
+    in_mb, out_mb = (
+        first.stat().st_size / 1e6,
+        (directory / "fleet_loop" / f"{first.stem}.mcap").stat().st_size / 1e6,
+    )
     table.notes += [
         f"speed-up of 2 workers over 1: {one_s / two_s:.2f}x wall (target >= 1.7x on 20 bags of 60 s).",
         f"Dask's overhead per bag against the plain loop: {(one_cpu - loop_cpu) / count * 1e3:.0f} ms CPU "

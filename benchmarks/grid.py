@@ -11,6 +11,7 @@ needs dz/dt at fixed xi, taken from eq. 1 and integrated by parts over each load
 with W = fn for the forces and W = fn (L/2 - xi) for the aligning moment, [W]_j its drop at
 the segment end xi_j (loads.PiecewisePolynomialLoad.end_drops).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,9 +29,22 @@ P = np.polynomial.polynomial
 class GridModel(TireModel):
     """Lagrangian-grid solution of the distributed model for n tires at a fixed period."""
 
-    def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
-                 period: float, n: int = 1, resolution: int = 2000):
-        self.law, self.load, self.wheel_radius, self.period, self.n = law, load, float(wheel_radius), float(period), n
+    def __init__(
+        self,
+        law: FrictionLaw,
+        load: PiecewisePolynomialLoad,
+        wheel_radius: float,
+        period: float,
+        n: int = 1,
+        resolution: int = 2000,
+    ):
+        self.law, self.load, self.wheel_radius, self.period, self.n = (
+            law,
+            load,
+            float(wheel_radius),
+            float(period),
+            n,
+        )
         self.resolution = int(resolution)
         half = 0.5 * load.patch_length
         # Per segment: (a, b, fn, fn', W, W') as coefficient arrays in xi.
@@ -50,15 +64,29 @@ class GridModel(TireModel):
 
     def initialize(self, inputs: TireInputs) -> None:
         kin = self.kinematics(inputs)
-        self._profiles = [particles.steady(self.load.patch_length, self.resolution, kin.w[i], kin.vr[i], kin.c0[i])
-                          for i in range(self.n)]
+        self._profiles = [
+            particles.steady(
+                self.load.patch_length, self.resolution, kin.w[i], kin.vr[i], kin.c0[i]
+            )
+            for i in range(self.n)
+        ]
 
     def step(self, inputs: TireInputs) -> int:
         kin = self.kinematics(inputs)
         spacing = self.load.patch_length / self.resolution
-        self._profiles = [particles.advance(pos, val, kin.w[i], kin.vr[i], kin.c0[i], self.period, spacing,
-                                            self.load.patch_length)
-                          for i, (pos, val) in enumerate(self._profiles)]
+        self._profiles = [
+            particles.advance(
+                pos,
+                val,
+                kin.w[i],
+                kin.vr[i],
+                kin.c0[i],
+                self.period,
+                spacing,
+                self.load.patch_length,
+            )
+            for i, (pos, val) in enumerate(self._profiles)
+        ]
         return 1
 
     def profile(self, i: int, xi) -> np.ndarray:
@@ -83,6 +111,8 @@ class GridModel(TireModel):
         ends = self.load.breakpoints[1:]
         out = np.empty((self.n, 3))
         for i in range(self.n):
-            out[i] = profile_forces(self.law, self.load, kin, i, self._integrals(i), self.profile(i, ends), self._drops)
+            out[i] = profile_forces(
+                self.law, self.load, kin, i, self._integrals(i), self.profile(i, ends), self._drops
+            )
         out[:, 2] *= rolling_direction(inputs)
         return inputs.normal_force[:, None] * out

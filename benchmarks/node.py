@@ -24,6 +24,7 @@ wall time at publication, and reads its /diagnostics. Two windows of duration_s 
      after it). The sensor_data probe's p99 and delivery in window 1 are reported too.
 The load average (the machine is shared) is reported with each window.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -44,16 +45,16 @@ import numpy as np
 
 from lugre_tire_ros.params import SPECS
 
-FEED_HZ = 100.0      # Hz, each input
+FEED_HZ = 100.0  # Hz, each input
 WARM_UP_S = 2.0
 #: Deadline of each start-up condition, s (a loaded 2-core machine took over
 #: 30 s to start the node).
 STARTUP_TIMEOUT_S = 120.0
 NS = 1_000_000_000
 PR_SET_PDEATHSIG = 1
-_prctl = ctypes.CDLL(None, use_errno=True).prctl     # resolved here: only called in the forked child
-OMEGA, VX, VY = 30.0, 8.5, 0.3      # rad/s, m/s, m/s
-STAMP = struct.Struct("<iI")        # builtin_interfaces/Time in little-endian CDR
+_prctl = ctypes.CDLL(None, use_errno=True).prctl  # resolved here: only called in the forked child
+OMEGA, VX, VY = 30.0, 8.5, 0.3  # rad/s, m/s, m/s
+STAMP = struct.Struct("<iI")  # builtin_interfaces/Time in little-endian CDR
 
 
 def private_domain_id() -> int:
@@ -64,7 +65,9 @@ def private_domain_id() -> int:
 
 def start_process(command: list[str], **popen_kwargs) -> subprocess.Popen:
     """Popen whose child gets SIGTERM if this process dies first (Linux prctl PR_SET_PDEATHSIG)."""
-    return subprocess.Popen(command, preexec_fn=lambda: _prctl(PR_SET_PDEATHSIG, signal.SIGTERM), **popen_kwargs)
+    return subprocess.Popen(
+        command, preexec_fn=lambda: _prctl(PR_SET_PDEATHSIG, signal.SIGTERM), **popen_kwargs
+    )
 
 
 def ros_environment(domain_id: int) -> dict[str, str]:
@@ -73,8 +76,13 @@ def ros_environment(domain_id: int) -> dict[str, str]:
     from . import ROOT
 
     path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain_id), PYTHONUNBUFFERED="1", PYTHONPATH=path,
-                AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix)
+    return dict(
+        os.environ,
+        ROS_DOMAIN_ID=str(domain_id),
+        PYTHONUNBUFFERED="1",
+        PYTHONPATH=path,
+        AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix,
+    )
 
 
 def stop_processes(processes) -> None:
@@ -90,7 +98,11 @@ def stop_processes(processes) -> None:
 
 def memory_status(pid: int | str = "self") -> dict[str, float]:
     """VmRSS and VmHWM (peak RSS) of a process, MB."""
-    fields = dict(line.split(":", 1) for line in Path(f"/proc/{pid}/status").read_text().splitlines() if ":" in line)
+    fields = dict(
+        line.split(":", 1)
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+        if ":" in line
+    )
     return {key: int(fields[key].split()[0]) / 1024.0 for key in ("VmRSS", "VmHWM")}
 
 
@@ -98,7 +110,7 @@ def cpu_seconds(pid: int, thread: int | None = None) -> float:
     """User + system CPU time of a process (or of one of its threads) so far, s."""
     stat = Path(f"/proc/{pid}/stat" if thread is None else f"/proc/{pid}/task/{thread}/stat")
     fields = stat.read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")   # proc(5) fields 14, 15
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # proc(5) fields 14, 15
 
 
 def bare_timer(rate_hz: float, executor: str) -> None:
@@ -111,7 +123,9 @@ def bare_timer(rate_hz: float, executor: str) -> None:
     from lugre_tire_ros.ros.node import make_executor, spin_until, stop_on_signals
 
     default = executor == "default"
-    rclpy.init(signal_handler_options=SignalHandlerOptions.ALL if default else SignalHandlerOptions.NO)
+    rclpy.init(
+        signal_handler_options=SignalHandlerOptions.ALL if default else SignalHandlerOptions.NO
+    )
     node = rclpy.create_node("bare_timer")
     node.create_timer(1.0 / rate_hz, lambda: None)
     try:
@@ -166,7 +180,7 @@ def probe(qos: str, topic: str, out: str) -> None:
 
     def on_force(data: bytes) -> None:
         receipts.append(time.time_ns())
-        sec, nanosec = STAMP.unpack_from(data, 4)        # after the CDR encapsulation header
+        sec, nanosec = STAMP.unpack_from(data, 4)  # after the CDR encapsulation header
         stamps.append(sec * NS + nanosec)
         if len(stamps) == 1:
             ready.touch()
@@ -178,7 +192,9 @@ def probe(qos: str, topic: str, out: str) -> None:
     try:
         spin_until(executor, stop)
     finally:
-        np.savez(out, stamps=np.frombuffer(stamps, np.int64), receipts=np.frombuffer(receipts, np.int64))
+        np.savez(
+            out, stamps=np.frombuffer(stamps, np.int64), receipts=np.frombuffer(receipts, np.int64)
+        )
         node.destroy_node()
         rclpy.try_shutdown()
 
@@ -188,7 +204,13 @@ class _Feed:
     time of publication, and its /diagnostics. mode "vehicle": joint_states of the four wheels
     and body_twist; torque: also wheel_torque (N m)."""
 
-    def __init__(self, domain_id: int, feed_hz: float | None, torque: float | None = None, mode: str = "wheel"):
+    def __init__(
+        self,
+        domain_id: int,
+        feed_hz: float | None,
+        torque: float | None = None,
+        mode: str = "wheel",
+    ):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import TwistStamped
@@ -202,28 +224,41 @@ class _Feed:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("lugre_tire_bench", context=self.context)
-        joints = list(SPECS["wheel_joints"].default) if mode == "vehicle" else [SPECS["wheel_joint"].default]
+        joints = (
+            list(SPECS["wheel_joints"].default)
+            if mode == "vehicle"
+            else [SPECS["wheel_joint"].default]
+        )
         self.joint_state = JointState(name=joints, velocity=[OMEGA] * len(joints))
         self.twist = TwistStamped()
         self.twist.twist.linear.x, self.twist.twist.linear.y = VX, VY
-        self.published: list[int] = []               # input stamps, wall ns
+        self.published: list[int] = []  # input stamps, wall ns
         self.diagnostics: dict[str, str] = {}
         self._torque = None
         if feed_hz:
-            self._joint_pub = self.node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
+            self._joint_pub = self.node.create_publisher(
+                JointState, "joint_states", qos_profile_sensor_data
+            )
             self._twist_pub = self.node.create_publisher(
-                TwistStamped, "body_twist" if mode == "vehicle" else "wheel_velocity", qos_profile_sensor_data)
-            if torque is not None:                  # wheel_torque, for estimate_friction
+                TwistStamped,
+                "body_twist" if mode == "vehicle" else "wheel_velocity",
+                qos_profile_sensor_data,
+            )
+            if torque is not None:  # wheel_torque, for estimate_friction
                 from std_msgs.msg import Float64
 
-                self._torque = (Float64(data=float(torque)),
-                                self.node.create_publisher(Float64, "wheel_torque", qos_profile_sensor_data))
+                self._torque = (
+                    Float64(data=float(torque)),
+                    self.node.create_publisher(Float64, "wheel_torque", qos_profile_sensor_data),
+                )
             self.node.create_timer(1.0 / feed_hz, self._feed)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self._stop = Future()
-        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop, 0.1), daemon=True)
+        self._thread = threading.Thread(
+            target=spin_until, args=(self.executor, self._stop, 0.1), daemon=True
+        )
         self._thread.start()
 
     def _feed(self) -> None:
@@ -251,14 +286,21 @@ class _Feed:
         self._rclpy.try_shutdown(context=self.context)
 
 
-def wait_until(predicate, what: str, processes: dict[str, subprocess.Popen], timeout_s: float = STARTUP_TIMEOUT_S):
+def wait_until(
+    predicate,
+    what: str,
+    processes: dict[str, subprocess.Popen],
+    timeout_s: float = STARTUP_TIMEOUT_S,
+):
     """Poll predicate until true; RuntimeError naming `what` when timeout_s (s, wall) passes first,
     or naming the process when one of processes exits meanwhile."""
     deadline = time.monotonic() + timeout_s
     while not predicate():
         for name, process in processes.items():
             if process.poll() is not None:
-                raise RuntimeError(f"{what}: the {name} process exited with status {process.returncode}")
+                raise RuntimeError(
+                    f"{what}: the {name} process exited with status {process.returncode}"
+                )
         if time.monotonic() > deadline:
             raise RuntimeError(f"timed out after {timeout_s:g} s waiting for {what}")
         time.sleep(0.05)
@@ -293,19 +335,35 @@ def delivery(record, window: tuple[int, int], rate_hz: float) -> dict:
     """Steps stamped in window (ns, wall) that a probe's record (stamps, receipts) holds, of those
     the node's step grid has there; stamp-to-receipt latency of them (ms)."""
     if window[1] <= window[0]:
-        return dict.fromkeys(("steps", "received", "delivered", "missed", "p50_ms", "p99_ms", "max_ms"), math.nan)
+        return dict.fromkeys(
+            ("steps", "received", "delivered", "missed", "p50_ms", "p99_ms", "max_ms"), math.nan
+        )
     stamps, receipts = record
     inside = (stamps >= window[0]) & (stamps < window[1])
     received = len(np.unique(stamps[inside]))
     expected = steps_in(window, int(stamps[inside][0]), rate_hz) if received else 0
     p50, p99, top = percentiles_ms(receipts[inside] - stamps[inside])
-    return {"steps": expected, "received": received, "delivered": received / expected if expected else math.nan,
-            "missed": missed_steps(stamps[inside], rate_hz), "p50_ms": p50, "p99_ms": p99, "max_ms": top}
+    return {
+        "steps": expected,
+        "received": received,
+        "delivered": received / expected if expected else math.nan,
+        "missed": missed_steps(stamps[inside], rate_hz),
+        "p50_ms": p50,
+        "p99_ms": p99,
+        "max_ms": top,
+    }
 
 
-def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | None = None,
-        feed_hz: float = FEED_HZ, extra_params: str = "", torque: float | None = None, mode: str = "wheel",
-        delivery_s: float | None = None) -> dict:
+def run(
+    duration_s: float = 30.0,
+    rate_hz: float = 1000.0,
+    step_batch: int | None = None,
+    feed_hz: float = FEED_HZ,
+    extra_params: str = "",
+    torque: float | None = None,
+    mode: str = "wheel",
+    delivery_s: float | None = None,
+) -> dict:
     """Benchmark the node at rate_hz (step_batch: the node's default if None; mode wheel, or
     vehicle: four tires), its inputs fed at feed_hz: CPU over duration_s beside the bare timers,
     then delivery and latency over delivery_s (default duration_s; 0: no such window, its figures
@@ -317,29 +375,63 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
     topic = "tire_force/fl" if mode == "vehicle" else "tire_force"
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
         params_file = Path(tmp, "params.yaml")
-        params_file.write_text(f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n"
-                               f"    step_batch: {step_batch}\n    mode: {mode}\n{extra_params}")
+        params_file.write_text(
+            f"lugre_tire:\n  ros__parameters:\n    rate_hz: {float(rate_hz)!r}\n"
+            f"    step_batch: {step_batch}\n    mode: {mode}\n{extra_params}"
+        )
         this = [sys.executable, "-m", f"{__package__}.node"]
         bare = [*this, "--bare-timer", str(rate_hz), "--executor"]
         commands = {
             "bare_timer": [*bare, "default"],
             "bare_events_timer": [*bare, "node"],
-            "node": [sys.executable, "-m", "lugre_tire_ros.cli", "node", "--ros-args", "--params-file",
-                     str(params_file)],
-            **{f"probe_{qos}": [*this, "--probe", qos, "--topic", topic, "--out", str(Path(tmp, qos))]
-               for qos in PROBE_QOS},
+            "node": [
+                sys.executable,
+                "-m",
+                "lugre_tire_ros.cli",
+                "node",
+                "--ros-args",
+                "--params-file",
+                str(params_file),
+            ],
+            **{
+                f"probe_{qos}": [
+                    *this,
+                    "--probe",
+                    qos,
+                    "--topic",
+                    topic,
+                    "--out",
+                    str(Path(tmp, qos)),
+                ]
+                for qos in PROBE_QOS
+            },
         }
         stderr = Path(tmp, "node.stderr").open("w+")
-        processes = {name: start_process(command, env=env, stdout=subprocess.DEVNULL,
-                                         stderr=stderr if name == "node" else subprocess.DEVNULL)
-                     for name, command in commands.items()}
+        processes = {
+            name: start_process(
+                command,
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=stderr if name == "node" else subprocess.DEVNULL,
+            )
+            for name, command in commands.items()
+        }
         feed = _Feed(domain_id, feed_hz, torque=torque, mode=mode)
         with _stopped_after(feed, processes, stderr):
             wait_until(lambda: feed.diagnostics, "the node's /diagnostics", processes)
-            wait_until(lambda: all(Path(tmp, f"{qos}.ready").exists() for qos in PROBE_QOS),
-                       f"both probes' first {topic}", processes)
+            wait_until(
+                lambda: all(Path(tmp, f"{qos}.ready").exists() for qos in PROBE_QOS),
+                f"both probes' first {topic}",
+                processes,
+            )
             time.sleep(WARM_UP_S)
-            result = _measure(feed, processes, duration_s, duration_s if delivery_s is None else delivery_s, rate_hz)
+            result = _measure(
+                feed,
+                processes,
+                duration_s,
+                duration_s if delivery_s is None else delivery_s,
+                rate_hz,
+            )
         records = {}
         for qos in PROBE_QOS:
             with np.load(Path(tmp, f"{qos}.npz")) as data:
@@ -350,8 +442,13 @@ def run(duration_s: float = 30.0, rate_hz: float = 1000.0, step_batch: int | Non
     return result
 
 
-def _measure(feed: _Feed, processes: dict[str, subprocess.Popen], duration_s: float, delivery_s: float,
-             rate_hz: float) -> dict:
+def _measure(
+    feed: _Feed,
+    processes: dict[str, subprocess.Popen],
+    duration_s: float,
+    delivery_s: float,
+    rate_hz: float,
+) -> dict:
     """CPU of every process over a window of duration_s with the bare timers running; then, those
     stopped, a window of delivery_s for delivery and latency (the probes' records are read afterwards)."""
     pids = {"feed": os.getpid(), **{name: process.pid for name, process in processes.items()}}
@@ -394,14 +491,21 @@ def _measure(feed: _Feed, processes: dict[str, subprocess.Popen], duration_s: fl
         "node_cpu_over_bare_timer": ratio("bare_timer"),
         "node_cpu_over_bare_events_timer": ratio("bare_events_timer"),
         "node_estimator_cpu_per_step_ms": estimator_per_step_ms,
-        "node_main_thread_rest_cpu_per_step_ms": per_step_ms(cpu["node_main_thread"]) - estimator_per_step_ms,
+        "node_main_thread_rest_cpu_per_step_ms": per_step_ms(cpu["node_main_thread"])
+        - estimator_per_step_ms,
         "node_other_threads_cpu_per_step_ms": per_step_ms(cpu["node"] - cpu["node_main_thread"]),
         "feed_cpu_fraction": cpu["feed"] / elapsed,
         **{f"probe_{qos}_cpu_fraction": cpu[f"probe_{qos}"] / elapsed for qos in PROBE_QOS},
-        "node_step_rate_hz": counter("steps", diag2, diag3) / delivery_s if delivery_s > 0 else math.nan,
+        "node_step_rate_hz": counter("steps", diag2, diag3) / delivery_s
+        if delivery_s > 0
+        else math.nan,
         "node_overruns": int(counter("overruns", diag2, diag3)),
         "node_restarts": int(counter("restarts", diag0, diag3)),
-        "windows": {"cpu": (t0, t1), "delivery": (d0, d1), "inputs": feed.published[inputs0:inputs1]},
+        "windows": {
+            "cpu": (t0, t1),
+            "delivery": (d0, d1),
+            "inputs": feed.published[inputs0:inputs1],
+        },
     }
 
 
@@ -414,8 +518,9 @@ def _received(records: dict, windows: dict, rate_hz: float) -> dict:
         for key, value in delivery(record, windows["delivery"], rate_hz).items():
             figures[f"{qos}_{key}"] = value
     stamps = records["sensor_data"][0]
-    figures["missed_steps"] = missed_steps(stamps[(stamps >= windows["cpu"][0]) & (stamps < windows["delivery"][1])],
-                                           rate_hz)                # both windows
+    figures["missed_steps"] = missed_steps(
+        stamps[(stamps >= windows["cpu"][0]) & (stamps < windows["delivery"][1])], rate_hz
+    )  # both windows
     beside = delivery(records["sensor_data"], windows["cpu"], rate_hz)
     figures["sensor_data_p99_ms_beside_bare_timers"] = beside["p99_ms"]
     figures["sensor_data_delivered_beside_bare_timers"] = beside["delivered"]
@@ -426,8 +531,14 @@ def _received(records: dict, windows: dict, rate_hz: float) -> dict:
     first = np.searchsorted(stamps, inputs)
     matched = first < len(stamps)
     p50, p99, top = percentiles_ms(receipts[first[matched]] - inputs[matched])
-    figures.update({"inputs_published": len(inputs), "input_to_output_p50_ms": p50, "input_to_output_p99_ms": p99,
-                    "input_to_output_max_ms": top})
+    figures.update(
+        {
+            "inputs_published": len(inputs),
+            "input_to_output_p50_ms": p50,
+            "input_to_output_p99_ms": p99,
+            "input_to_output_max_ms": top,
+        }
+    )
     return figures
 
 
@@ -456,7 +567,11 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
     cli = [sys.executable, "-m", "lugre_tire_ros.cli"]
     with tempfile.TemporaryDirectory(prefix="lugre_tire_bench_") as tmp:
         stderr = Path(tmp, "node.stderr").open("w+")
-        processes = {"node": start_process([*cli, "node"], env=env, stdout=subprocess.DEVNULL, stderr=stderr)}
+        processes = {
+            "node": start_process(
+                [*cli, "node"], env=env, stdout=subprocess.DEVNULL, stderr=stderr
+            )
+        }
         node = processes["node"]
         feed = _Feed(domain_id, None)
         with _stopped_after(feed, processes, stderr):
@@ -464,40 +579,70 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
             # The player waits (up to the same deadline) for the node's
             # subscriptions before playing.
             processes["player"] = start_process(
-                [*cli, "play", bag, "--loop", "--wait-for-subscribers", f"{STARTUP_TIMEOUT_S:g}"], env=env,
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-            wait_until(lambda: feed.diagnostics.get("state") == "running", "the node running on the played bag",
-                       processes)
+                [*cli, "play", bag, "--loop", "--wait-for-subscribers", f"{STARTUP_TIMEOUT_S:g}"],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+            wait_until(
+                lambda: feed.diagnostics.get("state") == "running",
+                "the node running on the played bag",
+                processes,
+            )
             time.sleep(warm_up_s)
-            start, diagnostics0, began = memory_status(node.pid), dict(feed.diagnostics), time.perf_counter()
+            start, diagnostics0, began = (
+                memory_status(node.pid),
+                dict(feed.diagnostics),
+                time.perf_counter(),
+            )
             time.sleep(duration_s)
             end, diagnostics1 = memory_status(node.pid), dict(feed.diagnostics)
             if any(process.poll() is not None for process in processes.values()):
                 raise RuntimeError("the node or the player exited during the run")
-    counts = {key: int(float(diagnostics1.get(key, 0)) - float(diagnostics0.get(key, 0)))
-              for key in ("steps", "restarts", "overruns")}
-    return {"start": start, "end": end, "seconds": time.perf_counter() - began,
-            "runs": f"{counts['steps']} steps, {counts['restarts']} restarts, {counts['overruns']} overruns "
-                    f"(node state {diagnostics1.get('state')})", "records": "-"}
+    counts = {
+        key: int(float(diagnostics1.get(key, 0)) - float(diagnostics0.get(key, 0)))
+        for key in ("steps", "restarts", "overruns")
+    }
+    return {
+        "start": start,
+        "end": end,
+        "seconds": time.perf_counter() - began,
+        "runs": f"{counts['steps']} steps, {counts['restarts']} restarts, {counts['overruns']} overruns "
+        f"(node state {diagnostics1.get('state')})",
+        "records": "-",
+    }
 
 
 def format_result(result: dict) -> str:
     """The figures as aligned "name  value" lines."""
     width = max(map(len, result))
-    return "\n".join(f"{key:<{width}}  {value:.4g}" if isinstance(value, float) else f"{key:<{width}}  {value}"
-                     for key, value in result.items())
+    return "\n".join(
+        f"{key:<{width}}  {value:.4g}" if isinstance(value, float) else f"{key:<{width}}  {value}"
+        for key, value in result.items()
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.node",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmarks.node", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--duration", type=float, default=30.0, help="measured window, s")
-    parser.add_argument("--rate", type=float, default=1000.0, help="rate_hz of the node and the bare timers, Hz")
-    parser.add_argument("--step-batch", type=int, help="the node's step_batch (default: the node's default)")
-    parser.add_argument("--feed-hz", type=float, default=FEED_HZ, help=f"input rate, Hz (default {FEED_HZ:g})")
-    parser.add_argument("--mode", choices=("wheel", "vehicle"), default="wheel", help="the node's mode")
+    parser.add_argument(
+        "--rate", type=float, default=1000.0, help="rate_hz of the node and the bare timers, Hz"
+    )
+    parser.add_argument(
+        "--step-batch", type=int, help="the node's step_batch (default: the node's default)"
+    )
+    parser.add_argument(
+        "--feed-hz", type=float, default=FEED_HZ, help=f"input rate, Hz (default {FEED_HZ:g})"
+    )
+    parser.add_argument(
+        "--mode", choices=("wheel", "vehicle"), default="wheel", help="the node's mode"
+    )
     parser.add_argument("--bare-timer", type=float, metavar="RATE_HZ", help=argparse.SUPPRESS)
-    parser.add_argument("--executor", choices=("default", "node"), default="default", help=argparse.SUPPRESS)
+    parser.add_argument(
+        "--executor", choices=("default", "node"), default="default", help=argparse.SUPPRESS
+    )
     parser.add_argument("--probe", choices=PROBE_QOS, help=argparse.SUPPRESS)
     parser.add_argument("--topic", default="tire_force", help=argparse.SUPPRESS)
     parser.add_argument("--out", help=argparse.SUPPRESS)

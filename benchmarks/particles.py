@@ -5,6 +5,7 @@ plus the entry point (0, 0). Over a step every particle moves by |omega r| h and
 exactly by eq. 19; material that entered during the step is sampled analytically. Used by
 the distributed reference solver and by the closure's history anchor.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -44,4 +45,6 @@ def steady(length: float, count: int, w: float, vr, c0):
 def interpolate(positions, values, xi) -> np.ndarray:
     """z at xi (linear between particles, z(t, 0) = 0); shape (len(xi), 2)."""
     grid = np.concatenate([[0.0], positions])
-    return np.stack([np.interp(xi, grid, np.concatenate([[0.0], values[:, d]])) for d in range(2)], axis=-1)
+    return np.stack(
+        [np.interp(xi, grid, np.concatenate([[0.0], values[:, d]])) for d in range(2)], axis=-1
+    )

@@ -5,6 +5,7 @@ Each draw is one tire's parameters, every tire parameter drawn over its schema r
 where the range is positive), at the default rate_hz, with inputs that change every step, each
 drawn over what the node's checks accept (|omega| <= spin_limit(wheel_radius), |vx|, |vy| <= MAX_SPEED).
 """
+
 from __future__ import annotations
 
 import time
@@ -44,7 +45,11 @@ class DrawRun:
 def _drawn(rng: np.random.Generator, name: str) -> float:
     spec = schema.SPECS[name]
     low, high = spec.minimum, spec.maximum
-    return float(np.exp(rng.uniform(np.log(low), np.log(high)))) if low > 0 else float(rng.uniform(low, high))
+    return (
+        float(np.exp(rng.uniform(np.log(low), np.log(high))))
+        if low > 0
+        else float(rng.uniform(low, high))
+    )
 
 
 def schema_draws(model: str, count: int, steps: int, seed: int = SEED) -> list[RangeDraw]:
@@ -56,12 +61,31 @@ def schema_draws(model: str, count: int, steps: int, seed: int = SEED) -> list[R
         mu_k = _drawn(rng, "mu_k")
         distribution = str(rng.choice(["uniform", "trapezoidal"]))
         ramp = np.sort(rng.uniform(0.0, length, 2))
-        values = {"model": model, "distribution": distribution, "patch_length": length,
-                  "trapezoid_a": float(ramp[0]), "trapezoid_b": float(max(ramp[1], np.nextafter(ramp[0], 1.0))),
-                  "mu_k": mu_k, "mu_s": float(rng.uniform(mu_k, schema.SPECS["mu_s"].maximum)),
-                  **{name: [_drawn(rng, name), _drawn(rng, name)] for name in ("sigma0", "sigma1", "sigma2")},
-                  **{name: _drawn(rng, name) for name in ("stribeck_velocity", "stribeck_exponent", "friction_level",
-                                                          "normal_force", "wheel_radius", "standstill_speed", "kappa")}}
+        values = {
+            "model": model,
+            "distribution": distribution,
+            "patch_length": length,
+            "trapezoid_a": float(ramp[0]),
+            "trapezoid_b": float(max(ramp[1], np.nextafter(ramp[0], 1.0))),
+            "mu_k": mu_k,
+            "mu_s": float(rng.uniform(mu_k, schema.SPECS["mu_s"].maximum)),
+            **{
+                name: [_drawn(rng, name), _drawn(rng, name)]
+                for name in ("sigma0", "sigma1", "sigma2")
+            },
+            **{
+                name: _drawn(rng, name)
+                for name in (
+                    "stribeck_velocity",
+                    "stribeck_exponent",
+                    "friction_level",
+                    "normal_force",
+                    "wheel_radius",
+                    "standstill_speed",
+                    "kappa",
+                )
+            },
+        }
         p = schema.validate(values)
         t = np.arange(steps) / p["rate_hz"]
         limits = np.array([[spin_limit(p["wheel_radius"])], [MAX_SPEED], [MAX_SPEED]])
@@ -72,7 +96,12 @@ def schema_draws(model: str, count: int, steps: int, seed: int = SEED) -> list[R
 
 def run_draw(draw: RangeDraw) -> DrawRun:
     """simulate() of the draw, timed (process CPU) against a run of its first row alone."""
-    first = InputTable(*(column[:1] for column in (draw.inputs.t, draw.inputs.omega, draw.inputs.vx, draw.inputs.vy)))
+    first = InputTable(
+        *(
+            column[:1]
+            for column in (draw.inputs.t, draw.inputs.omega, draw.inputs.vx, draw.inputs.vy)
+        )
+    )
     start = time.process_time()
     simulate(draw.params, first)
     set_up = time.process_time() - start
@@ -86,5 +115,7 @@ def friction_bound(draw: RangeDraw) -> np.ndarray:
     """The most |(fx, fy)| may be at each step (N): theta mu_s Fn on the bristle force plus the viscous
     sigma2 |v_r| Fn (the friction bound limits the former; v_r's x part is omega r - vx, its y part vy)."""
     p, inputs = draw.params, draw.inputs
-    viscous = np.hypot(p["sigma2"][0] * (inputs.omega * p["wheel_radius"] - inputs.vx), p["sigma2"][1] * inputs.vy)
+    viscous = np.hypot(
+        p["sigma2"][0] * (inputs.omega * p["wheel_radius"] - inputs.vx), p["sigma2"][1] * inputs.vy
+    )
     return p["normal_force"] * (p["friction_level"] * p["mu_s"] + viscous)

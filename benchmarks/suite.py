@@ -4,6 +4,7 @@ Each section returns a Table. Timings are CPU time of this process (time.process
 medians over repeats, with wall time alongside; the machine is shared, so CPU time is
 the figure to compare.
 """
+
 from __future__ import annotations
 
 import concurrent.futures
@@ -64,7 +65,9 @@ def series_of(name: str) -> str | None:
 
 def model_params(name: str, load: str) -> dict:
     """Validated parameters of a model name (S_R of SERIES: the distributed model's parameters)."""
-    return schema.validate({"model": "distributed" if series_of(name) else name, "distribution": load})
+    return schema.validate(
+        {"model": "distributed" if series_of(name) else name, "distribution": load}
+    )
 
 
 def make_model(name: str, load: str, n: int = 1):
@@ -73,16 +76,29 @@ def make_model(name: str, load: str, n: int = 1):
     series = series_of(name)
     if series is None:
         return models.build(p, n)
-    common = (models.FrictionLaw.from_params(p), models.loads.from_params(p), p["wheel_radius"], 1.0 / p["rate_hz"],
-              n, int(name.rsplit("_", 1)[1]))
+    common = (
+        models.FrictionLaw.from_params(p),
+        models.loads.from_params(p),
+        p["wheel_radius"],
+        1.0 / p["rate_hz"],
+        n,
+        int(name.rsplit("_", 1)[1]),
+    )
     from .eulerian import EulerianModel
     from .grid import GridModel
 
     return GridModel(*common) if series == "grid" else EulerianModel(*common, scheme=series)
 
 
-def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float, out: np.ndarray | None = None,
-             hold: int = 1) -> int:
+def run_live(
+    m,
+    excitation: Excitation,
+    steps: int,
+    n: int,
+    normal_force: float,
+    out: np.ndarray | None = None,
+    hold: int = 1,
+) -> int:
     """The live path: model.output and model.step at each of `steps` samples (m already
     initialised at sample 0), with a new TireInputs every `hold` steps (1: every step; 4: inputs
     at 250 Hz for a 1 kHz model, as the node holds them between samples); forces of tire 0 into
@@ -90,7 +106,9 @@ def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float,
     substeps = 0
     for k in range(steps):
         if k % hold == 0:
-            u = models.TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n)
+            u = models.TireInputs.of(
+                excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force, n=n
+            )
         forces = m.output(u)
         substeps += m.step(u)
         if out is not None:
@@ -100,8 +118,15 @@ def run_live(m, excitation: Excitation, steps: int, n: int, normal_force: float,
 
 def initialised(name: str, load: str, n: int, excitation: Excitation):
     m = make_model(name, load, n)
-    m.initialize(models.TireInputs.of(excitation.omega[0], excitation.vx[0], excitation.vy[0],
-                                      model_params(name, load)["normal_force"], n=n))
+    m.initialize(
+        models.TireInputs.of(
+            excitation.omega[0],
+            excitation.vx[0],
+            excitation.vy[0],
+            model_params(name, load)["normal_force"],
+            n=n,
+        )
+    )
     return m
 
 
@@ -134,7 +159,15 @@ def step_plan(quick: bool) -> list[tuple[str, str, str, str, int, int | None]]:
                 continue
             for load in ("quartic",) if quick or n > 1 else LOADS:
                 for scenario in ("braking_ramp_4deg",) if quick or n == 64 else tuple(SCENARIOS):
-                    steps = 30 if quick else None if name in FAST and n <= 4 else 100 if n == 64 and name not in FAST else 300
+                    steps = (
+                        30
+                        if quick
+                        else None
+                        if name in FAST and n <= 4
+                        else 100
+                        if n == 64 and name not in FAST
+                        else 300
+                    )
                     plan += [(name, load, scenario, path, n, steps) for path in paths]
                     if name == "exact" and load == "quartic" and n <= 4:
                         plan.append((name, load, scenario, "live_250hz", n, steps))
@@ -147,20 +180,36 @@ def step_table(quick: bool = False) -> Table:
     from lugre_tire_ros.api.tables import InputTable
 
     repeats = 1 if quick else 3
-    table = Table("step", "Step cost (µs per step, median of %d; CPU time of this process)" % repeats,
-                  ["model", "load", "scenario", "path", "n", "steps", "cpu_us_per_step", "wall_us_per_step",
-                   "cpu_us_per_tire_step"])
+    table = Table(
+        "step",
+        "Step cost (µs per step, median of %d; CPU time of this process)" % repeats,
+        [
+            "model",
+            "load",
+            "scenario",
+            "path",
+            "n",
+            "steps",
+            "cpu_us_per_step",
+            "wall_us_per_step",
+            "cpu_us_per_tire_step",
+        ],
+    )
     radius = schema.defaults()["wheel_radius"]
     excitations = {name: make(radius) for name, make in SCENARIOS.items()}
     for name, load, scenario, path, n, steps in step_plan(quick):
         excitation = excitations[scenario]
         steps = steps or len(excitation.t)
         if path.startswith("live"):
-            def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps, hold=HOLDS[path]):
+
+            def prepare(
+                name=name, load=load, n=n, excitation=excitation, steps=steps, hold=HOLDS[path]
+            ):
                 m = initialised(name, load, n, excitation)
                 force = model_params(name, load)["normal_force"]
                 return lambda: run_live(m, excitation, steps, n, force, hold=hold)
         else:
+
             def prepare(name=name, load=load, n=n, excitation=excitation, steps=steps):
                 columns = [excitation.omega[:steps], excitation.vx[:steps], excitation.vy[:steps]]
                 if n > 1:
@@ -168,9 +217,21 @@ def step_table(quick: bool = False) -> Table:
                 inputs = InputTable(excitation.t[:steps], *columns)
                 p = model_params(name, load)
                 return lambda: simulate(p, inputs)
+
         cpu, wall = median_times(prepare, repeats)
-        table.rows.append([name, load, scenario, path, n, steps, 1e6 * cpu / steps, 1e6 * wall / steps,
-                           1e6 * cpu / steps / n])
+        table.rows.append(
+            [
+                name,
+                load,
+                scenario,
+                path,
+                n,
+                steps,
+                1e6 * cpu / steps,
+                1e6 * wall / steps,
+                1e6 * cpu / steps / n,
+            ]
+        )
     table.notes += [
         "live: TireInputs.of + model.output + model.step per step (live_250hz: new inputs every 4th step); offline: api.simulate.simulate on an "
         "InputTable (estimator included; the time loop in the model's kernel, model.run), per output sample. grid_R: GridModel at R points per patch length "
@@ -181,8 +242,9 @@ def step_table(quick: bool = False) -> Table:
     return table
 
 
-def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, float, str]],
-                                                 dict[str, tuple[float, float, str]]]:
+def accuracy_table(
+    quick: bool = False,
+) -> tuple[Table, dict[str, tuple[float, float, str]], dict[str, tuple[float, float, str]]]:
     """Error against the distributed reference versus µs per step on the 4 deg braking ramp,
     for the exact model (live path, and offline path apart) and each SERIES at increasing
     resolution (live path: they have no other); returns the table and, per series, (cost ratio
@@ -191,7 +253,11 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
     load = "quartic"
     radius = schema.defaults()["wheel_radius"]
     # Quick: the same ramp to lock in a quarter of the time (a quarter of the steps).
-    excitation = scenarios.braking_ramp(4.0, radius, duration=0.5) if quick else SCENARIOS["braking_ramp_4deg"](radius)
+    excitation = (
+        scenarios.braking_ramp(4.0, radius, duration=0.5)
+        if quick
+        else SCENARIOS["braking_ramp_4deg"](radius)
+    )
     steps, force = len(excitation.t), model_params("exact", load)["normal_force"]
 
     def timed(name: str, out: np.ndarray | None = None):
@@ -228,17 +294,40 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
 
     reference, reference_cost, _, _ = run("distributed")
     peak = np.abs(reference).max(axis=0)
-    table = Table("accuracy", "Accuracy per cost, braking ramp 4 deg%s, quartic load (%d steps)"
-                  % (" to lock in 0.5 s" if quick else "", steps),
-                  ["model", "resolution", "error", "worst_at", "cpu_us_per_step", "substeps_per_step", "states"])
-    names = ["exact"] + [f"{series}_{r}" for series, (resolutions, _) in SERIES.items()
-                         for r in (resolutions[:2] if quick else resolutions)]
+    table = Table(
+        "accuracy",
+        "Accuracy per cost, braking ramp 4 deg%s, quartic load (%d steps)"
+        % (" to lock in 0.5 s" if quick else "", steps),
+        [
+            "model",
+            "resolution",
+            "error",
+            "worst_at",
+            "cpu_us_per_step",
+            "substeps_per_step",
+            "states",
+        ],
+    )
+    names = ["exact"] + [
+        f"{series}_{r}"
+        for series, (resolutions, _) in SERIES.items()
+        for r in (resolutions[:2] if quick else resolutions)
+    ]
 
     def add_row(label: str, resolution, out, cost: float, substeps: float, states: int) -> None:
-        relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)             # (steps, 3)
+        relative = np.abs(out - reference) / np.where(peak > 0.0, peak, 1.0)  # (steps, 3)
         step, component = np.unravel_index(np.argmax(relative), relative.shape)
-        table.rows.append([label, resolution, float(relative.max()),
-                           f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s", cost, substeps, states])
+        table.rows.append(
+            [
+                label,
+                resolution,
+                float(relative.max()),
+                f"{('fx', 'fy', 'mz')[component]} t={excitation.t[step]:.3f} s",
+                cost,
+                substeps,
+                states,
+            ]
+        )
 
     for name in names:
         series = series_of(name)
@@ -249,12 +338,17 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
     def ratios_at(error: float, base: float = exact_cost) -> dict[str, tuple[float, float, str]]:
         ratios = {}
         for series in SERIES:
-            cost, how = loglog_at([(row[2], row[4]) for row in table.rows if row[0] == series], error)
+            cost, how = loglog_at(
+                [(row[2], row[4]) for row in table.rows if row[0] == series], error
+            )
             ratios[series] = (cost / base, cost, how)
         return ratios
 
     def summary(ratios) -> str:
-        return "; ".join(f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})" for series, (ratio, cost, how) in ratios.items())
+        return "; ".join(
+            f"{series} {ratio:.3g}x ({cost:.4g} µs/step, {how})"
+            for series, (ratio, cost, how) in ratios.items()
+        )
 
     ratios, offline_ratios = ratios_at(TARGET_ERROR), ratios_at(TARGET_ERROR, offline_cost)
     table.notes += [
@@ -269,14 +363,19 @@ def accuracy_table(quick: bool = False) -> tuple[Table, dict[str, tuple[float, f
         "stability bound and C0 dt <= 1, trapezoidal forces with dz/dt from the right-hand side, steady start "
         "of the discretisation. substeps_per_step: mean of model.step's count; states: model.n_states at the end.",
         f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}, series / exact ({exact_cost:.4g} µs/step): "
-        + summary(ratios) + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
+        + summary(ratios)
+        + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
         "where marked).",
-        f"at the exact model's own error ({exact_error:.2g}): " + summary(ratios_at(exact_error)) + ".",
+        f"at the exact model's own error ({exact_error:.2g}): "
+        + summary(ratios_at(exact_error))
+        + ".",
         f"{OFFLINE_ROW}: the exact model's offline path, api.simulate.simulate of the same inputs (estimator and "
         f"model.run, the time loop in the kernel, as simulate and replay run it), CPU per output step, median of "
         f"{1 if quick else OFFLINE_REPEATS}; the distributed solvers have no offline path, so their live cost is "
         f"set against it. **Cost ratio at equal accuracy {TARGET_ERROR:.1%}, series (live) / exact offline path "
-        f"({offline_cost:.4g} µs/step): " + summary(offline_ratios) + "** (a different pair of paths from the "
+        f"({offline_cost:.4g} µs/step): "
+        + summary(offline_ratios)
+        + "** (a different pair of paths from the "
         "live / live ratio above).",
     ]
     return table, ratios, offline_ratios
@@ -291,7 +390,9 @@ def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
     inside = xs[0] <= target <= xs[-1]
     i = int(np.clip(np.searchsorted(xs, target), 1, len(xs) - 1))
     slope = (ys[i] - ys[i - 1]) / (xs[i] - xs[i - 1])
-    return float(np.exp(ys[i - 1] + slope * (target - xs[i - 1]))), "interpolated" if inside else "extrapolated"
+    return float(
+        np.exp(ys[i - 1] + slope * (target - xs[i - 1]))
+    ), "interpolated" if inside else "extrapolated"
 
 
 def replay_once(bag: Path, output: Path):
@@ -310,8 +411,11 @@ def replay_table(bag: Path, directory: Path) -> Table:
     from lugre_tire_ros.api.replay import PHASES
 
     result, cpu = replay_once(bag, directory / "replay_out.mcap")
-    table = Table("replay", "Replay, %g s bag at 1 kHz (inputs both topics), exact quartic" % result.duration,
-                  ["phase", "wall_s", "cpu_s", "share", "us_per_step"])
+    table = Table(
+        "replay",
+        "Replay, %g s bag at 1 kHz (inputs both topics), exact quartic" % result.duration,
+        ["phase", "wall_s", "cpu_s", "share", "us_per_step"],
+    )
     phases = result.phases
 
     def row(name: str, wall: float, cpu_s: float) -> list:
@@ -320,16 +424,25 @@ def replay_table(bag: Path, directory: Path) -> Table:
     for name in PHASES:
         table.rows.append(row(name, getattr(phases, name), phases.cpu[name]))
         if name == "step":
-            table.rows += [row("step: model", phases.model, phases.cpu["model"]),
-                           row("step: sample-and-hold", phases.step - phases.model,
-                               phases.cpu["step"] - phases.cpu["model"])]
+            table.rows += [
+                row("step: model", phases.model, phases.cpu["model"]),
+                row(
+                    "step: sample-and-hold",
+                    phases.step - phases.model,
+                    phases.cpu["step"] - phases.cpu["model"],
+                ),
+            ]
     other, other_cpu = result.wall - phases.total, cpu - sum(phases.cpu[name] for name in PHASES)
-    table.rows += [row("other", other, other_cpu), row("all but the model", result.wall - phases.model,
-                                                       cpu - phases.cpu["model"]),
-                   row("total", result.wall, cpu)]
-    table.notes += [f"real-time factor {result.real_time_factor:.3g} (bag {result.duration:.3f} s / wall "
-                    f"{result.wall:.3f} s); CPU {cpu:.3f} s (bag / CPU {result.duration / cpu:.3g}); "
-                    f"{result.steps} steps, {result.messages} messages."]
+    table.rows += [
+        row("other", other, other_cpu),
+        row("all but the model", result.wall - phases.model, cpu - phases.cpu["model"]),
+        row("total", result.wall, cpu),
+    ]
+    table.notes += [
+        f"real-time factor {result.real_time_factor:.3g} (bag {result.duration:.3f} s / wall "
+        f"{result.wall:.3f} s); CPU {cpu:.3f} s (bag / CPU {result.duration / cpu:.3g}); "
+        f"{result.steps} steps, {result.messages} messages."
+    ]
     return table
 
 
@@ -338,34 +451,62 @@ def streamed_replay(bag: str, directory: str) -> dict:
     from lugre_tire_ros.api.replay import replay
 
     start, began = memory_status(), time.perf_counter()
-    result = replay(bag, schema.defaults(), Path(directory, "long_out.mcap"), csv=Path(directory, "long_out.csv"),
-                    keep_forces=False)
-    return {"start": start, "end": memory_status(), "wall": time.perf_counter() - began, "steps": result.steps,
-            "messages": result.messages, "bag_s": result.duration}
+    result = replay(
+        bag,
+        schema.defaults(),
+        Path(directory, "long_out.mcap"),
+        csv=Path(directory, "long_out.csv"),
+        keep_forces=False,
+    )
+    return {
+        "start": start,
+        "end": memory_status(),
+        "wall": time.perf_counter() - began,
+        "steps": result.steps,
+        "messages": result.messages,
+        "bag_s": result.duration,
+    }
 
 
 def streaming_table(directory: Path, bag_s: float) -> Table:
     """Peak RSS of a replay (output bag and CSV) of a bag_s-long 1 kHz bag, in a fresh process: the
     replay streams, so its memory does not grow with the log (target: <= 300 MB for an hour)."""
     bag = make_bag(directory, bag_s)
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        1, mp_context=multiprocessing.get_context("spawn")
+    ) as pool:
         r = pool.submit(streamed_replay, str(bag), str(directory)).result()
-    table = Table("replay_memory", f"Streaming replay of a {bag_s:g} s 1 kHz bag, fresh process",
-                  ["figure", "value"])
-    table.rows += [["bag MB", bag.stat().st_size / 2**20], ["messages", r["messages"]], ["steps", r["steps"]],
-                   ["wall s", r["wall"]], ["real-time factor", r["bag_s"] / r["wall"]],
-                   ["RSS before the replay, MB", r["start"]["VmRSS"]], ["peak RSS (VmHWM) after, MB", r["end"]["VmHWM"]],
-                   ["output MB", Path(directory, "long_out.mcap").stat().st_size / 2**20],
-                   ["CSV MB", Path(directory, "long_out.csv").stat().st_size / 2**20]]
-    table.notes.append("exact quartic model, defaults; the process's peak RSS includes the interpreter, NumPy, rclpy "
-                       "and the model's set-up (the RSS before the replay).")
+    table = Table(
+        "replay_memory",
+        f"Streaming replay of a {bag_s:g} s 1 kHz bag, fresh process",
+        ["figure", "value"],
+    )
+    table.rows += [
+        ["bag MB", bag.stat().st_size / 2**20],
+        ["messages", r["messages"]],
+        ["steps", r["steps"]],
+        ["wall s", r["wall"]],
+        ["real-time factor", r["bag_s"] / r["wall"]],
+        ["RSS before the replay, MB", r["start"]["VmRSS"]],
+        ["peak RSS (VmHWM) after, MB", r["end"]["VmHWM"]],
+        ["output MB", Path(directory, "long_out.mcap").stat().st_size / 2**20],
+        ["CSV MB", Path(directory, "long_out.csv").stat().st_size / 2**20],
+    ]
+    table.notes.append(
+        "exact quartic model, defaults; the process's peak RSS includes the interpreter, NumPy, rclpy "
+        "and the model's set-up (the RSS before the replay)."
+    )
     return table
 
 
 #: The node section's runs (benchmarks.node.run keywords), full and quick:
 #: step_batch 10 only in full.
-NODE_RUNS = {"step_batch 1 (default)": {}, "step_batch 10": {"step_batch": 10}, "vehicle, 4 tires": {"mode": "vehicle"},
-             "integrator rk4": {"extra_params": "    integrator: rk4\n"}}
+NODE_RUNS = {
+    "step_batch 1 (default)": {},
+    "step_batch 10": {"step_batch": 10},
+    "vehicle, 4 tires": {"mode": "vehicle"},
+    "integrator rk4": {"extra_params": "    integrator: rk4\n"},
+}
 
 
 def node_table(quick: bool = False) -> Table:
@@ -373,7 +514,11 @@ def node_table(quick: bool = False) -> Table:
     step_batch 10); the error in the table if a run fails."""
     from . import node
 
-    runs = {name: kwargs for name, kwargs in NODE_RUNS.items() if not (quick and "step_batch" in kwargs)}
+    runs = {
+        name: kwargs
+        for name, kwargs in NODE_RUNS.items()
+        if not (quick and "step_batch" in kwargs)
+    }
     window_s = 2.0 if quick else 30.0
     table = Table("node", "Node at 1 kHz (benchmarks.node.run)", ["figure", *runs])
     results = []
@@ -399,6 +544,7 @@ def replay_loop(bag: str, warm_up_s: float, seconds: float) -> dict:
     as the node's run has its first pass of input: glibc's heap settles over the first ~100 replays,
     +5 MB of peak RSS, then holds); memory after the warm-up and at the end."""
     with tempfile.TemporaryDirectory() as tmp:
+
         def replays_for(duration: float) -> tuple[int, float]:
             """(replays, s): replays of bag, at least one, until duration s have passed."""
             began, count = time.perf_counter(), 0
@@ -410,15 +556,20 @@ def replay_loop(bag: str, warm_up_s: float, seconds: float) -> dict:
         warm_ups, _ = replays_for(warm_up_s)
         start = memory_status()
         loops, elapsed = replays_for(seconds)
-    return {"start": start, "end": memory_status(), "runs": f"{loops} replays after {warm_ups} warming up",
-            "records": "-", "seconds": elapsed}
+    return {
+        "start": start,
+        "end": memory_status(),
+        "runs": f"{loops} replays after {warm_ups} warming up",
+        "records": "-",
+        "seconds": elapsed,
+    }
 
 
 def model_loop(seconds: float) -> dict:
     """Step the exact quartic model over the looping excitation for `seconds`; memory after
     the first cycle and at the end, steps run and history records at the end."""
     load, radius = "quartic", schema.defaults()["wheel_radius"]
-    cycle = looping_excitation(3.5, radius)      # one cycle: lock_and_release + braking ramp
+    cycle = looping_excitation(3.5, radius)  # one cycle: lock_and_release + braking ramp
     m = initialised("exact", load, 1, cycle)
     force = model_params("exact", load)["normal_force"]
     run_live(m, cycle, len(cycle.t) - 1, 1, force)
@@ -426,44 +577,91 @@ def model_loop(seconds: float) -> dict:
     while time.perf_counter() - began < seconds:
         run_live(m, cycle, len(cycle.t) - 1, 1, force)
         steps += len(cycle.t) - 1
-    return {"start": start, "end": memory_status(), "runs": f"{steps} steps ({steps / 1000.0:g} s of input)",
-            "records": m.history.records, "seconds": time.perf_counter() - began}
+    return {
+        "start": start,
+        "end": memory_status(),
+        "runs": f"{steps} steps ({steps / 1000.0:g} s of input)",
+        "records": m.history.records,
+        "seconds": time.perf_counter() - began,
+    }
 
 
 def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
     """RSS and peak RSS growth of a looping replay, of a long model run and of the node over
     `seconds` of input (real time, after the first bag_s), each in a fresh process."""
-    table = Table("memory", "Memory growth (fresh process each; after the first run -> end)",
-                  ["workload", "seconds", "runs", "rss_start_mb", "rss_end_mb", "rss_growth_mb",
-                   "hwm_start_mb", "hwm_end_mb", "hwm_growth_mb", "history_records"])
-    jobs = {"looping replay": (replay_loop, str(bag), bag_s, seconds), "exact model, looping input": (model_loop, seconds),
-            "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds)}
+    table = Table(
+        "memory",
+        "Memory growth (fresh process each; after the first run -> end)",
+        [
+            "workload",
+            "seconds",
+            "runs",
+            "rss_start_mb",
+            "rss_end_mb",
+            "rss_growth_mb",
+            "hwm_start_mb",
+            "hwm_end_mb",
+            "hwm_growth_mb",
+            "history_records",
+        ],
+    )
+    jobs = {
+        "looping replay": (replay_loop, str(bag), bag_s, seconds),
+        "exact model, looping input": (model_loop, seconds),
+        "node, looped bag (real time)": (node_loop, str(bag), bag_s, seconds),
+    }
     spawn = multiprocessing.get_context("spawn")
     # one a job
-    with concurrent.futures.ProcessPoolExecutor(1, mp_context=spawn, max_tasks_per_child=1) as pool:
+    with concurrent.futures.ProcessPoolExecutor(
+        1, mp_context=spawn, max_tasks_per_child=1
+    ) as pool:
         for workload, (function, *args) in jobs.items():
             r = pool.submit(function, *args).result()
             s, e = r["start"], r["end"]
-            table.rows.append([workload, r["seconds"], r["runs"], s["VmRSS"], e["VmRSS"], e["VmRSS"] - s["VmRSS"],
-                               s["VmHWM"], e["VmHWM"], e["VmHWM"] - s["VmHWM"], r["records"]])
-    table.notes += [f"looping replay: its memory after {bag_s:g} s of replays (glibc's heap settles over the first "
-                    f"~100 replays) and {seconds:g} s later.",
-                    f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
-                    "history_records: model.history.records of the exact model at the end.",
-                    f"node: `lugre-tire node` (defaults: exact, step_batch 1) on `lugre-tire play --loop` of the bag "
-                    f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
-                    f"{seconds:g} s later (benchmarks.node.memory_run)."]
+            table.rows.append(
+                [
+                    workload,
+                    r["seconds"],
+                    r["runs"],
+                    s["VmRSS"],
+                    e["VmRSS"],
+                    e["VmRSS"] - s["VmRSS"],
+                    s["VmHWM"],
+                    e["VmHWM"],
+                    e["VmHWM"] - s["VmHWM"],
+                    r["records"],
+                ]
+            )
+    table.notes += [
+        f"looping replay: its memory after {bag_s:g} s of replays (glibc's heap settles over the first "
+        f"~100 replays) and {seconds:g} s later.",
+        f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
+        "history_records: model.history.records of the exact model at the end.",
+        f"node: `lugre-tire node` (defaults: exact, step_batch 1) on `lugre-tire play --loop` of the bag "
+        f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
+        f"{seconds:g} s later (benchmarks.node.memory_run).",
+    ]
     return table
 
 
 def cpu_seconds() -> float:
     """User + system CPU time of this process and of its children that have ended, s."""
-    return sum(usage.ru_utime + usage.ru_stime for usage in (resource.getrusage(resource.RUSAGE_SELF),
-                                                             resource.getrusage(resource.RUSAGE_CHILDREN)))
+    return sum(
+        usage.ru_utime + usage.ru_stime
+        for usage in (
+            resource.getrusage(resource.RUSAGE_SELF),
+            resource.getrusage(resource.RUSAGE_CHILDREN),
+        )
+    )
 
 
-def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, ...] = SECTIONS,
-        memory_s: float | None = None, results: str | Path | None = None) -> list[Table]:
+def run(
+    out: str | Path = "bench_output",
+    quick: bool = False,
+    only: tuple[str, ...] = SECTIONS,
+    memory_s: float | None = None,
+    results: str | Path | None = None,
+) -> list[Table]:
     """Run the sections in `only`, print each table and write it under out; returns the tables.
     With results, each table is also kept as a dated result file (Table.write_result)."""
     out = Path(out)
@@ -494,12 +692,23 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
             elif section == "accuracy":
                 table, ratios, offline_ratios = accuracy_table(quick)
                 emit(table)
-                print(f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
-                      + "; ".join(f"{series} ({SERIES[series][1]}) {ratio:.3g}x" for series, (ratio, _, _) in ratios.items())
-                      + "\n")
-                print(f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver (live) / "
-                      "exact lumped on its offline path (api.simulate): "
-                      + "; ".join(f"{series} {ratio:.3g}x" for series, (ratio, _, _) in offline_ratios.items()) + "\n")
+                print(
+                    f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
+                    + "; ".join(
+                        f"{series} ({SERIES[series][1]}) {ratio:.3g}x"
+                        for series, (ratio, _, _) in ratios.items()
+                    )
+                    + "\n"
+                )
+                print(
+                    f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver (live) / "
+                    "exact lumped on its offline path (api.simulate): "
+                    + "; ".join(
+                        f"{series} {ratio:.3g}x"
+                        for series, (ratio, _, _) in offline_ratios.items()
+                    )
+                    + "\n"
+                )
             elif section == "replay":
                 emit(replay_table(bag, Path(tmp)))
                 emit(streaming_table(Path(tmp), 60.0 if quick else LONG_BAG_S))
@@ -520,7 +729,20 @@ def run(out: str | Path = "bench_output", quick: bool = False, only: tuple[str, 
 
                 emit(tir_table())
             else:
-                emit(memory_table(bag, bag_s, memory_s if memory_s is not None else QUICK_MEMORY_S if quick else MEMORY_S))
-            print(f"[{section}: {time.perf_counter() - began:.1f} s wall, {cpu_seconds() - cpu:.1f} s CPU of this "
-                  f"process and its children, load average {os.getloadavg()[0]:.1f}]", flush=True)
+                emit(
+                    memory_table(
+                        bag,
+                        bag_s,
+                        memory_s
+                        if memory_s is not None
+                        else QUICK_MEMORY_S
+                        if quick
+                        else MEMORY_S,
+                    )
+                )
+            print(
+                f"[{section}: {time.perf_counter() - began:.1f} s wall, {cpu_seconds() - cpu:.1f} s CPU of this "
+                f"process and its children, load average {os.getloadavg()[0]:.1f}]",
+                flush=True,
+            )
     return tables

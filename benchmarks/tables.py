@@ -1,4 +1,5 @@
 """Benchmark result tables: printed as Markdown, written as CSV and Markdown with the machine."""
+
 from __future__ import annotations
 
 import csv
@@ -12,15 +13,29 @@ from pathlib import Path
 import numpy as np
 
 #: The sections of `python -m benchmarks`, in running order.
-SECTIONS = ("targets", "step", "accuracy", "replay", "node", "memory", "fleet", "friction", "vehicle_fit", "tir")
+SECTIONS = (
+    "targets",
+    "step",
+    "accuracy",
+    "replay",
+    "node",
+    "memory",
+    "fleet",
+    "friction",
+    "vehicle_fit",
+    "tir",
+)
 
 
 def machine() -> dict[str, str]:
     """Date (UTC), platform, CPU model and count, Python and NumPy versions."""
     cpu = platform.processor() or ""
     try:
-        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                   if line.startswith("model name"))
+        cpu = next(
+            line.split(":", 1)[1].strip()
+            for line in Path("/proc/cpuinfo").read_text().splitlines()
+            if line.startswith("model name")
+        )
     except (OSError, StopIteration):
         pass
     return {
@@ -53,8 +68,12 @@ class Table:
         return [row[index] for row in self.rows]
 
     def markdown(self) -> str:
-        lines = [f"### {self.title}", "", "| " + " | ".join(self.columns) + " |",
-                 "|" + "|".join("---" for _ in self.columns) + "|"]
+        lines = [
+            f"### {self.title}",
+            "",
+            "| " + " | ".join(self.columns) + " |",
+            "|" + "|".join("---" for _ in self.columns) + "|",
+        ]
         lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in self.rows]
         return "\n".join(lines + [""] + [f"- {note}" for note in self.notes])
 

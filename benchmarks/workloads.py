@@ -1,4 +1,5 @@
 """The benchmarks' input workloads: the looping excitation and single-wheel input bags of it."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -13,10 +14,14 @@ BAG_START_NS = 1_700_000_000 * 1_000_000_000
 BLOCK_SAMPLES = 65536
 
 
-def looping_excitation(duration: float, wheel_radius: float, rate_hz: float = 1000.0) -> Excitation:
+def looping_excitation(
+    duration: float, wheel_radius: float, rate_hz: float = 1000.0
+) -> Excitation:
     """lock_and_release then the 4 deg braking ramp, repeated over duration s at rate_hz."""
-    cycle = [scenarios.lock_and_release(wheel_radius=wheel_radius, rate_hz=rate_hz),
-             scenarios.braking_ramp(4.0, wheel_radius, rate_hz)]
+    cycle = [
+        scenarios.lock_and_release(wheel_radius=wheel_radius, rate_hz=rate_hz),
+        scenarios.braking_ramp(4.0, wheel_radius, rate_hz),
+    ]
     one = [np.concatenate([getattr(e, key)[:-1] for e in cycle]) for key in ("omega", "vx", "vy")]
     count = int(round(duration * rate_hz)) + 1
     index = np.arange(count) % len(one[0])
@@ -35,11 +40,25 @@ def write_input_bag(path: Path, excitation: Excitation) -> None:
         for first in range(0, len(excitation.t), BLOCK_SAMPLES):
             part = slice(first, first + BLOCK_SAMPLES)
             stamps = BAG_START_NS + np.round(excitation.t[part] * NS).astype(np.int64)
-            linear = np.column_stack([excitation.vx[part], excitation.vy[part], np.zeros(len(stamps))])
-            writer.write_block(stacked(
-                ["/joint_states", "/wheel_velocity"], [JOINT_STATE, TWIST], stamps,
-                [cdr.encode(JOINT_STATE, stamps, joint="wheel", velocity=excitation.omega[part, None]),
-                 cdr.encode(TWIST, stamps, "wheel", linear=linear)]))
+            linear = np.column_stack(
+                [excitation.vx[part], excitation.vy[part], np.zeros(len(stamps))]
+            )
+            writer.write_block(
+                stacked(
+                    ["/joint_states", "/wheel_velocity"],
+                    [JOINT_STATE, TWIST],
+                    stamps,
+                    [
+                        cdr.encode(
+                            JOINT_STATE,
+                            stamps,
+                            joint="wheel",
+                            velocity=excitation.omega[part, None],
+                        ),
+                        cdr.encode(TWIST, stamps, "wheel", linear=linear),
+                    ],
+                )
+            )
 
 
 def make_bag(directory: Path, duration: float) -> Path:

@@ -4,6 +4,7 @@ Built by `make docs` (sphinx-build -W: warnings are errors) and found by rosdoc2
 Sphinx on the conventional `doc/` directory of a package when it holds a conf.py. The API pages
 import the package, so it must be importable (the Makefile's venv, or a built colcon workspace).
 """
+
 import os
 import sys
 
@@ -15,8 +16,9 @@ HERE = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() els
 def _package_root(directory):
     """The first directory upwards that holds package.xml and lugre_tire_ros/, or None."""
     while True:
-        if (os.path.isfile(os.path.join(directory, "package.xml"))
-                and os.path.isfile(os.path.join(directory, "lugre_tire_ros", "__init__.py"))):
+        if os.path.isfile(os.path.join(directory, "package.xml")) and os.path.isfile(
+            os.path.join(directory, "lugre_tire_ros", "__init__.py")
+        ):
             return directory
         parent = os.path.dirname(directory)
         if parent == directory:
@@ -56,7 +58,7 @@ if not all(os.path.exists(os.path.join(_FIGURES, f"figure{k}.png")) for k in (4,
 
         matplotlib.use("Agg")
         from lugre_tire_ros.api.figures import make_figures
-    except ImportError as error:       # the package not built here: the pages build without the figures
+    except ImportError as error:  # the package not built here: the pages build without the figures
         print(f"conf.py: not drawing the paper's figures ({error})", file=sys.stderr)
     else:
         make_figures(_FIGURES)
@@ -73,8 +75,11 @@ if not os.path.isdir(_RESULTS) and ROOT is not None:
 def _latest_results(results, page):
     import csv
 
-    runs = sorted(d for d in (os.listdir(results) if os.path.isdir(results) else [])
-                  if os.path.isdir(os.path.join(results, d)) and not d.endswith("-quick"))
+    runs = sorted(
+        d
+        for d in (os.listdir(results) if os.path.isdir(results) else [])
+        if os.path.isdir(os.path.join(results, d)) and not d.endswith("-quick")
+    )
     latest = {}
     for run in runs:
         for name in sorted(os.listdir(os.path.join(results, run))):
@@ -84,16 +89,20 @@ def _latest_results(results, page):
     for section, run in latest.items():
         directory = os.path.join(results, run)
         with open(os.path.join(directory, f"{section}.md")) as handle:
-            table = handle.read().split("\n\n", 1)[1]          # the first paragraph is the machine
+            table = handle.read().split("\n\n", 1)[1]  # the first paragraph is the machine
         about = {}
         if os.path.exists(os.path.join(directory, "machine.csv")):
             with open(os.path.join(directory, "machine.csv"), newline="") as handle:
                 about = {row["key"]: row["value"] for row in csv.DictReader(handle)}
         cores = about.get("cpu", "").rsplit(" x ", 1)[-1]
-        lines += [table.strip(), "",
-                  f"Measured {about.get('date', run).split()[0]} ({cores} cores, Python {about.get('python', '?')}, "
-                  f"NumPy {about.get('numpy', '?')}); files: `doc/results/{run}/{section}.csv`, "
-                  f"`{section}.md`, `machine.csv`.", ""]
+        lines += [
+            table.strip(),
+            "",
+            f"Measured {about.get('date', run).split()[0]} ({cores} cores, Python {about.get('python', '?')}, "
+            f"NumPy {about.get('numpy', '?')}); files: `doc/results/{run}/{section}.csv`, "
+            f"`{section}.md`, `machine.csv`.",
+            "",
+        ]
     if not lines:
         lines = ["No result files yet: `make bench` writes them.", ""]
     os.makedirs(os.path.dirname(page), exist_ok=True)

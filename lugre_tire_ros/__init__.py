@@ -3,6 +3,7 @@
 Tsiotras, Velenis & Sorine, "A LuGre tire friction model with exact aggregate dynamics",
 Vehicle System Dynamics 42(3), 2004.
 """
+
 __version__ = "0.1.0"
 
 

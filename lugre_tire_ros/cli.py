@@ -4,6 +4,7 @@ Each verb module has HELP (one line), add_arguments(parser) and run(args) -> exi
 User errors (UserError, ParameterError, BagError, OSError on inputs) print one line on
 stderr and exit with status 2, never a traceback.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -13,20 +14,35 @@ import sys
 
 from .errors import UserError
 
-VERBS = ("simulate", "replay", "replay-many", "play", "node", "fit", "figures", "demo", "bench", "calibrate")
+VERBS = (
+    "simulate",
+    "replay",
+    "replay-many",
+    "play",
+    "node",
+    "fit",
+    "figures",
+    "demo",
+    "bench",
+    "calibrate",
+)
 
 
 def ensure_ament_prefix() -> None:
     """In a venv with the ROS 2 PyPI wheels nothing is sourced: point the ament index at it."""
-    if not os.environ.get("AMENT_PREFIX_PATH") and os.path.isdir(os.path.join(sys.prefix, "share", "ament_index")):
+    if not os.environ.get("AMENT_PREFIX_PATH") and os.path.isdir(
+        os.path.join(sys.prefix, "share", "ament_index")
+    ):
         os.environ["AMENT_PREFIX_PATH"] = sys.prefix
 
 
 def _user_error_types():
     from .params import ParameterError
+
     types = [UserError, ParameterError]
     try:
         from .bag import BagError
+
         types.append(BagError)
     except ImportError:
         pass

@@ -7,6 +7,7 @@ it to whole columns of decoded inputs, the node to one message's values, and ``c
 to a whole input column of a table (simulate, the CSV reader, fit), which is refused rather than
 dropped.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -17,7 +18,7 @@ import numpy as np
 
 from .params import SPECS
 
-MAX_SPIN = 1.0e4      # rad/s: |omega| above this is a corrupt message, not a wheel
+MAX_SPIN = 1.0e4  # rad/s: |omega| above this is a corrupt message, not a wheel
 # m/s: likewise for |vx|, |vy|, and for the wheel's surface speed |omega r| (spin_limit)
 MAX_SPEED = 1.0e3
 #: s: |t| of an input table; 1e9 s is 31 years, and the integer nanoseconds the estimator steps in
@@ -75,13 +76,18 @@ def column_problem(name: str, values, limit: float | None = None) -> ColumnProbl
     if limit is not None:
         check = ColumnLimit(min(limit, check.limit), check.unit, check.minimum)
     values = np.asarray(values, dtype=float)
-    good = within(values, check.limit) & (True if check.minimum is None else values >= check.minimum)
+    good = within(values, check.limit) & (
+        True if check.minimum is None else values >= check.minimum
+    )
     if good.all():
         return None
     index = np.unravel_index(int(np.argmin(good)), values.shape)
     value = float(values[index])
     if check.minimum is not None and np.isfinite(value) and value < check.minimum:
-        return ColumnProblem(int(index[0]), f"{name} = {value:g} {check.unit} is below {check.minimum:g} {check.unit}")
+        return ColumnProblem(
+            int(index[0]),
+            f"{name} = {value:g} {check.unit} is below {check.minimum:g} {check.unit}",
+        )
     return ColumnProblem(int(index[0]), magnitude_problem(name, value, check.limit, check.unit))
 
 
@@ -90,8 +96,10 @@ def steps_problem(first_s: float, last_s: float, rate_hz: float) -> str | None:
     steps = (last_s - first_s) * rate_hz
     if steps <= MAX_STEPS:
         return None
-    return (f"t spans {last_s - first_s:g} s: {steps:.3g} steps at rate_hz {rate_hz:g} Hz, more than "
-            f"{MAX_STEPS:.3g} (10 h at 1 kHz; is t in seconds?)")
+    return (
+        f"t spans {last_s - first_s:g} s: {steps:.3g} steps at rate_hz {rate_hz:g} Hz, more than "
+        f"{MAX_STEPS:.3g} (10 h at 1 kHz; is t in seconds?)"
+    )
 
 
 def spin_limit(wheel_radius) -> float:
@@ -101,8 +109,9 @@ def spin_limit(wheel_radius) -> float:
     return min(MAX_SPIN, MAX_SPEED / float(np.max(wheel_radius)))
 
 
-def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str,
-               limit: float = MAX_SPIN) -> tuple[float | None, str | None]:
+def wheel_spin(
+    names: Sequence[str], velocity: Sequence[float], joint: str, limit: float = MAX_SPIN
+) -> tuple[float | None, str | None]:
     """The spin rate omega (rad/s) of ``joint`` in a joint state: velocity[i] where names[i] == joint,
     |omega| at most limit (spin_limit of the wheel)."""
     names = list(names)
@@ -120,5 +129,7 @@ def wheel_spin(names: Sequence[str], velocity: Sequence[float], joint: str,
 def wheel_velocity(vx: float, vy: float) -> tuple[tuple[float, float] | None, str | None]:
     """(vx, vy), m/s: the wheel-centre velocity over ground in the wheel frame."""
     vx, vy = float(vx), float(vy)
-    problem = magnitude_problem("linear.x", vx, MAX_SPEED, "m/s") or magnitude_problem("linear.y", vy, MAX_SPEED, "m/s")
+    problem = magnitude_problem("linear.x", vx, MAX_SPEED, "m/s") or magnitude_problem(
+        "linear.y", vy, MAX_SPEED, "m/s"
+    )
     return (None, problem) if problem else ((vx, vy), None)

@@ -1,4 +1,5 @@
 """Errors a user can cause and fix: printed by the CLI as one line, exit status 2."""
+
 import os
 import stat
 

@@ -6,6 +6,7 @@ at t_k evaluated with the inputs held at t_k (the latest sample at or before t_k
 advances the state to t_(k+1) with those inputs held. The first emission is at the
 steady state of the first complete inputs (sec. 4.4).
 """
+
 from __future__ import annotations
 
 from typing import Any, NamedTuple
@@ -24,7 +25,7 @@ class ForceSample(NamedTuple):
 
     stamp_ns: int
     step: int
-    forces: np.ndarray          # (n, 3)
+    forces: np.ndarray  # (n, 3)
     # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
     substeps: int
 
@@ -34,12 +35,12 @@ class TireForceEstimator:
 
     def __init__(self, params: dict[str, Any] | None = None, n: int = 1):
         self.n = n
-        self.params = validate(params or {})     # the property: also the step length and low-pass
+        self.params = validate(params or {})  # the property: also the step length and low-pass
         self.model = self._build(self.params)
         self._omega = self._velocity = None
         self._normal_force = np.full(n, self.params["normal_force"])
         self._held: models.TireInputs | None = None
-        self._smoothed: models.TireInputs | None = None   # input_lowpass_hz: the last step's inputs
+        self._smoothed: models.TireInputs | None = None  # input_lowpass_hz: the last step's inputs
         # held_series, input_hold linear: omega, vx, vy, Fn
         self._linear: list[LinearHold | None] | None = None
         self._t0_ns: int | None = None
@@ -51,8 +52,18 @@ class TireForceEstimator:
         groups = tire_groups(params, self.n)
         if len(groups) == 1:
             return _bounded(models.build(params, self.n), params)
-        return TireGroups([(group.tires, _bounded(models.build(group.params, group.tires.stop - group.tires.start),
-                                                  group.params)) for group in groups])
+        return TireGroups(
+            [
+                (
+                    group.tires,
+                    _bounded(
+                        models.build(group.params, group.tires.stop - group.tires.start),
+                        group.params,
+                    ),
+                )
+                for group in groups
+            ]
+        )
 
     def _group_models(self) -> list:
         """The model of each of tire_groups(params), in order."""
@@ -68,7 +79,9 @@ class TireForceEstimator:
         self._params = params
         self._rate_hz = params["rate_hz"]
         cutoff = params["input_lowpass_hz"]
-        self._lowpass_decay = None if cutoff == 0.0 else float(np.exp(-2.0 * np.pi * cutoff / self._rate_hz))
+        self._lowpass_decay = (
+            None if cutoff == 0.0 else float(np.exp(-2.0 * np.pi * cutoff / self._rate_hz))
+        )
 
     # --- inputs
     def _per_tire(self, value) -> np.ndarray:
@@ -102,7 +115,9 @@ class TireForceEstimator:
     def inputs(self) -> models.TireInputs:
         """The held inputs; the same object until a new sample arrives (models cache on it)."""
         if self._held is None:
-            self._held = models.TireInputs(self._omega, self._velocity[0], self._velocity[1], self._normal_force)
+            self._held = models.TireInputs(
+                self._omega, self._velocity[0], self._velocity[1], self._normal_force
+            )
         return self._held
 
     # --- stepping
@@ -189,7 +204,9 @@ class TireForceEstimator:
         Returns (stamps_ns of the steps (T,), the sample held at each step (T,), -1 for the
         inputs held before this chunk, forces (T, n, 3), sub-step counts (T,)).
         """
-        steps, rows, series = self.held_series(stamps_ns, omega, vx, vy, normal_force, inclusive=final)
+        steps, rows, series = self.held_series(
+            stamps_ns, omega, vx, vy, normal_force, inclusive=final
+        )
         forces, counts = self.run_held(series)
         return steps, rows, forces, counts
 
@@ -199,8 +216,18 @@ class TireForceEstimator:
         if normal_force is not None:
             self.hold_normal_force(np.asarray(normal_force)[row])
 
-    def held_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, end_ns: int | None = None,
-                    inclusive: bool = True, sampled=None, low_pass: bool = True):
+    def held_series(
+        self,
+        stamps_ns: np.ndarray,
+        omega,
+        vx,
+        vy,
+        normal_force=None,
+        end_ns: int | None = None,
+        inclusive: bool = True,
+        sampled=None,
+        low_pass: bool = True,
+    ):
         """The sample-and-hold part of run_series and feed, for run_held(): returns (stamps_ns of
         the steps (T,), the sample held at each step (T,), -1 for the inputs held before, the
         step inputs (T, n)). Not running, it starts at stamps_ns[0] (steady state of the first
@@ -226,13 +253,22 @@ class TireForceEstimator:
         if end_ns is None:
             end_ns = int(stamps_ns[-1]) if len(stamps_ns) else self.step_time_ns(self._k) - 1
         before = self.inputs()
-        columns = [None if values is None or not len(stamps_ns) else np.broadcast_to(
-            np.asarray(values, float).reshape(len(stamps_ns), -1), (len(stamps_ns), self.n))
-            for values in (omega, vx, vy, normal_force)]
+        columns = [
+            None
+            if values is None or not len(stamps_ns)
+            else np.broadcast_to(
+                np.asarray(values, float).reshape(len(stamps_ns), -1), (len(stamps_ns), self.n)
+            )
+            for values in (omega, vx, vy, normal_force)
+        ]
         linear = self.params["input_hold"] == "linear"
         if linear:
             holds = self._linear = self._linear or [None] * 4
-            sampled = np.ones((len(stamps_ns), 4), bool) if sampled is None else np.asarray(sampled, bool)
+            sampled = (
+                np.ones((len(stamps_ns), 4), bool)
+                if sampled is None
+                else np.asarray(sampled, bool)
+            )
             for column, table in enumerate(columns):
                 if table is not None:
                     # the value held at the start (or now) is its first knot
@@ -240,9 +276,15 @@ class TireForceEstimator:
                         holds[column] = LinearHold(self.step_time_ns(self._k), before[column])
                     holds[column].add(stamps_ns, table, sampled[:, column])
             if not inclusive:
-                end_ns = min([int(end_ns)] + [hold.settled_ns(end_ns) for hold in holds if hold is not None])
-        count = max(0, int((int(end_ns) - self._t0_ns) * self.params["rate_hz"] // NS) + 2 - self._k)
-        steps = self._t0_ns + np.rint(np.arange(self._k, self._k + count) * NS / self.params["rate_hz"]).astype(np.int64)
+                end_ns = min(
+                    [int(end_ns)] + [hold.settled_ns(end_ns) for hold in holds if hold is not None]
+                )
+        count = max(
+            0, int((int(end_ns) - self._t0_ns) * self.params["rate_hz"] // NS) + 2 - self._k
+        )
+        steps = self._t0_ns + np.rint(
+            np.arange(self._k, self._k + count) * NS / self.params["rate_hz"]
+        ).astype(np.int64)
         steps = steps[steps <= end_ns] if inclusive else steps[steps < end_ns]
         rows = np.searchsorted(stamps_ns, steps, side="right") - 1
         shape = (len(steps), self.n)
@@ -254,7 +296,9 @@ class TireForceEstimator:
                 return np.broadcast_to(current, shape).copy()
             return np.vstack([current[None, :], columns[column]])[rows + 1]
 
-        series = models.TireInputs(*(held(column, current) for column, current in enumerate(before)))
+        series = models.TireInputs(
+            *(held(column, current) for column, current in enumerate(before))
+        )
         if low_pass:
             series = self.low_passed_steps(series)
         if len(stamps_ns):
@@ -343,9 +387,13 @@ def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None)
     return out
 
 
-def low_passed_inputs(series: models.TireInputs, decay: float, last: models.TireInputs) -> models.TireInputs:
+def low_passed_inputs(
+    series: models.TireInputs, decay: float, last: models.TireInputs
+) -> models.TireInputs:
     """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the step before (n,)."""
-    return models.TireInputs(*(low_passed(values, decay, previous) for values, previous in zip(series, last)))
+    return models.TireInputs(
+        *(low_passed(values, decay, previous) for values, previous in zip(series, last))
+    )
 
 
 class LinearHold:
@@ -388,16 +436,21 @@ class LinearHold:
         before = np.maximum(np.searchsorted(self.times, steps_ns, side="right") - 1, 0)
         after = np.minimum(before + 1, len(self.times) - 1)
         span = (self.times[after] - self.times[before]).astype(float)
-        fraction = np.divide((steps_ns - self.times[before]).astype(float), span, out=np.zeros(len(steps_ns)),
-                             where=(span > 0) & (span <= self.MAX_GAP_NS))
+        fraction = np.divide(
+            (steps_ns - self.times[before]).astype(float),
+            span,
+            out=np.zeros(len(steps_ns)),
+            where=(span > 0) & (span <= self.MAX_GAP_NS),
+        )
         start, end = self.values[before], self.values[after]
         if len(steps_ns):
-            self.times, self.values = self.times[before[-1]:], self.values[before[-1]:]
+            self.times, self.values = self.times[before[-1] :], self.values[before[-1] :]
         return start + fraction[:, None] * (end - start)
 
 
-def sample_rows(sources: np.ndarray, series: list[np.ndarray], before: list | None,
-                changing: list[set]) -> np.ndarray:
+def sample_rows(
+    sources: np.ndarray, series: list[np.ndarray], before: list | None, changing: list[set]
+) -> np.ndarray:
     """(R, len(series)) bool: which rows of a record series are samples of each input, for
     LinearHold. sources (R,) labels the input message each row records; series[j]: input j's
     values at the rows, before[j] the value held before the first row (None: the first row's).
@@ -416,6 +469,6 @@ def sample_rows(sources: np.ndarray, series: list[np.ndarray], before: list | No
                 if not len(first):
                     continue
                 changing[column].add(source)
-                rows[:first[0]] = False
+                rows[: first[0]] = False
             out[rows, column] = True
     return out

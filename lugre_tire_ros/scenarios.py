@@ -3,6 +3,7 @@
 Each returns an Excitation sampled at `rate_hz`: wheel spin omega (rad/s) and wheel-centre
 velocity (vx, vy) in the wheel frame (m/s). Slip angle alpha: vy = v sin(alpha).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,20 +28,37 @@ def _time(duration: float, rate_hz: float) -> np.ndarray:
 
 def _at_slip_angle(t, omega, speed, alpha) -> Excitation:
     speed, alpha = np.broadcast_to(speed, t.shape), np.broadcast_to(alpha, t.shape)
-    return Excitation(t, np.broadcast_to(omega, t.shape).astype(float), speed * np.cos(alpha), speed * np.sin(alpha))
+    return Excitation(
+        t,
+        np.broadcast_to(omega, t.shape).astype(float),
+        speed * np.cos(alpha),
+        speed * np.sin(alpha),
+    )
 
 
-def braking_ramp(alpha_deg: float = 4.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0,
-                 omega0: float = 32.0, duration: float = 2.0) -> Excitation:
+def braking_ramp(
+    alpha_deg: float = 4.0,
+    wheel_radius: float = 0.3,
+    rate_hz: float = 1000.0,
+    omega0: float = 32.0,
+    duration: float = 2.0,
+) -> Excitation:
     """The paper's excitation (sec. 5): omega falls linearly from 32 rad/s to 0 in 2 s; v and
     alpha constant, v cos(alpha) = omega0 r (free rolling at the start)."""
     t = _time(duration, rate_hz)
     alpha = np.radians(alpha_deg)
-    return _at_slip_angle(t, omega0 * (1.0 - t / duration), omega0 * wheel_radius / np.cos(alpha), alpha)
+    return _at_slip_angle(
+        t, omega0 * (1.0 - t / duration), omega0 * wheel_radius / np.cos(alpha), alpha
+    )
 
 
-def lock_and_release(speed: float = 20.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0,
-                     hold: float = 0.5, alpha_deg: float = 1.0) -> Excitation:
+def lock_and_release(
+    speed: float = 20.0,
+    wheel_radius: float = 0.3,
+    rate_hz: float = 1000.0,
+    hold: float = 0.5,
+    alpha_deg: float = 1.0,
+) -> Excitation:
     """Free rolling, brake to wheel lock in 0.15 s, locked for `hold` s, released in 0.15 s."""
     t = _time(0.3 + 0.15 + hold + 0.15 + 0.4, rate_hz)
     free = speed * np.cos(np.radians(alpha_deg)) / wheel_radius
@@ -49,7 +67,9 @@ def lock_and_release(speed: float = 20.0, wheel_radius: float = 0.3, rate_hz: fl
     return _at_slip_angle(t, omega, speed, np.radians(alpha_deg))
 
 
-def traction_spin_up(speed: float = 5.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0) -> Excitation:
+def traction_spin_up(
+    speed: float = 5.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0
+) -> Excitation:
     """Wheel spins up from free rolling to omega r = 1.6 v (traction, omega r > vx) and back."""
     t = _time(1.5, rate_hz)
     free = speed / wheel_radius
@@ -57,8 +77,13 @@ def traction_spin_up(speed: float = 5.0, wheel_radius: float = 0.3, rate_hz: flo
     return _at_slip_angle(t, omega, speed, 0.0)
 
 
-def oscillating_spin(frequency_hz: float = 10.0, speed: float = 15.0, wheel_radius: float = 0.3,
-                     rate_hz: float = 1000.0, alpha_deg: float = 2.0) -> Excitation:
+def oscillating_spin(
+    frequency_hz: float = 10.0,
+    speed: float = 15.0,
+    wheel_radius: float = 0.3,
+    rate_hz: float = 1000.0,
+    alpha_deg: float = 2.0,
+) -> Excitation:
     """ABS-like wheel-speed oscillation around 8 % slip, amplitude 6 %."""
     t = _time(1.0, rate_hz)
     free = speed * np.cos(np.radians(alpha_deg)) / wheel_radius
@@ -66,7 +91,9 @@ def oscillating_spin(frequency_hz: float = 10.0, speed: float = 15.0, wheel_radi
     return _at_slip_angle(t, omega, speed, np.radians(alpha_deg))
 
 
-def slip_angle_steps(speed: float = 15.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0) -> Excitation:
+def slip_angle_steps(
+    speed: float = 15.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0
+) -> Excitation:
     """Slip angle steps 0 -> 3 -> -3 -> 6 -> 0 deg every 0.3 s, free rolling in x."""
     t = _time(1.5, rate_hz)
     alpha = np.radians(np.select([t < 0.3, t < 0.6, t < 0.9, t < 1.2], [0.0, 3.0, -3.0, 6.0], 0.0))
@@ -90,8 +117,9 @@ def walking_pace(wheel_radius: float = 0.3, rate_hz: float = 1000.0) -> Excitati
     return Excitation(t, 0.97 * out.vx / wheel_radius, out.vx, out.vy)
 
 
-def lane_change(speed: float = 20.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0,
-                peak_deg: float = 6.0) -> Excitation:
+def lane_change(
+    speed: float = 20.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0, peak_deg: float = 6.0
+) -> Excitation:
     """Single lane change: slip angle one sine period to about +/- peak_deg over 2 s, free rolling."""
     t = _time(3.0, rate_hz)
     alpha = np.radians(peak_deg) * np.where((t > 0.5) & (t < 2.5), np.sin(np.pi * (t - 0.5)), 0.0)

@@ -9,6 +9,7 @@ both low-passed to 1 Hz) and prints the agreement (bias, RMS difference, correla
 A minute of highway driving with CAN wheel speeds is a plumbing and plausibility check,
 not a validation: the IMU is a phone of unknown mounting and no lateral velocity is measured.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,15 +20,20 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_BAG = ROOT.parent / "shared" / "data" / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
-REMAPS = {"/vehicle/wheel_speeds": "/joint_states", "/vehicle/twist": "/body_twist",
-          "/vehicle/steering_wheel_angle": "/steering_wheel_angle"}
+REMAPS = {
+    "/vehicle/wheel_speeds": "/joint_states",
+    "/vehicle/twist": "/body_twist",
+    "/vehicle/steering_wheel_angle": "/steering_wheel_angle",
+}
 
 
 def low_pass(t: np.ndarray, x: np.ndarray, seconds: float) -> np.ndarray:
     """Centred moving average over `seconds` (uniform enough sampling assumed)."""
     width = max(1, int(round(seconds / np.median(np.diff(t)))))
     kernel = np.ones(width) / width
-    return np.convolve(np.pad(x, (width // 2, width - 1 - width // 2), mode="edge"), kernel, mode="valid")
+    return np.convolve(
+        np.pad(x, (width // 2, width - 1 - width // 2), mode="edge"), kernel, mode="valid"
+    )
 
 
 def compare(bag: Path, out: Path) -> dict:
@@ -56,13 +62,18 @@ def compare(bag: Path, out: Path) -> dict:
     ma_on_steps = np.column_stack([np.interp(t, imu_t, smooth_ma[:, i]) for i in range(2)])
     for i, axis in enumerate("xy"):
         difference = smooth_force[:, i] - ma_on_steps[:, i]
-        figures[axis] = {"bias_N": float(difference.mean()), "rms_N": float(np.sqrt(np.mean(difference ** 2))),
-                         "correlation": float(np.corrcoef(smooth_force[:, i], ma_on_steps[:, i])[0, 1]),
-                         "rms_ma_N": float(np.sqrt(np.mean(ma_on_steps[:, i] ** 2)))}
+        figures[axis] = {
+            "bias_N": float(difference.mean()),
+            "rms_N": float(np.sqrt(np.mean(difference**2))),
+            "correlation": float(np.corrcoef(smooth_force[:, i], ma_on_steps[:, i])[0, 1]),
+            "rms_ma_N": float(np.sqrt(np.mean(ma_on_steps[:, i] ** 2))),
+        }
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
         for i, axis in enumerate("xy"):
             axes[i].plot(t - t[0], smooth_force[:, i], label=f"sum F{axis} (tires, 1 s mean)")

@@ -6,6 +6,7 @@
 Four tires at the default 1 kHz, 25 Hz inputs with 5 mm/s RMS velocity noise on every wheel;
 prints the steps, wall and CPU time, and the largest |F| / Fn, of each run.
 """
+
 from __future__ import annotations
 
 import sys
@@ -26,9 +27,13 @@ def main() -> int:
         omega = np.full(shape, speed / estimator.params["wheel_radius"])
         vx, vy = speed + 0.005 * rng.standard_normal(shape), 0.005 * rng.standard_normal(shape)
         wall, cpu = time.perf_counter(), time.process_time()
-        steps, forces, _ = estimator.run_series(np.round(t * NS).astype(np.int64), omega, vx, vy, np.full(shape, load))
-        print(f"{label}: {len(steps)} steps, wall {time.perf_counter() - wall:.1f} s, "
-              f"CPU {time.process_time() - cpu:.1f} s, max |F|/Fn {np.hypot(*forces[..., :2].T).max() / load:.4f}")
+        steps, forces, _ = estimator.run_series(
+            np.round(t * NS).astype(np.int64), omega, vx, vy, np.full(shape, load)
+        )
+        print(
+            f"{label}: {len(steps)} steps, wall {time.perf_counter() - wall:.1f} s, "
+            f"CPU {time.process_time() - cpu:.1f} s, max |F|/Fn {np.hypot(*forces[..., :2].T).max() / load:.4f}"
+        )
     return 0
 
 

@@ -1,4 +1,5 @@
 """CDR of the input messages the tests write into bags, one message at a time."""
+
 from __future__ import annotations
 
 from rclpy.serialization import serialize_message

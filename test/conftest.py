@@ -1,4 +1,5 @@
 """Fixtures shared by the test modules."""
+
 import os
 import sys
 import zlib
@@ -22,5 +23,9 @@ def ros_env(monkeypatch, request):
     env = {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     for key, value in env.items():
         monkeypatch.setenv(key, value)
-    return dict(os.environ, **env, AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix,
-                PYTHONUNBUFFERED="1")
+    return dict(
+        os.environ,
+        **env,
+        AMENT_PREFIX_PATH=os.environ.get("AMENT_PREFIX_PATH") or sys.prefix,
+        PYTHONUNBUFFERED="1",
+    )

@@ -1,4 +1,5 @@
 """Shared helpers for the model tests: run a model over an excitation with held inputs."""
+
 from __future__ import annotations
 
 import functools
@@ -19,7 +20,9 @@ def run(p: dict, excitation, normal_force=NORMAL_FORCE):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         for k in range(len(excitation.t)):
-            u = TireInputs.of(excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force)
+            u = TireInputs.of(
+                excitation.omega[k], excitation.vx[k], excitation.vy[k], normal_force
+            )
             if k == 0:
                 m.initialize(u)
             out[k] = m.output(u)[0]

@@ -1,4 +1,5 @@
 """Bag I/O on bags written here: roundtrip, rosbag2 compatibility, split bags and damaged files."""
+
 from __future__ import annotations
 
 import heapq
@@ -485,7 +486,9 @@ def test_truncated_in_the_summary_recovers_everything(tmp_path, bag):
     path = damaged_copy(tmp_path, bag, "nosummary.mcap", lambda data: data[:cut])
     reader = BagReader(path)
     assert list(reader.messages()) == list(BagReader(bag).messages())
-    assert reader.warnings == [f"{path}: summary missing or truncated; read 100 messages from the data section"]
+    assert reader.warnings == [
+        f"{path}: summary missing or truncated; read 100 messages from the data section"
+    ]
 
 
 def flipped_in_the_summary(data):
@@ -499,10 +502,20 @@ def garbled_header(data):
     return data
 
 
-@pytest.mark.parametrize("damage, warning", [
-    (lambda data: data[:-60], "summary missing or truncated; read 100 messages from the data section"),
-    (flipped_in_the_summary, "summary damaged; read 100 messages from the data section"),
-    (garbled_header, "header record damaged (its profile and library unknown); read on without it")])
+@pytest.mark.parametrize(
+    "damage, warning",
+    [
+        (
+            lambda data: data[:-60],
+            "summary missing or truncated; read 100 messages from the data section",
+        ),
+        (flipped_in_the_summary, "summary damaged; read 100 messages from the data section"),
+        (
+            garbled_header,
+            "header record damaged (its profile and library unknown); read on without it",
+        ),
+    ],
+)
 def test_damage_read_around_is_one_warning_and_every_message(tmp_path, bag, damage, warning):
     path = damaged_copy(tmp_path, bag, "damaged.mcap", damage)
     reader = BagReader(path)
@@ -604,7 +617,9 @@ def assert_cut_recovers_intact_messages_or_says_why(bag, scratch, size):
 @settings(max_examples=60, deadline=None)
 @given(fraction=st.floats(min_value=0.0, max_value=1.0, exclude_max=True))
 def test_any_truncation_recovers_intact_messages_or_says_why(bag, scratch, fraction):
-    assert_cut_recovers_intact_messages_or_says_why(bag, scratch, int(fraction * bag.stat().st_size))
+    assert_cut_recovers_intact_messages_or_says_why(
+        bag, scratch, int(fraction * bag.stat().st_size)
+    )
 
 
 def test_every_cut_in_the_first_records_recovers_or_says_why(bag, scratch):
@@ -646,11 +661,16 @@ def mcap_order(files, topics=None, start_ns=None, end_ns=None):
     per_file = []
     for path in files:
         with path.open("rb") as stream:
-            per_file.append([
-                (channel.topic, m.log_time, m.publish_time, bytes(m.data), m.sequence)
-                for _, channel, m in make_reader(stream).iter_messages(topics=topics, log_time_order=True)
-                if (start_ns is None or m.log_time >= start_ns) and (end_ns is None or m.log_time < end_ns)
-            ])
+            per_file.append(
+                [
+                    (channel.topic, m.log_time, m.publish_time, bytes(m.data), m.sequence)
+                    for _, channel, m in make_reader(stream).iter_messages(
+                        topics=topics, log_time_order=True
+                    )
+                    if (start_ns is None or m.log_time >= start_ns)
+                    and (end_ns is None or m.log_time < end_ns)
+                ]
+            )
     return list(heapq.merge(*per_file, key=lambda row: row[1]))
 
 
@@ -660,14 +680,18 @@ def as_rows(messages):
 
 @settings(max_examples=40, deadline=None)
 @given(
-    messages=st.lists(st.tuples(st.sampled_from(list(TYPES)), st.integers(0, 30), st.binary(max_size=40)),
-                      min_size=1, max_size=120),
+    messages=st.lists(
+        st.tuples(st.sampled_from(list(TYPES)), st.integers(0, 30), st.binary(max_size=40)),
+        min_size=1,
+        max_size=120,
+    ),
     chunk_size=st.integers(100, 3000),
     parts=st.integers(1, 3),
     window=st.tuples(st.integers(0, 15), st.integers(10, 31)),
 )
 def test_blocks_read_in_mcap_order_over_overlapping_chunks_and_files(
-        tmp_path_factory, messages, chunk_size, parts, window):
+    tmp_path_factory, messages, chunk_size, parts, window
+):
     """Unsorted writes make chunks whose time ranges overlap, with many equal log times."""
     directory = tmp_path_factory.mktemp("order")
     files = []
@@ -681,7 +705,9 @@ def test_blocks_read_in_mcap_order_over_overlapping_chunks_and_files(
     start, end = T0 + window[0] * 1_000_000, T0 + window[1] * 1_000_000
     topics = sorted({topic for topic, _, _ in messages} - {"/vehicle/twist"})
     if topics:
-        assert as_rows(reader.messages(topics, start, end)) == mcap_order(files, topics, start, end)
+        assert as_rows(reader.messages(topics, start, end)) == mcap_order(
+            files, topics, start, end
+        )
     blocks = list(reader.blocks())
     assert sum(len(block) for block in blocks) == len(messages)
 
@@ -690,11 +716,23 @@ def message_index_entries(path: Path) -> list[int]:
     """File offsets of the first (log time, offset) entry of each message index record."""
     with path.open("rb") as stream:
         summary = make_reader(stream).get_summary()
-    return [offset + 15 for index in summary.chunk_indexes for offset in index.message_index_offsets.values()]
+    return [
+        offset + 15
+        for index in summary.chunk_indexes
+        for offset in index.message_index_offsets.values()
+    ]
 
 
-@pytest.mark.parametrize("damage", ["offset + 1", "offset of another message", "huge offset", "entries cut",
-                                    "one message left out"])
+@pytest.mark.parametrize(
+    "damage",
+    [
+        "offset + 1",
+        "offset of another message",
+        "huge offset",
+        "entries cut",
+        "one message left out",
+    ],
+)
 def test_wrong_message_indexes_do_not_change_what_is_read(tmp_path, bag, damage):
     """Message indexes only locate records: where they disagree with a chunk, it is walked."""
     data = bytearray(bag.read_bytes())
@@ -703,18 +741,31 @@ def test_wrong_message_indexes_do_not_change_what_is_read(tmp_path, bag, damage)
         if damage == "offset + 1":
             struct.pack_into("<Q", data, entry + 8, offset + 1)
         elif damage == "offset of another message":
-            struct.pack_into("<Q", data, entry + 8, struct.unpack_from("<Q", data, entry + 24)[0]
-                             if struct.unpack_from("<I", data, entry - 4)[0] > 16 else 0)
+            struct.pack_into(
+                "<Q",
+                data,
+                entry + 8,
+                struct.unpack_from("<Q", data, entry + 24)[0]
+                if struct.unpack_from("<I", data, entry - 4)[0] > 16
+                else 0,
+            )
         elif damage == "huge offset":
             struct.pack_into("<Q", data, entry + 8, 2**63 + 5)
         else:  # one entry fewer; the record's length too, unless cut
-            struct.pack_into("<I", data, entry - 4, struct.unpack_from("<I", data, entry - 4)[0] - 16)
+            struct.pack_into(
+                "<I", data, entry - 4, struct.unpack_from("<I", data, entry - 4)[0] - 16
+            )
             if damage == "one message left out":
-                struct.pack_into("<Q", data, entry - 14, struct.unpack_from("<Q", data, entry - 14)[0] - 16)
+                struct.pack_into(
+                    "<Q", data, entry - 14, struct.unpack_from("<Q", data, entry - 14)[0] - 16
+                )
     path = tmp_path / "reindexed.mcap"
     path.write_bytes(bytes(data))
     reader = BagReader(path)
-    assert list(reader.messages()) == list(BagReader(bag).messages()) and len(list(reader.messages())) == 100
+    assert (
+        list(reader.messages()) == list(BagReader(bag).messages())
+        and len(list(reader.messages())) == 100
+    )
     assert reader.warnings == []
 
 
@@ -724,7 +775,10 @@ def test_wrong_message_indexes_do_not_change_what_is_read(tmp_path, bag, damage)
 def chunk_records(path: Path) -> list[bytes]:
     """The chunk records of an MCAP file, in its chunk index order."""
     data = path.read_bytes()
-    return [data[i.chunk_start_offset:i.chunk_start_offset + i.chunk_length] for i in summary_of(path).chunk_indexes]
+    return [
+        data[i.chunk_start_offset : i.chunk_start_offset + i.chunk_length]
+        for i in summary_of(path).chunk_indexes
+    ]
 
 
 def write_raw(path: Path, records) -> Path:
@@ -747,10 +801,19 @@ def test_write_block_writes_what_write_does(tmp_path, records):
         for block in blocks:
             writer.write_block(block)
     ordered = write_raw(tmp_path / "ordered.mcap", by_log_time(raw))
-    assert chunk_records(tmp_path / "blocks.mcap") == chunk_records(ordered) and len(chunk_records(ordered)) > 3
+    assert (
+        chunk_records(tmp_path / "blocks.mcap") == chunk_records(ordered)
+        and len(chunk_records(ordered)) > 3
+    )
     got, expected = summary_of(tmp_path / "blocks.mcap"), summary_of(ordered)
-    assert (got.schemas, got.channels, got.statistics) == (expected.schemas, expected.channels, expected.statistics)
-    assert list(BagReader(tmp_path / "blocks.mcap").messages()) == list(BagReader(ordered).messages())
+    assert (got.schemas, got.channels, got.statistics) == (
+        expected.schemas,
+        expected.channels,
+        expected.statistics,
+    )
+    assert list(BagReader(tmp_path / "blocks.mcap").messages()) == list(
+        BagReader(ordered).messages()
+    )
 
 
 def test_written_blocks_give_the_same_chunks_byte_for_byte(tmp_path, records):
@@ -762,7 +825,9 @@ def test_written_blocks_give_the_same_chunks_byte_for_byte(tmp_path, records):
     def copy(target, extra_first=None):
         with BagWriter(target, chunk_size=1500) as writer:
             if extra_first:
-                writer.write(extra_first, TYPES[extra_first], serialize_message(TwistStamped()), T0 - 1)
+                writer.write(
+                    extra_first, TYPES[extra_first], serialize_message(TwistStamped()), T0 - 1
+                )
             for block in BagReader(source).blocks():
                 writer.write_block(block)
         return target

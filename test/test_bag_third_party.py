@@ -3,6 +3,7 @@
 The data lives beside the repository (../shared/data) and is never copied into it; the tests
 skip when it is absent.
 """
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -181,8 +182,14 @@ def test_type_hashes_are_the_ones_rosbag2_records():
             summary = make_reader(stream).get_summary()
         for channel in summary.channels.values():
             if channel.metadata.get("topic_type_hash"):
-                recorded[summary.schemas[channel.schema_id].name] = channel.metadata["topic_type_hash"]
-    assert {"test_msgs/msg/Strings", "rcl_interfaces/msg/Log", "test_msgs/srv/BasicTypes_Event"} <= set(recorded)
+                recorded[summary.schemas[channel.schema_id].name] = channel.metadata[
+                    "topic_type_hash"
+                ]
+    assert {
+        "test_msgs/msg/Strings",
+        "rcl_interfaces/msg/Log",
+        "test_msgs/srv/BasicTypes_Event",
+    } <= set(recorded)
     compared = {type_name: type_hash(type_name) for type_name in recorded if type_hash(type_name)}
     assert compared == {type_name: recorded[type_name] for type_name in compared}
     assert {"test_msgs/msg/Strings", "rcl_interfaces/msg/Log"} <= set(compared)

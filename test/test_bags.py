@@ -1,4 +1,5 @@
 """The bundled bags: regenerated identically, small, with the documented topics and rates."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -40,8 +41,13 @@ def test_regenerating_gives_the_committed_messages(bag, regenerated):
 def test_topics_rates_and_stamps(bag):
     reader = open_bag(BAGS_DIR / f"{bag}.mcap")
     assert {t.name: t.type_name for t in reader.topics()} == {
-        "/joint_states": "sensor_msgs/msg/JointState", "/wheel_velocity": "geometry_msgs/msg/TwistStamped"}
-    for topic, rate in (("/joint_states", JOINT_STATES_HZ), ("/wheel_velocity", WHEEL_VELOCITY_HZ)):
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/wheel_velocity": "geometry_msgs/msg/TwistStamped",
+    }
+    for topic, rate in (
+        ("/joint_states", JOINT_STATES_HZ),
+        ("/wheel_velocity", WHEEL_VELOCITY_HZ),
+    ):
         messages = list(reader.messages([topic]))
         log_ns = np.array([m.log_time_ns for m in messages])
         assert log_ns[0] >= START_NS and np.all(np.diff(log_ns) > 0)

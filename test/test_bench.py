@@ -1,4 +1,5 @@
 """`python -m benchmarks --quick --only step`: the step table's rows and numbers (no timing limits)."""
+
 import csv
 import math
 import subprocess
@@ -14,8 +15,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.mark.slow
 def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "benchmarks", "--quick", "--only", "step",
-                             "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    result = subprocess.run(
+        [sys.executable, "-m", "benchmarks", "--quick", "--only", "step", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert result.returncode == 0, result.stderr
     assert "### Step cost" in result.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["step.csv", "step.md"]
@@ -23,12 +29,20 @@ def test_quick_step_table_has_every_model_path_and_batch(tmp_path):
     with (tmp_path / "step.csv").open() as handle:
         rows = list(csv.DictReader(handle))
     keys = {(r["model"], r["path"], int(r["n"])) for r in rows}
-    expected = {(m, path, n) for m in MODELS for n in (1, 4)
-                for path in (("live",) if m.startswith("grid") else ("live", "offline"))}
+    expected = {
+        (m, path, n)
+        for m in MODELS
+        for n in (1, 4)
+        for path in (("live",) if m.startswith("grid") else ("live", "offline"))
+    }
     expected |= {("exact", "live_250hz", n) for n in (1, 4)}
     assert keys == expected and len(rows) == len(expected)
     for row in rows:
-        assert row["load"] == "quartic" and row["scenario"] == "braking_ramp_4deg" and row["steps"] == "30"
+        assert (
+            row["load"] == "quartic"
+            and row["scenario"] == "braking_ramp_4deg"
+            and row["steps"] == "30"
+        )
         for column in ("cpu_us_per_step", "wall_us_per_step", "cpu_us_per_tire_step"):
             value = float(row[column])
             assert math.isfinite(value) and value > 0.0, (row, column)

@@ -1,5 +1,6 @@
 """The estimator over held-input series: run_series, feed() in chunks and the live
 hold / advance_to path give the same steps, with bounded memory."""
+
 from __future__ import annotations
 
 import tracemalloc
@@ -17,8 +18,10 @@ def lock_release_ramp(repeats: int = 1, every: int = 1):
     """(stamps ns, omega, vx, vy): lock_and_release then the 4 deg braking ramp, repeated, sampled
     every `every` ms (the estimator steps at 1 kHz)."""
     cycle = [scenarios.lock_and_release(wheel_radius=RADIUS), scenarios.braking_ramp(4.0, RADIUS)]
-    omega, vx, vy = (np.tile(np.concatenate([getattr(e, key)[:-1] for e in cycle]), repeats)[::every]
-                     for key in ("omega", "vx", "vy"))
+    omega, vx, vy = (
+        np.tile(np.concatenate([getattr(e, key)[:-1] for e in cycle]), repeats)[::every]
+        for key in ("omega", "vx", "vy")
+    )
     return np.arange(len(omega), dtype=np.int64) * 1_000_000 * every, omega, vx, vy
 
 
@@ -41,7 +44,9 @@ def test_chunks_and_live_steps_equal_one_series(model, n, every):
         parts.append(x.feed(stamps[sl], *(c[sl] for c in columns), final=stop == len(stamps)))
     chunked = np.concatenate([part[2] for part in parts])
     assert np.array_equal(np.concatenate([part[0] for part in parts]), steps)
-    assert np.array_equal(chunked, whole) and np.array_equal(np.concatenate([part[3] for part in parts]), whole_counts)
+    assert np.array_equal(chunked, whole) and np.array_equal(
+        np.concatenate([part[3] for part in parts]), whole_counts
+    )
     live = estimator.TireForceEstimator(p, n)
     samples = []
     for k, stamp in enumerate(stamps.tolist()):
@@ -59,9 +64,9 @@ def test_feed_rows_name_the_held_sample():
     stamps, *columns = lock_release_ramp(every=4)
     x = estimator.TireForceEstimator(defaults())
     first = x.feed(stamps[:10], *(c[:10] for c in columns))
-    assert np.array_equal(first[1], np.repeat(np.arange(9), 4))          # steps before the last sample
+    assert np.array_equal(first[1], np.repeat(np.arange(9), 4))  # steps before the last sample
     second = x.feed(stamps[10:12], *(c[10:12] for c in columns), final=True)
-    assert np.array_equal(second[1], [-1] * 4 + [0] * 4 + [1])            # -1: the sample held before
+    assert np.array_equal(second[1], [-1] * 4 + [0] * 4 + [1])  # -1: the sample held before
 
 
 def test_memory_of_a_long_series_is_bounded():
@@ -71,7 +76,7 @@ def test_memory_of_a_long_series_is_bounded():
 
     def peak(steps: int):
         x = estimator.TireForceEstimator(defaults())
-        x.run_series(stamps[:100], omega[:100], vx[:100], vy[:100])         # imports and caches
+        x.run_series(stamps[:100], omega[:100], vx[:100], vy[:100])  # imports and caches
         tracemalloc.start()
         x.run_series(stamps[:steps], omega[:steps], vx[:steps], vy[:steps])
         size = tracemalloc.get_traced_memory()[1]

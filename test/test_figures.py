@@ -1,4 +1,5 @@
 """`lugre-tire figures`: the paper's Figures 4-6 as PNG files."""
+
 import subprocess
 import sys
 
@@ -8,8 +9,12 @@ pytest.importorskip("matplotlib")
 
 
 def test_figures_are_written(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "lugre_tire_ros.cli", "figures", "--out", str(tmp_path)],
-                            capture_output=True, text=True, timeout=600)
+    result = subprocess.run(
+        [sys.executable, "-m", "lugre_tire_ros.cli", "figures", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert result.returncode == 0, result.stderr
     for name in ("figure4.png", "figure5.png", "figure6.png"):
         data = (tmp_path / name).read_bytes()

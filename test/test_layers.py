@@ -3,14 +3,23 @@ estimator; vehicle, the input routes and the friction-level identification; the 
 each other's modules); the verbs and the CLI (the benchmarks are outside the package). Every import of every module
 (function-level ones too) goes down or stays in its layer, and no modules import each other in a
 cycle."""
+
 from __future__ import annotations
 
 import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "lugre_tire_ros"
-LAYERS = [("errors",), ("model",), ("params", "core", "scenarios"), ("estimator",), ("vehicle", "inputs", "identification"),
-          ("bag",), ("ros", "api"), ("verbs", "cli")]
+LAYERS = [
+    ("errors",),
+    ("model",),
+    ("params", "core", "scenarios"),
+    ("estimator",),
+    ("vehicle", "inputs", "identification"),
+    ("bag",),
+    ("ros", "api"),
+    ("verbs", "cli"),
+]
 APART = {frozenset(("ros", "api"))}  # one layer, but neither imports the other
 LAYER = {part: level for level, parts in enumerate(LAYERS) for part in parts}
 
@@ -32,7 +41,9 @@ def imports_of(path: Path) -> set[str]:
     found = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
-            found |= {alias.name for alias in node.names if alias.name.split(".")[0] == PACKAGE.name}
+            found |= {
+                alias.name for alias in node.names if alias.name.split(".")[0] == PACKAGE.name
+            }
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
@@ -58,10 +69,14 @@ def test_every_part_has_a_layer():
 
 
 def test_no_import_goes_up_or_across_ros_and_api():
-    wrong = sorted(f"{module} imports {imported}" for module, imported_modules in GRAPH.items()
-                   if module != PACKAGE.name for imported in imported_modules
-                   if LAYER[part_of(imported)] > LAYER[part_of(module)]
-                   or frozenset((part_of(module), part_of(imported))) in APART)
+    wrong = sorted(
+        f"{module} imports {imported}"
+        for module, imported_modules in GRAPH.items()
+        if module != PACKAGE.name
+        for imported in imported_modules
+        if LAYER[part_of(imported)] > LAYER[part_of(module)]
+        or frozenset((part_of(module), part_of(imported))) in APART
+    )
     assert wrong == []
 
 
@@ -73,7 +88,7 @@ def test_no_import_cycle():
         state[module] = "open"
         for imported in sorted(GRAPH.get(module, ())):
             if state.get(imported) == "open":
-                cycles.append(" -> ".join(path[path.index(imported):] + [imported]))
+                cycles.append(" -> ".join(path[path.index(imported) :] + [imported]))
             elif imported not in state:
                 visit(imported, path + [imported])
         state[module] = "done"

@@ -1,4 +1,5 @@
 """The exact lumped model against the distributed reference, state counts and steady states."""
+
 import numpy as np
 import pytest
 
@@ -10,7 +11,9 @@ from model_runs import acceptance_pair, peak_relative_error, run
 FORCE_BAR, TORQUE_BAR = 1e-3, 2e-3
 
 
-@pytest.mark.parametrize("distribution, count", [("uniform", 5), ("trapezoidal", 19), ("quartic", 13)])
+@pytest.mark.parametrize(
+    "distribution, count", [("uniform", 5), ("trapezoidal", 19), ("quartic", 13)]
+)
 def test_state_counts_of_the_paper(distribution, count):
     m = model.build(params.validate({"distribution": distribution}))
     assert m.n_states == count
@@ -19,8 +22,11 @@ def test_state_counts_of_the_paper(distribution, count):
 
 
 CASES = [(name, "quartic", 500.0) for name in scenarios.ACCEPTANCE] + [
-    (name, dist, s0) for name in ("braking_ramp_4deg", "braking_ramp_15deg", "lock_and_release", "slip_angle_steps")
-    for dist in ("uniform", "trapezoidal", "quartic") for s0 in (150.0, 1000.0)]
+    (name, dist, s0)
+    for name in ("braking_ramp_4deg", "braking_ramp_15deg", "lock_and_release", "slip_angle_steps")
+    for dist in ("uniform", "trapezoidal", "quartic")
+    for s0 in (150.0, 1000.0)
+]
 
 
 @pytest.mark.parametrize("name, distribution, sigma0", CASES)
@@ -41,8 +47,12 @@ def test_inputs_new_every_step_stay_exact(distribution):
     p = params.validate({"distribution": distribution})
     t = np.arange(1500) / 1000.0
     vx = np.full_like(t, 20.0)
-    excitation = scenarios.Excitation(t, (1.0 + 0.03 * np.sin(np.pi * t)) * vx / p["wheel_radius"], vx,
-                                      vx * np.tan(np.radians(2.0 * np.sin(0.6 * np.pi * t))))
+    excitation = scenarios.Excitation(
+        t,
+        (1.0 + 0.03 * np.sin(np.pi * t)) * vx / p["wheel_radius"],
+        vx,
+        vx * np.tan(np.radians(2.0 * np.sin(0.6 * np.pi * t))),
+    )
     exact, _ = run(p, excitation)
     reference, _ = run(dict(p, model="distributed"), excitation)
     error = peak_relative_error(exact, reference)
@@ -58,10 +68,13 @@ def test_a_jump_from_nearly_locked_to_free_rolling_stays_exact(distribution):
     t = np.arange(500) / 1000.0
     locked = t < 0.4
     vx = np.where(locked, 10.0, 20.0)
-    excitation = scenarios.Excitation(t, np.where(locked, 0.02, 20.0) / p["wheel_radius"], vx,
-                                      vx * np.tan(np.radians(1.0)))
-    inputs = TireInputs(*(np.asarray(a)[:, None] for a in (excitation.omega, excitation.vx, excitation.vy)),
-                        np.full((len(t), 1), 4000.0))
+    excitation = scenarios.Excitation(
+        t, np.where(locked, 0.02, 20.0) / p["wheel_radius"], vx, vx * np.tan(np.radians(1.0))
+    )
+    inputs = TireInputs(
+        *(np.asarray(a)[:, None] for a in (excitation.omega, excitation.vx, excitation.vy)),
+        np.full((len(t), 1), 4000.0),
+    )
     exact, counts = model.build(p).run(inputs)
     reference, _ = run(dict(p, model="distributed"), excitation)
     assert counts.max() > 32
@@ -90,8 +103,10 @@ def test_reference_is_converged():
     assert peak_relative_error(coarse, fine_reference(p, excitation)).max() < 1e-9
 
 
-@pytest.mark.parametrize("name, distribution, sigma0", [("oscillating_5hz", "quartic", 500.0),
-                                                         ("braking_ramp_15deg", "uniform", 1000.0)])
+@pytest.mark.parametrize(
+    "name, distribution, sigma0",
+    [("oscillating_5hz", "quartic", 500.0), ("braking_ramp_15deg", "uniform", 1000.0)],
+)
 def test_exact_equals_a_finer_reference_to_rounding(name, distribution, sigma0):
     """The two acceptance cases farthest from the reference (1e-7 of peak Mz) are the reference's own
     error: against 16-point panels the exact model is within 1e-12 (measured 8e-13)."""
@@ -129,7 +144,9 @@ def test_steady_states_equal_the_closed_form(model_name, distribution, omega, vx
     p = params.validate({"distribution": distribution, "model": model_name})
     expected = closed_form_steady(p, omega, vx, vy)
     t = np.arange(301) / 1000.0
-    excitation = scenarios.Excitation(t, np.full_like(t, omega), np.full_like(t, vx), np.full_like(t, vy))
+    excitation = scenarios.Excitation(
+        t, np.full_like(t, omega), np.full_like(t, vx), np.full_like(t, vy)
+    )
     out, _ = run(p, excitation)
     scale = np.abs(expected[:2]).max()
     assert np.abs(out - expected).max(axis=0)[:2].max() <= 1e-6 * scale
@@ -139,13 +156,17 @@ def test_steady_states_equal_the_closed_form(model_name, distribution, omega, vx
 def test_signs_braking_and_sliding_left():
     p = params.validate({"distribution": "trapezoidal"})
     t = np.arange(101) / 1000.0
-    braking = scenarios.Excitation(t, np.full_like(t, 30.0), np.full_like(t, 10.0), np.zeros_like(t))
+    braking = scenarios.Excitation(
+        t, np.full_like(t, 30.0), np.full_like(t, 10.0), np.zeros_like(t)
+    )
     out, _ = run(p, braking)
-    assert out[-1, 0] < 0.0                     # braking: the road pushes the tire backward
-    rolling_left = scenarios.Excitation(t, np.full_like(t, 10.0 / 0.3), np.full_like(t, 10.0), np.full_like(t, 0.05))
+    assert out[-1, 0] < 0.0  # braking: the road pushes the tire backward
+    rolling_left = scenarios.Excitation(
+        t, np.full_like(t, 10.0 / 0.3), np.full_like(t, 10.0), np.full_like(t, 0.05)
+    )
     out, _ = run(p, rolling_left)
-    assert out[-1, 1] < 0.0                     # sliding to its left: pushed to the right
-    assert out[-1, 2] > 0.0                     # small slip: aligning moment toward the travel
+    assert out[-1, 1] < 0.0  # sliding to its left: pushed to the right
+    assert out[-1, 2] > 0.0  # small slip: aligning moment toward the travel
 
 
 def test_reverse_rolling_is_the_half_turn_mirror():
@@ -169,11 +190,13 @@ def test_normal_force_scales_forces_exactly():
 def test_history_stays_bounded_at_standstill_and_creep():
     p = params.validate({"closure_history": 0.05})
     t = np.arange(1501) / 1000.0
-    omega = np.where(t < 0.5, 0.0, 0.15 / 0.3)            # stopped, then creeping at 0.15 m/s
-    excitation = scenarios.Excitation(t, omega, np.where(t < 0.5, 0.02, 0.16), np.full_like(t, 0.01))
+    omega = np.where(t < 0.5, 0.0, 0.15 / 0.3)  # stopped, then creeping at 0.15 m/s
+    excitation = scenarios.Excitation(
+        t, omega, np.where(t < 0.5, 0.02, 0.16), np.full_like(t, 0.01)
+    )
     out, m = run(p, excitation)
     assert m.history.records <= 50
-    assert m.history.anchored                              # transit 1.7 s > 0.05 s of history
+    assert m.history.anchored  # transit 1.7 s > 0.05 s of history
     reference, _ = run(dict(p, model="distributed"), excitation)
     error = peak_relative_error(out, reference)
     assert error[0] <= FORCE_BAR and error[1] <= FORCE_BAR and error[2] <= TORQUE_BAR, error

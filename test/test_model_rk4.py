@@ -1,6 +1,7 @@
 """The exact model's RK4 integrator (integrator: rk4): its order against the closed-form step, its
 accuracy against the distributed reference, its sub-steps where the model is stiff, a switch at run
 time, and the entry points that take it."""
+
 import subprocess
 import sys
 
@@ -24,9 +25,13 @@ RATES_HZ = (1000.0, 2000.0, 4000.0, 8000.0)
 def series(p: dict, excitation) -> tuple[np.ndarray, np.ndarray]:
     """Outputs (T, 3) and sub-step counts (T,) of one tire over an excitation held at each sample,
     from the steady state of the first (the time loop in the kernel)."""
-    inputs = TireInputs(*(np.asarray(a, float)[:, None].copy() for a in (excitation.omega, excitation.vx,
-                                                                          excitation.vy)),
-                        np.full((len(excitation.t), 1), NORMAL_FORCE))
+    inputs = TireInputs(
+        *(
+            np.asarray(a, float)[:, None].copy()
+            for a in (excitation.omega, excitation.vx, excitation.vy)
+        ),
+        np.full((len(excitation.t), 1), NORMAL_FORCE),
+    )
     out, counts = model.build(p).run(inputs)
     return out[:, 0], counts
 
@@ -43,8 +48,12 @@ def kink_aligned_drive(p: dict, rate_hz: float, duration: float = 1.5) -> scenar
     t = np.arange(int(round(duration * rate_hz))) / rate_hz
     spin = p["patch_length"] / 0.012
     vx = spin / (1.0 + 0.03 * np.sin(np.pi * t))
-    return scenarios.Excitation(t, np.full_like(t, spin / p["wheel_radius"]), vx,
-                                vx * np.tan(np.radians(2.0 * np.sin(0.6 * np.pi * t))))
+    return scenarios.Excitation(
+        t,
+        np.full_like(t, spin / p["wheel_radius"]),
+        vx,
+        vx * np.tan(np.radians(2.0 * np.sin(0.6 * np.pi * t))),
+    )
 
 
 @pytest.mark.parametrize("distribution", ["uniform", "quartic"])
@@ -62,13 +71,15 @@ def test_rk4_is_fourth_order(distribution):
         rk4, counts = series({**p, **RK4}, excitation)
         errors.append(peak_relative_error(rk4, closed))
         if rate == RATES_HZ[0]:
-            assert counts.max() <= 2                  # at most a second sub-step where C0 h > 0.5
+            assert counts.max() <= 2  # at most a second sub-step where C0 h > 0.5
     errors = np.array(errors)
     ratios = errors[:-1] / errors[1:]
     assert ratios.min() >= 12.0, ratios
 
 
-@pytest.mark.parametrize("distribution, torque_bar", [("uniform", 1e-4), ("trapezoidal", 1e-4), ("quartic", 3e-4)])
+@pytest.mark.parametrize(
+    "distribution, torque_bar", [("uniform", 1e-4), ("trapezoidal", 1e-4), ("quartic", 3e-4)]
+)
 def test_rk4_on_the_drive_at_1khz_is_near_the_reference(distribution, torque_bar):
     """The benchmarks' drive at 1 kHz, one RK4 sub-step per piece: measured 4.3e-6 of peak F at most
     (all loads) and of peak Mz 2.2e-5 (uniform), 6.3e-6 (trapezoidal), 2.5e-4 (quartic: its torque needs
@@ -80,10 +91,14 @@ def test_rk4_on_the_drive_at_1khz_is_near_the_reference(distribution, torque_bar
     error = peak_relative_error(rk4, reference)
     assert error[0] <= 1e-5 and error[1] <= 1e-5 and error[2] <= torque_bar, error
     pieces = series(p, excitation)[1]
-    assert np.array_equal(counts, pieces)             # C0 h <= 0.57 here: no sub-step but the pieces
+    assert np.array_equal(counts, pieces)  # C0 h <= 0.57 here: no sub-step but the pieces
 
 
-LOCK_CASES = [case for case in CASES if case[0] in ("braking_ramp_4deg", "braking_ramp_15deg", "lock_and_release")]
+LOCK_CASES = [
+    case
+    for case in CASES
+    if case[0] in ("braking_ramp_4deg", "braking_ramp_15deg", "lock_and_release")
+]
 
 
 @pytest.mark.parametrize("name, distribution, sigma0", LOCK_CASES)
@@ -106,16 +121,20 @@ def test_rk4_at_lock_is_sub_stepped_bounded_and_near_the_closed_form():
     closed form's over the whole lock-and-release (measured 4.4e-4)."""
     p = params.validate({})
     excitation = scenarios.lock_and_release(wheel_radius=p["wheel_radius"])
-    kinematics = Kinematics.of(FrictionLaw.from_params(p), TireInputs.of(excitation.omega, excitation.vx,
-                                                                         excitation.vy, NORMAL_FORCE),
-                               p["wheel_radius"])
+    kinematics = Kinematics.of(
+        FrictionLaw.from_params(p),
+        TireInputs.of(excitation.omega, excitation.vx, excitation.vy, NORMAL_FORCE),
+        p["wheel_radius"],
+    )
     locked = excitation.omega == 0.0
     c0 = kinematics.c0.max(axis=1)
     assert c0[locked].min() > 1e4
     closed, closed_counts = series(p, excitation)
     rk4, counts = series({**p, **RK4}, excitation)
     period = 1.0 / p["rate_hz"]
-    assert np.array_equal(counts[locked], np.ceil(c0[locked] * (period / _kernel.SUBSTEP_RULE["rate_limit"])))
+    assert np.array_equal(
+        counts[locked], np.ceil(c0[locked] * (period / _kernel.SUBSTEP_RULE["rate_limit"]))
+    )
     assert counts[locked].min() == 33 and np.all(closed_counts[locked] == 1)
     assert np.all(np.abs(rk4).max(axis=0) <= np.abs(closed).max(axis=0) * (1.0 + 1e-3))
     assert peak_relative_error(rk4, closed).max() <= 1e-3
@@ -136,14 +155,18 @@ def test_a_switch_at_run_time_keeps_the_state():
             if k == 0:
                 estimator.start(0)
         if k in (600, 1300):
-            outcomes.append(switched.reconfigure({"integrator": "rk4" if k == 600 else "closed_form"}))
+            outcomes.append(
+                switched.reconfigure({"integrator": "rk4" if k == 600 else "closed_form"})
+            )
         samples = closed.tick(), switched.tick()
         forces.append([sample.forces[0] for sample in samples])
         counts.append([sample.substeps for sample in samples])
     forces, counts = np.array(forces), np.array(counts)
     assert outcomes == ["next step", "next step"]
     assert np.array_equal(forces[:601, 0], forces[:601, 1])
-    assert np.array_equal(counts[:600, 0], counts[:600, 1]) and np.array_equal(counts[1300:, 0], counts[1300:, 1])
+    assert np.array_equal(counts[:600, 0], counts[:600, 1]) and np.array_equal(
+        counts[1300:, 0], counts[1300:, 1]
+    )
     assert counts[600, 0] == 1 and counts[600, 1] == 33
     assert 0.0 < peak_relative_error(forces[:, 1], forces[:, 0]).max() <= 1e-3
 
@@ -157,12 +180,33 @@ def test_simulate_replay_and_the_verb_take_the_integrator(tmp_path):
     _, rows = held_inputs(BAG)
     by_api = lugre_tire_ros.simulate(*rows.T, **rate, **RK4)
     closed = lugre_tire_ros.simulate(*rows.T, **rate)
-    columns = [np.column_stack([result[name] for name in ("fx", "fy", "mz")]) for result in (by_api, closed)]
-    np.savetxt(tmp_path / "in.csv", rows, delimiter=",", fmt="%.17g", header="t,omega,vx,vy", comments="")
-    (tmp_path / "p.yaml").write_text("lugre_tire:\n  ros__parameters:\n    rate_hz: 500.0\n    integrator: rk4\n")
-    verb = subprocess.run([sys.executable, "-m", "lugre_tire_ros.cli", "simulate", "--params", str(tmp_path / "p.yaml"),
-                           "--input", str(tmp_path / "in.csv"), "--output", str(tmp_path / "out.csv")],
-                          capture_output=True, text=True, timeout=120)
+    columns = [
+        np.column_stack([result[name] for name in ("fx", "fy", "mz")])
+        for result in (by_api, closed)
+    ]
+    np.savetxt(
+        tmp_path / "in.csv", rows, delimiter=",", fmt="%.17g", header="t,omega,vx,vy", comments=""
+    )
+    (tmp_path / "p.yaml").write_text(
+        "lugre_tire:\n  ros__parameters:\n    rate_hz: 500.0\n    integrator: rk4\n"
+    )
+    verb = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "lugre_tire_ros.cli",
+            "simulate",
+            "--params",
+            str(tmp_path / "p.yaml"),
+            "--input",
+            str(tmp_path / "in.csv"),
+            "--output",
+            str(tmp_path / "out.csv"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert verb.returncode == 0, verb.stderr
     by_verb = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)[:, 1:]
     scale = np.abs(columns[0]).max(axis=0)

@@ -1,4 +1,5 @@
 """The node with estimate_friction: wheel_torque in, friction_level (Vector3Stamped) out, the model at the estimate."""
+
 from __future__ import annotations
 
 import time
@@ -21,7 +22,7 @@ from test_node import TIMEOUT, beside_the_node, ros_env, write_params  # noqa: E
 # overdue) starves its 1 Hz diagnostics timer (seen at 500 Hz with load 9 on 2 cores: no
 # diagnostics for 25 s).
 PARAMS = {"rate_hz": 200.0, "input_timeout": 0.3, "estimate_friction": True}
-OMEGA, VX, ROAD = 60.0, 20.0, 0.7          # rad/s, m/s (10 % braking slip), the road's theta
+OMEGA, VX, ROAD = 60.0, 20.0, 0.7  # rad/s, m/s (10 % braking slip), the road's theta
 
 
 def road_force() -> float:
@@ -41,8 +42,12 @@ def test_the_node_tracks_the_road_friction_level_from_the_wheel_torque(ros_env, 
     levels, forces, statuses = [], [], []
     node.create_subscription(Vector3Stamped, "friction_level", levels.append, 100)
     node.create_subscription(WrenchStamped, "tire_force", forces.append, 100)
-    node.create_subscription(DiagnosticArray, "/diagnostics",
-                             lambda msg: statuses.extend(s for s in msg.status if s.name == STATUS_NAME), 10)
+    node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda msg: statuses.extend(s for s in msg.status if s.name == STATUS_NAME),
+        10,
+    )
     joints = node.create_publisher(JointState, "joint_states", qos_profile_sensor_data)
     twist = node.create_publisher(TwistStamped, "wheel_velocity", qos_profile_sensor_data)
     torque = node.create_publisher(Float64, "wheel_torque", qos_profile_sensor_data)
@@ -54,14 +59,23 @@ def test_the_node_tracks_the_road_friction_level_from_the_wheel_torque(ros_env, 
         twist.publish(message)
         torque.publish(Float64(data=0.3 * fx))
 
-    def updating() -> bool:     # a diagnostics message from after the first estimate
-        return bool(statuses) and {kv.key: kv.value for kv in statuses[-1].values}.get("friction level updating") == "True"
+    def updating() -> bool:  # a diagnostics message from after the first estimate
+        return (
+            bool(statuses)
+            and {kv.key: kv.value for kv in statuses[-1].values}.get("friction level updating")
+            == "True"
+        )
 
-    with beside_the_node(context, node, feed, 0.005, write_params(tmp_path / "f.yaml", PARAMS), ros_env):
+    with beside_the_node(
+        context, node, feed, 0.005, write_params(tmp_path / "f.yaml", PARAMS), ros_env
+    ):
         deadline = time.monotonic() + 3 * TIMEOUT
         while not (levels and abs(levels[-1].vector.x - ROAD) < 0.01 * ROAD and updating()):
-            assert time.monotonic() < deadline, (levels[-1].vector if levels else "no friction_level", len(statuses),
-                                                 statuses[-1].values if statuses else None)
+            assert time.monotonic() < deadline, (
+                levels[-1].vector if levels else "no friction_level",
+                len(statuses),
+                statuses[-1].values if statuses else None,
+            )
             time.sleep(0.05)
         last = levels[-1]
         assert 0.0 < last.vector.y < 0.3 and last.vector.z > 100.0

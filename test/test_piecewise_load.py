@@ -1,5 +1,6 @@
 """distribution: piecewise, a user's load shape: checked as one set, then every model on it, the exact
 lumped model against the distributed reference (errors <= 1e-3 of the peak in F, 2e-3 in Mz)."""
+
 from pathlib import Path
 
 import numpy as np
@@ -16,24 +17,40 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The shape of config/piecewise_load.yaml: three C1 cubic segments (Hermite through fn = 0, 0.9,
 #: 0.8, 0 at xi = 0, 0.04, 0.15, 0.20 m with slopes 60, 1, -8, -40 1/m; peak 0.975 at 0.099 m).
 #: Synthetic, not a measurement: see doc/loads.md.
-SHAPE = {"distribution": "piecewise", "patch_length": 0.2, "load_breakpoints": [0.0, 0.04, 0.15, 0.2],
-         "load_degree": 3, "load_coefficients": [0.0, 2.4, -2.14, 0.64, 0.9, 0.11, 0.36, -0.57,
-                                                 0.8, -0.4, 0.4, -0.8]}
+SHAPE = {
+    "distribution": "piecewise",
+    "patch_length": 0.2,
+    "load_breakpoints": [0.0, 0.04, 0.15, 0.2],
+    "load_degree": 3,
+    "load_coefficients": [0.0, 2.4, -2.14, 0.64, 0.9, 0.11, 0.36, -0.57, 0.8, -0.4, 0.4, -0.8],
+}
 #: Linear segments with a jump at xi = 0.15 m (1 -> 0.6): the boundary terms inside the patch.
-STEP = {"distribution": "piecewise", "patch_length": 0.2, "load_breakpoints": [0.0, 0.05, 0.15, 0.2],
-        "load_degree": 1, "load_continuous": False, "load_coefficients": [0.5, 0.5, 1.0, 0.0, 0.6, -0.6]}
+STEP = {
+    "distribution": "piecewise",
+    "patch_length": 0.2,
+    "load_breakpoints": [0.0, 0.05, 0.15, 0.2],
+    "load_degree": 1,
+    "load_continuous": False,
+    "load_coefficients": [0.5, 0.5, 1.0, 0.0, 0.6, -0.6],
+}
 
 
 def test_local_coefficients_scaled_to_unit_integral():
     load = loads.from_params(params.validate(SHAPE))
     assert load.integral_of_power(0) == pytest.approx(1.0, rel=1e-12)
     local = np.reshape(SHAPE["load_coefficients"], (3, 4))
-    raw_integral = sum((b - a) * np.sum(c / np.arange(1, 5)) for a, b, c in
-                       zip(SHAPE["load_breakpoints"], SHAPE["load_breakpoints"][1:], local))
-    for j in range(3):      # the engine's own segment-local coefficients are the user's, scaled
-        np.testing.assert_allclose(load.local_coefficients(j), local[j] / raw_integral, rtol=0, atol=1e-12)
+    raw_integral = sum(
+        (b - a) * np.sum(c / np.arange(1, 5))
+        for a, b, c in zip(SHAPE["load_breakpoints"], SHAPE["load_breakpoints"][1:], local)
+    )
+    for j in range(3):  # the engine's own segment-local coefficients are the user's, scaled
+        np.testing.assert_allclose(
+            load.local_coefficients(j), local[j] / raw_integral, rtol=0, atol=1e-12
+        )
     xi = np.array([0.0, 0.02, 0.04, 0.15, 0.2])
-    np.testing.assert_allclose(load(xi) * raw_integral, [0.0, 1.2 - 0.535 + 0.08, 0.9, 0.8, 0.0], atol=1e-12)
+    np.testing.assert_allclose(
+        load(xi) * raw_integral, [0.0, 1.2 - 0.535 + 0.08, 0.9, 0.8, 0.0], atol=1e-12
+    )
 
 
 def test_default_piecewise_is_the_default_trapezoid():
@@ -51,9 +68,17 @@ def test_state_count_of_three_cubics():
     assert model.build(params.validate(SHAPE)).n_states == 3 * 4 + 3 * 5 + 6
 
 
-@pytest.mark.parametrize("shape, name", [(SHAPE, "braking_ramp_4deg"), (SHAPE, "lock_and_release"),
-                                         (SHAPE, "oscillating_20hz"), (SHAPE, "slip_angle_steps"),
-                                         (STEP, "braking_ramp_15deg"), (STEP, "oscillating_20hz")])
+@pytest.mark.parametrize(
+    "shape, name",
+    [
+        (SHAPE, "braking_ramp_4deg"),
+        (SHAPE, "lock_and_release"),
+        (SHAPE, "oscillating_20hz"),
+        (SHAPE, "slip_angle_steps"),
+        (STEP, "braking_ramp_15deg"),
+        (STEP, "oscillating_20hz"),
+    ],
+)
 def test_exact_matches_distributed(shape, name):
     p = params.validate(shape)
     excitation = scenarios.ACCEPTANCE[name](p["wheel_radius"])
@@ -71,7 +96,9 @@ def test_steady_states_equal_the_closed_form(model_name, shape):
     p = params.validate(dict(shape, model=model_name))
     expected = closed_form_steady(p, 30.0, 9.5, 0.4)
     t = np.arange(301) / 1000.0
-    excitation = scenarios.Excitation(t, np.full_like(t, 30.0), np.full_like(t, 9.5), np.full_like(t, 0.4))
+    excitation = scenarios.Excitation(
+        t, np.full_like(t, 30.0), np.full_like(t, 9.5), np.full_like(t, 0.4)
+    )
     out, _ = run(p, excitation)
     scale = np.abs(expected[:2]).max()
     assert np.abs(out[:, :2] - expected[:2]).max() <= 1e-6 * scale
@@ -82,7 +109,10 @@ def test_constant_kappa_forces_do_not_depend_on_the_shape():
     """Eq. 29 with constant kappa has no load in it; its aligning moment has (G = int fn xi)."""
     excitation = scenarios.braking_ramp(4.0, wheel_radius=0.3, duration=0.3)
     shaped, _ = run(params.validate(dict(SHAPE, model="kappa")), excitation)
-    uniform, _ = run(params.validate({"model": "kappa", "distribution": "uniform", "patch_length": 0.2}), excitation)
+    uniform, _ = run(
+        params.validate({"model": "kappa", "distribution": "uniform", "patch_length": 0.2}),
+        excitation,
+    )
     np.testing.assert_allclose(shaped[:, :2], uniform[:, :2], rtol=1e-12, atol=1e-9)
     assert np.all(np.isfinite(shaped)) and np.abs(shaped[:, 2] - uniform[:, 2]).max() > 1.0
 
@@ -91,23 +121,63 @@ def with_changes(**changes):
     return {**SHAPE, **changes}
 
 
-@pytest.mark.parametrize("values, name, reason", [
-    (with_changes(load_breakpoints=[0.01, 0.04, 0.15, 0.2]), "load_breakpoints", "must start at 0"),
-    (with_changes(load_breakpoints=[0.0, 0.04, 0.15, 0.19]), "load_breakpoints", "must end at patch_length"),
-    (with_changes(patch_length=0.25), "load_breakpoints", "must end at patch_length (0.25 m)"),
-    (with_changes(load_breakpoints=[0.0, 0.15, 0.04, 0.2]), "load_breakpoints", "must increase"),
-    (with_changes(load_breakpoints=[0.0, 0.04, 0.04, 0.2]), "load_breakpoints", "must increase"),
-    (with_changes(load_breakpoints=[0.0, 0.1, 0.2]), "load_coefficients", "expected 2 segments x 4"),
-    (with_changes(load_degree=2), "load_coefficients", "expected 3 segments x 3"),
-    (with_changes(load_degree=5), "load_degree", "must be <= 4"),
-    (with_changes(load_breakpoints=[0.0, -0.04, 0.15, 0.2]), "load_breakpoints", "must be >= 0"),
-    (with_changes(load_coefficients=[0.0, 2.4, -2.14, 0.64] + [0.0] * 8), "load_coefficients", "jumps from 0.9 to 0"),
-    # >= 0 at every breakpoint, negative between: 0.9 - 4 u + 4 u^2 has its minimum -0.1 at u = 1/2
-    (with_changes(load_coefficients=[0.0, 2.4, -2.14, 0.64, 0.9, -4.0, 4.0, 0.0, 0.9, -0.9, 0.0, 0.0]),
-     "load_coefficients", "negative on segment 2 (at xi = 0.095 m)"),
-    (with_changes(load_coefficients=[0.0] * 12), "load_coefficients", "integral must be > 0"),
-    (with_changes(load_coefficients=[0.0, 2.4, -2.14, 0.64] + [1] * 8), "load_coefficients", "write 1.0"),
-])
+@pytest.mark.parametrize(
+    "values, name, reason",
+    [
+        (
+            with_changes(load_breakpoints=[0.01, 0.04, 0.15, 0.2]),
+            "load_breakpoints",
+            "must start at 0",
+        ),
+        (
+            with_changes(load_breakpoints=[0.0, 0.04, 0.15, 0.19]),
+            "load_breakpoints",
+            "must end at patch_length",
+        ),
+        (with_changes(patch_length=0.25), "load_breakpoints", "must end at patch_length (0.25 m)"),
+        (
+            with_changes(load_breakpoints=[0.0, 0.15, 0.04, 0.2]),
+            "load_breakpoints",
+            "must increase",
+        ),
+        (
+            with_changes(load_breakpoints=[0.0, 0.04, 0.04, 0.2]),
+            "load_breakpoints",
+            "must increase",
+        ),
+        (
+            with_changes(load_breakpoints=[0.0, 0.1, 0.2]),
+            "load_coefficients",
+            "expected 2 segments x 4",
+        ),
+        (with_changes(load_degree=2), "load_coefficients", "expected 3 segments x 3"),
+        (with_changes(load_degree=5), "load_degree", "must be <= 4"),
+        (
+            with_changes(load_breakpoints=[0.0, -0.04, 0.15, 0.2]),
+            "load_breakpoints",
+            "must be >= 0",
+        ),
+        (
+            with_changes(load_coefficients=[0.0, 2.4, -2.14, 0.64] + [0.0] * 8),
+            "load_coefficients",
+            "jumps from 0.9 to 0",
+        ),
+        # >= 0 at every breakpoint, negative between: 0.9 - 4 u + 4 u^2 has its minimum -0.1 at u = 1/2
+        (
+            with_changes(
+                load_coefficients=[0.0, 2.4, -2.14, 0.64, 0.9, -4.0, 4.0, 0.0, 0.9, -0.9, 0.0, 0.0]
+            ),
+            "load_coefficients",
+            "negative on segment 2 (at xi = 0.095 m)",
+        ),
+        (with_changes(load_coefficients=[0.0] * 12), "load_coefficients", "integral must be > 0"),
+        (
+            with_changes(load_coefficients=[0.0, 2.4, -2.14, 0.64] + [1] * 8),
+            "load_coefficients",
+            "write 1.0",
+        ),
+    ],
+)
 def test_invalid_sets_are_refused_with_a_reason(values, name, reason):
     with pytest.raises(params.ParameterError) as info:
         params.validate(values)
@@ -122,7 +192,10 @@ def test_a_jump_needs_load_continuous_false():
 
 
 def test_other_distributions_ignore_the_piecewise_parameters():
-    assert params.validate(with_changes(distribution="quartic", patch_length=0.25))["distribution"] == "quartic"
+    assert (
+        params.validate(with_changes(distribution="quartic", patch_length=0.25))["distribution"]
+        == "quartic"
+    )
 
 
 def test_live_reconfiguration_rebuilds_on_a_valid_set_and_refuses_an_invalid_one():
@@ -143,8 +216,16 @@ def test_live_reconfiguration_rebuilds_on_a_valid_set_and_refuses_an_invalid_one
         # 12 values, 2 x 2 wanted
         estimator.reconfigure({"load_breakpoints": [0.0, 0.1, 0.2], "load_degree": 1})
     assert estimator.params == before and estimator.model is built
-    assert estimator.reconfigure({"load_breakpoints": [0.0, 0.1, 0.2], "load_degree": 1,
-                                  "load_coefficients": [0.0, 1.0, 1.0, -1.0]}) == params.REINITIALISES
+    assert (
+        estimator.reconfigure(
+            {
+                "load_breakpoints": [0.0, 0.1, 0.2],
+                "load_degree": 1,
+                "load_coefficients": [0.0, 1.0, 1.0, -1.0],
+            }
+        )
+        == params.REINITIALISES
+    )
     assert estimator.model.n_states == 2 * 2 + 2 * 3 + 4
 
 
@@ -160,8 +241,17 @@ def test_simulate_cli_runs_the_config_file(tmp_path, model_name):
 
     excitation = scenarios.braking_ramp(4.0, rate_hz=200.0, duration=0.2)
     write_csv(tmp_path / "in.csv", excitation.rows())
-    result = cli("simulate", "--params", str(ROOT / "config" / "piecewise_load.yaml"), "--model", model_name,
-                 "--input", str(tmp_path / "in.csv"), "--output", str(tmp_path / "out.csv"))
+    result = cli(
+        "simulate",
+        "--params",
+        str(ROOT / "config" / "piecewise_load.yaml"),
+        "--model",
+        model_name,
+        "--input",
+        str(tmp_path / "in.csv"),
+        "--output",
+        str(tmp_path / "out.csv"),
+    )
     assert result.returncode == 0, result.stderr
     out = np.loadtxt(tmp_path / "out.csv", delimiter=",", skiprows=1)
     table = InputTable(excitation.t, excitation.omega, excitation.vx, excitation.vy)
@@ -174,10 +264,24 @@ def test_simulate_cli_refuses_a_bad_set_in_one_line(tmp_path):
     from test_simulate_cli import cli, write_csv
 
     write_csv(tmp_path / "in.csv", [(0.0, 30.0, 9.0, 0.0), (0.01, 30.0, 9.0, 0.0)])
-    text = (ROOT / "config" / "piecewise_load.yaml").read_text().replace("patch_length: 0.2 ", "patch_length: 0.25")
+    text = (
+        (ROOT / "config" / "piecewise_load.yaml")
+        .read_text()
+        .replace("patch_length: 0.2 ", "patch_length: 0.25")
+    )
     (tmp_path / "p.yaml").write_text(text)
-    result = cli("simulate", "--params", str(tmp_path / "p.yaml"), "--input", str(tmp_path / "in.csv"),
-                 "--output", str(tmp_path / "out.csv"))
+    result = cli(
+        "simulate",
+        "--params",
+        str(tmp_path / "p.yaml"),
+        "--input",
+        str(tmp_path / "in.csv"),
+        "--output",
+        str(tmp_path / "out.csv"),
+    )
     assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert result.stderr.strip().splitlines() == [result.stderr.strip()] and "load_breakpoints" in result.stderr
+    assert (
+        result.stderr.strip().splitlines() == [result.stderr.strip()]
+        and "load_breakpoints" in result.stderr
+    )
     assert not (tmp_path / "out.csv").exists()

@@ -1,6 +1,7 @@
 """Every model across the schema's ranges (benchmarks.ranges: fixed seed, the draws the worst-step
 row of `python -m benchmarks --only targets` times): finite outputs, within the friction bound (the
 lumped models, which apply it), and a bounded count of sub-steps or pieces per step."""
+
 import math
 
 import numpy as np
@@ -23,12 +24,18 @@ def test_lumped_models_are_finite_bounded_and_sub_stepped_within_their_rule(mode
         run = run_draw(draw)
         p, inputs = draw.params, draw.inputs
         assert np.all(np.isfinite(run.forces)), p
-        assert np.all(np.hypot(run.forces[:, 0], run.forces[:, 1]) <= friction_bound(draw) * (1 + 1e-9)), p
+        assert np.all(
+            np.hypot(run.forces[:, 0], run.forces[:, 1]) <= friction_bound(draw) * (1 + 1e-9)
+        ), p
         if model == "exact":
             assert run.substeps.max() <= MAX_PIECES, p
         else:
-            rule = [math.ceil(abs(w) * p["wheel_radius"] / p["patch_length"] / p["rate_hz"] / STEP_RATE_LIMIT)
-                    for w in inputs.omega]
+            rule = [
+                math.ceil(
+                    abs(w) * p["wheel_radius"] / p["patch_length"] / p["rate_hz"] / STEP_RATE_LIMIT
+                )
+                for w in inputs.omega
+            ]
             assert np.all(run.substeps <= np.maximum(rule, 1)), p
             assert run.substeps.max() <= MAX_SUBSTEPS, p
 
@@ -43,7 +50,9 @@ def test_a_surface_speed_over_the_speed_limit_is_refused_everywhere():
     one = np.ones_like(t)
     with pytest.raises(ValueError, match="surface speed"):
         simulate(t, 1.01 * MAX_SPEED / 3.0 * one, 20.0 * one, 0.0 * one, wheel_radius=3.0)
-    assert simulate(t, 0.99 * MAX_SPEED / 3.0 * one, 20.0 * one, 0.0 * one, wheel_radius=3.0)["fx"].shape == (11,)
+    assert simulate(t, 0.99 * MAX_SPEED / 3.0 * one, 20.0 * one, 0.0 * one, wheel_radius=3.0)[
+        "fx"
+    ].shape == (11,)
     limit = spin_limit(3.0)
     assert limit == pytest.approx(MAX_SPEED / 3.0)
     assert wheel_spin(["wheel"], [1.01 * limit], "wheel", limit)[0] is None

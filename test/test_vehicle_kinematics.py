@@ -1,4 +1,5 @@
 """Vehicle geometry and rigid-body kinematics, against hand-computed cases."""
+
 import math
 from pathlib import Path
 
@@ -19,16 +20,32 @@ RAV4 = Path(__file__).resolve().parents[1] / "config" / "rav4_2018.yaml"
 
 # a = 1.2, b = 1.6 (L = 2.8), front track 1.6, rear track 1.5: wheels at
 # fl (1.2, 0.8), fr (1.2, -0.8), rl (-1.6, 0.75), rr (-1.6, -0.75).
-CAR = VehicleGeometry(mass=1500.0, cg_to_front_axle=1.2, cg_to_rear_axle=1.6, track_front=1.6,
-                      track_rear=1.5, cg_height=0.5, wheel_radius=0.3)
-PARAMS = dict(mass=1500.0, cg_to_front_axle=1.2, cg_to_rear_axle=1.6, track_front=1.6, track_rear=1.5,
-              cg_height=0.5, wheel_radius=0.3)
+CAR = VehicleGeometry(
+    mass=1500.0,
+    cg_to_front_axle=1.2,
+    cg_to_rear_axle=1.6,
+    track_front=1.6,
+    track_rear=1.5,
+    cg_height=0.5,
+    wheel_radius=0.3,
+)
+PARAMS = dict(
+    mass=1500.0,
+    cg_to_front_axle=1.2,
+    cg_to_rear_axle=1.6,
+    track_front=1.6,
+    track_rear=1.5,
+    cg_height=0.5,
+    wheel_radius=0.3,
+)
 FRONT = np.array([1.0, 1.0, 0.0, 0.0])
 
 
 def test_wheel_order_and_positions():
     assert WHEELS == ("fl", "fr", "rl", "rr")
-    np.testing.assert_allclose(CAR.wheel_positions, [[1.2, 0.8], [1.2, -0.8], [-1.6, 0.75], [-1.6, -0.75]])
+    np.testing.assert_allclose(
+        CAR.wheel_positions, [[1.2, 0.8], [1.2, -0.8], [-1.6, 0.75], [-1.6, -0.75]]
+    )
     assert CAR.wheelbase == pytest.approx(2.8)
     assert CAR.reference_point == (0.0, 0.0)
 
@@ -59,7 +76,9 @@ def test_steady_cornering_with_front_steer():
     np.testing.assert_allclose(vy, [-0.3781424, -0.4021324, -0.48, -0.48], atol=1e-7)
     # Velocity angle in the wheel frame = body-frame velocity angle - delta:
     # fl atan(0.36/14.76) - 0.05 = 0.0243854 - 0.05; rl atan(-0.48/14.775) = -0.0324759.
-    np.testing.assert_allclose(np.arctan2(vy, vx), [-0.0256146, -0.0263823, -0.0324759, -0.0315167], atol=1e-7)
+    np.testing.assert_allclose(
+        np.arctan2(vy, vx), [-0.0256146, -0.0263823, -0.0324759, -0.0315167], atol=1e-7
+    )
     # The rotation keeps each wheel's speed: fl hypot(14.76, 0.36) = 14.7643896.
     np.testing.assert_allclose(np.hypot(vx, vy)[0], 14.7643896, atol=1e-7)
 
@@ -93,7 +112,9 @@ def test_vectorised_shapes():
     t = np.linspace(0.0, 1.0, 7)
     vx, vy = wheel_velocities(CAR, 10.0 + t, 0.1 * t, 0.2 * t, np.outer(0.05 * t, FRONT))
     assert vx.shape == vy.shape == (7, 4)
-    row_vx, row_vy = wheel_velocities(CAR, 10.0 + t[3], 0.1 * t[3], 0.2 * t[3], 0.05 * t[3] * FRONT)
+    row_vx, row_vy = wheel_velocities(
+        CAR, 10.0 + t[3], 0.1 * t[3], 0.2 * t[3], 0.05 * t[3] * FRONT
+    )
     np.testing.assert_allclose(vx[3], row_vx)
     np.testing.assert_allclose(vy[3], row_vy)
     assert wheel_velocities(CAR, 10.0 + t, 0.0, 0.0, np.zeros(4))[0].shape == (7, 4)
@@ -116,8 +137,9 @@ def test_steering_ackermann():
     np.testing.assert_allclose(angles, [0.1029308, 0.0972310, 0.0, 0.0], atol=1e-7)
     # cot(delta_r) - cot(delta_l) = track / wheelbase; mirror image for a right turn.
     assert 1 / math.tan(angles[1]) - 1 / math.tan(angles[0]) == pytest.approx(1.6 / 2.8)
-    np.testing.assert_allclose(steering_from_wheel_angle(-1.4, 14.0, CAR), [-0.0972310, -0.1029308, 0, 0],
-                               atol=1e-7)
+    np.testing.assert_allclose(
+        steering_from_wheel_angle(-1.4, 14.0, CAR), [-0.0972310, -0.1029308, 0, 0], atol=1e-7
+    )
     np.testing.assert_allclose(steering_from_wheel_angle(0.0, 14.0, CAR), np.zeros(4))
 
 
@@ -134,7 +156,9 @@ def test_ackermann_wheels_roll_without_side_slip(delta, speed):
 
 def test_spin_from_linear():
     assert spin_from_linear(20.0, 0.32) == pytest.approx(62.5)
-    np.testing.assert_allclose(spin_from_linear(np.array([[0.0, 3.2], [-3.2, 32.0]]), 0.32), [[0, 10], [-10, 100]])
+    np.testing.assert_allclose(
+        spin_from_linear(np.array([[0.0, 3.2], [-3.2, 32.0]]), 0.32), [[0, 10], [-10, 100]]
+    )
     with pytest.raises(ValueError, match="wheel_radius"):
         spin_from_linear(1.0, 0.0)
 
@@ -146,7 +170,9 @@ def test_steering_ratio_checked():
 
 def test_from_params_and_validation():
     assert VehicleGeometry.from_params(PARAMS) == CAR
-    moved = VehicleGeometry.from_params({**PARAMS, "reference_point": [-1.6, 0.0], "steering_ratio": 15.0})
+    moved = VehicleGeometry.from_params(
+        {**PARAMS, "reference_point": [-1.6, 0.0], "steering_ratio": 15.0}
+    )
     assert moved.reference_point == (-1.6, 0.0) and moved.steering_ratio == 15.0
     with pytest.raises(ValueError, match="'mass'.*1500.0"):
         VehicleGeometry.from_params({**PARAMS, "mass": 1500})
@@ -156,8 +182,14 @@ def test_from_params_and_validation():
     del without_height["cg_height"]
     with pytest.raises(ValueError, match="'cg_height'.*missing"):
         VehicleGeometry.from_params(without_height)
-    for name, bad in [("mass", -1.0), ("cg_to_front_axle", 0.0), ("track_rear", float("nan")),
-                      ("cg_height", -0.1), ("wheel_radius", 0.0), ("steering_ratio", -14.0)]:
+    for name, bad in [
+        ("mass", -1.0),
+        ("cg_to_front_axle", 0.0),
+        ("track_rear", float("nan")),
+        ("cg_height", -0.1),
+        ("wheel_radius", 0.0),
+        ("steering_ratio", -14.0),
+    ]:
         with pytest.raises(ValueError, match=f"'{name}'"):
             VehicleGeometry(**{**PARAMS, name: bad})
     with pytest.raises(ValueError, match="'reference_point'"):
@@ -175,4 +207,4 @@ def test_rav4_parameter_file():
     assert rav4.wheelbase == pytest.approx(2.660)
     # front axle share
     assert rav4.cg_to_rear_axle / rav4.wheelbase == pytest.approx(0.59, abs=0.001)
-    assert max(rav4.wheel_radius) < 0.0254 * 17 / 2 + 0.65 * 0.225                    # below unloaded 225/65R17
+    assert max(rav4.wheel_radius) < 0.0254 * 17 / 2 + 0.65 * 0.225  # below unloaded 225/65R17

@@ -1,4 +1,5 @@
 """Vehicle mode: car signals to four tires, load transfer, and the summed body wrench."""
+
 import numpy as np
 import pytest
 
@@ -18,7 +19,9 @@ def vehicle(**overrides):
 def settle(estimator, seconds=0.2):
     if not estimator.running:
         estimator.start(0)
-    return estimator.advance_to(estimator.next_step_ns + int(seconds * 1e9), inclusive=True)[-1].forces
+    return estimator.advance_to(estimator.next_step_ns + int(seconds * 1e9), inclusive=True)[
+        -1
+    ].forces
 
 
 def test_straight_free_rolling_gives_no_force():
@@ -54,7 +57,7 @@ def test_left_steer_pushes_front_tires_left_and_yaws_left():
 
 def test_load_transfer_scales_each_tire_exactly():
     estimator, car = vehicle()
-    car.hold_wheel_speeds(np.full(4, 19.0 / 0.3))                  # braking at 5 % slip
+    car.hold_wheel_speeds(np.full(4, 19.0 / 0.3))  # braking at 5 % slip
     car.hold_body_twist(20.0, 0.3, 0.0)
     static = settle(estimator)
     car.hold_acceleration(-4.0, 2.0)
@@ -62,7 +65,7 @@ def test_load_transfer_scales_each_tire_exactly():
     geometry = geometry_from_params(estimator.params)
     ratio = normal_loads(geometry, -4.0, 2.0) / normal_loads(geometry)
     np.testing.assert_allclose(moved, static * ratio[:, None], rtol=1e-9)
-    assert ratio[0] > 1.0 and ratio[3] < 1.0       # braking loads the front, a left turn the right side
+    assert ratio[0] > 1.0 and ratio[3] < 1.0  # braking loads the front, a left turn the right side
 
 
 def test_time_varying_load_of_fixed_shape_scales_exactly_as_the_distributed_model():

@@ -1,4 +1,5 @@
 """Vehicle mode through the offline replay: the real RAV4 log (skipped without shared data)."""
+
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,11 @@ from lugre_tire_ros.inputs import output_topics
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT.parent / "shared" / "data" / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
-REMAPS = {"/vehicle/wheel_speeds": "/joint_states", "/vehicle/twist": "/body_twist",
-          "/vehicle/steering_wheel_angle": "/steering_wheel_angle"}
+REMAPS = {
+    "/vehicle/wheel_speeds": "/joint_states",
+    "/vehicle/twist": "/body_twist",
+    "/vehicle/steering_wheel_angle": "/steering_wheel_angle",
+}
 
 
 @pytest.mark.skipif(not BAG.exists(), reason="../shared/data/comma2k19 is absent")
@@ -26,4 +30,6 @@ def test_rav4_log_replays_in_vehicle_mode(tmp_path):
     for topic, _ in output_topics(params):
         assert topics["/" + topic] == result.steps
     # the body force is the sum of the four tires' forces rotated into the body frame
-    assert np.all(np.abs(result.forces[:, 4, 0]) <= np.abs(result.forces[:, :4, :2]).sum(axis=(1, 2)) + 1e-9)
+    assert np.all(
+        np.abs(result.forces[:, 4, 0]) <= np.abs(result.forces[:, :4, :2]).sum(axis=(1, 2)) + 1e-9
+    )

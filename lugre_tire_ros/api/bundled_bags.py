@@ -6,6 +6,7 @@ m/s, frame "wheel") at 100 Hz. Sample times jitter by up to +/-0.5 ms (seeded, s
 generation is identical); values are the scenario at the jittered time; header stamp =
 publish time = log time, from START_NS.
 """
+
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -38,14 +39,26 @@ class BundledBag:
 
 
 BAGS = (
-    BundledBag("braking_ramp_4deg", "braking ramp (omega 32 -> 0 rad/s in 2 s) at 4 deg slip angle",
-               lambda r: scenarios.braking_ramp(4.0, r)),
-    BundledBag("braking_ramp_15deg", "braking ramp (omega 32 -> 0 rad/s in 2 s) at 15 deg slip angle",
-               lambda r: scenarios.braking_ramp(15.0, r)),
-    BundledBag("lane_change_6deg", "single lane change at 20 m/s, slip angle a sine to +/-6 deg, free rolling",
-               lambda r: scenarios.lane_change(wheel_radius=r, peak_deg=6.0)),
-    BundledBag("lock_and_release", "20 m/s, 1 deg: brake to wheel lock in 0.15 s, locked 0.5 s, released",
-               lambda r: scenarios.lock_and_release(wheel_radius=r)),
+    BundledBag(
+        "braking_ramp_4deg",
+        "braking ramp (omega 32 -> 0 rad/s in 2 s) at 4 deg slip angle",
+        lambda r: scenarios.braking_ramp(4.0, r),
+    ),
+    BundledBag(
+        "braking_ramp_15deg",
+        "braking ramp (omega 32 -> 0 rad/s in 2 s) at 15 deg slip angle",
+        lambda r: scenarios.braking_ramp(15.0, r),
+    ),
+    BundledBag(
+        "lane_change_6deg",
+        "single lane change at 20 m/s, slip angle a sine to +/-6 deg, free rolling",
+        lambda r: scenarios.lane_change(wheel_radius=r, peak_deg=6.0),
+    ),
+    BundledBag(
+        "lock_and_release",
+        "20 m/s, 1 deg: brake to wheel lock in 0.15 s, locked 0.5 s, released",
+        lambda r: scenarios.lock_and_release(wheel_radius=r),
+    ),
 )
 
 
@@ -63,9 +76,16 @@ def write_bag(path: str | Path, excitation: Excitation, seed: int = SEED) -> int
     for topic, rate in ((JOINT_STATES, JOINT_STATES_HZ), (WHEEL_VELOCITY, WHEEL_VELOCITY_HZ)):
         t = sample_times(duration, rate, rng)
         log_ns = START_NS + np.round(t * NS).astype(np.int64)
-        omega, vx, vy = (np.interp(t, excitation.t, v) for v in (excitation.omega, excitation.vx, excitation.vy))
-        data = (cdr.encode(JOINT_STATE, log_ns, joint="wheel", velocity=omega[:, None]) if topic == JOINT_STATES
-                else cdr.encode(TWIST, log_ns, "wheel", linear=np.column_stack([vx, vy, np.zeros(len(t))])))
+        omega, vx, vy = (
+            np.interp(t, excitation.t, v) for v in (excitation.omega, excitation.vx, excitation.vy)
+        )
+        data = (
+            cdr.encode(JOINT_STATE, log_ns, joint="wheel", velocity=omega[:, None])
+            if topic == JOINT_STATES
+            else cdr.encode(
+                TWIST, log_ns, "wheel", linear=np.column_stack([vx, vy, np.zeros(len(t))])
+            )
+        )
         streams += [(int(ns), topic, row.tobytes()) for ns, row in zip(log_ns, data)]
     streams.sort(key=lambda item: item[:2])
     with BagWriter(path) as writer:

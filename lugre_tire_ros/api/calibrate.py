@@ -22,6 +22,7 @@ FUSION_HZ, a complementary filter that is exact for the signal); else smoothing 
 (--smooth-inputs) at SMOOTHING_FACTOR times the frequency below which 95 % of the sideslip's and the
 steering's variance lies, within SMOOTHING_RANGE.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -34,13 +35,13 @@ from ..inputs import JOINT_STATE, make_estimator
 from ..params import imu_axis_names
 from .replay import input_topics
 
-MIN_SPEED = 5.0             # m/s
-FREE_ROLLING_ACCEL = 0.2    # m/s^2
-FREE_ROLLING_YAW = 0.02     # rad/s
-STRAIGHT_ACCEL = 0.2        # m/s^2
-STRAIGHT_YAW = 0.01         # rad/s
+MIN_SPEED = 5.0  # m/s
+FREE_ROLLING_ACCEL = 0.2  # m/s^2
+FREE_ROLLING_YAW = 0.02  # rad/s
+STRAIGHT_ACCEL = 0.2  # m/s^2
+STRAIGHT_YAW = 0.01  # rad/s
 MIN_SAMPLES = 10
-MIN_SECONDS = 2.0           # s
+MIN_SECONDS = 2.0  # s
 #: Slip-velocity noise times sigma1 above this share of the load is worth smoothing for fit.
 NOISY_DAMPING = 0.05
 SMOOTHING_FACTOR = 4.0
@@ -52,7 +53,7 @@ FUSION_HZ = 0.2
 #: A periodogram bin counts as signal above this many times the white noise's level (its bins
 #: scatter exponentially about sigma^2: above 3 sigma^2 a noise bin leaves e^-3 of its power).
 NOISE_FLOOR_MARGIN = 3.0
-SMOOTHING_RANGE = (1.0, 10.0)   # Hz
+SMOOTHING_RANGE = (1.0, 10.0)  # Hz
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class Noise:
     slip_velocity: float
     damping_share: float
     smoothing_hz: float | None
-    fusion_hz: float | None = None           # suggested --fuse-sideslip (then smoothing_hz is None)
+    fusion_hz: float | None = None  # suggested --fuse-sideslip (then smoothing_hz is None)
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,7 @@ class Calibration:
     wheel_speed_scale: Estimate
     steering_offset: Estimate
     yaw_rate_measured: bool
-    duration: float             # log time covered, s
+    duration: float  # log time covered, s
     noise: Noise | None = None
 
     def changes(self) -> dict:
@@ -100,37 +101,59 @@ class Calibration:
         lines = [f"log duration {self.duration:.1f} s"]
         scale = self.wheel_speed_scale
         if scale.value is None:
-            lines.append(f"wheel_speed_scale: too little free rolling ({scale.samples} samples, {scale.seconds:.1f} s; "
-                         f"need {MIN_SAMPLES} over {MIN_SECONDS:g} s with |a_x| < {FREE_ROLLING_ACCEL} m/s^2, "
-                         f"|r| < {FREE_ROLLING_YAW} rad/s, v > {MIN_SPEED} m/s): not estimated")
+            lines.append(
+                f"wheel_speed_scale: too little free rolling ({scale.samples} samples, {scale.seconds:.1f} s; "
+                f"need {MIN_SAMPLES} over {MIN_SECONDS:g} s with |a_x| < {FREE_ROLLING_ACCEL} m/s^2, "
+                f"|r| < {FREE_ROLLING_YAW} rad/s, v > {MIN_SPEED} m/s): not estimated"
+            )
         else:
-            cells = ", ".join(f"{w} {v:.5f} ± {s:.5f}" for w, v, s in zip(("fl", "fr", "rl", "rr"), scale.value,
-                                                                       scale.spread))
-            lines.append(f"wheel_speed_scale: {cells} ({scale.samples} free-rolling samples, {scale.seconds:.1f} s)")
+            cells = ", ".join(
+                f"{w} {v:.5f} ± {s:.5f}"
+                for w, v, s in zip(("fl", "fr", "rl", "rr"), scale.value, scale.spread)
+            )
+            lines.append(
+                f"wheel_speed_scale: {cells} ({scale.samples} free-rolling samples, {scale.seconds:.1f} s)"
+            )
         offset = self.steering_offset
         if offset.value is None:
-            lines.append(f"steering_offset: too little straight driving ({offset.samples} samples, "
-                         f"{offset.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s): not estimated")
+            lines.append(
+                f"steering_offset: too little straight driving ({offset.samples} samples, "
+                f"{offset.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s): not estimated"
+            )
         else:
-            lines.append(f"steering_offset: {float(offset.value):.6f} ± {float(offset.spread):.6f} rad "
-                         f"({offset.samples} straight samples, {offset.seconds:.1f} s)")
+            lines.append(
+                f"steering_offset: {float(offset.value):.6f} ± {float(offset.spread):.6f} rad "
+                f"({offset.samples} straight samples, {offset.seconds:.1f} s)"
+            )
         if self.noise is not None:
             noise = self.noise
-            lines.append("noise (white, from second differences): " + ", ".join(
-                f"{name} {sigma:.3g} {unit}" for name, (sigma, unit) in noise.signals.items()))
-            lines.append(f"slip-velocity noise {noise.slip_velocity:.3g} m/s: the bristle damping makes "
-                         f"{100 * noise.damping_share:.2g} % of the load of it at every sample")
+            lines.append(
+                "noise (white, from second differences): "
+                + ", ".join(
+                    f"{name} {sigma:.3g} {unit}" for name, (sigma, unit) in noise.signals.items()
+                )
+            )
+            lines.append(
+                f"slip-velocity noise {noise.slip_velocity:.3g} m/s: the bristle damping makes "
+                f"{100 * noise.damping_share:.2g} % of the load of it at every sample"
+            )
             if noise.fusion_hz is not None:
-                lines.append(f"suggestion: fit with --fuse-sideslip {noise.fusion_hz:g}: the lateral velocity from the "
-                             f"accelerometer and gyro above {noise.fusion_hz:g} Hz and the twist's below (most of the "
-                             "slip noise is the twist's lateral velocity's)")
+                lines.append(
+                    f"suggestion: fit with --fuse-sideslip {noise.fusion_hz:g}: the lateral velocity from the "
+                    f"accelerometer and gyro above {noise.fusion_hz:g} Hz and the twist's below (most of the "
+                    "slip noise is the twist's lateral velocity's)"
+                )
             if noise.smoothing_hz is not None:
-                lines.append(f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, for fitting); "
-                             f"input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's forces too, at a lag "
-                             f"of 1 / (2 pi f) = {1000 / (2 * np.pi * noise.smoothing_hz):.0f} ms")
+                lines.append(
+                    f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, for fitting); "
+                    f"input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's forces too, at a lag "
+                    f"of 1 / (2 pi f) = {1000 / (2 * np.pi * noise.smoothing_hz):.0f} ms"
+                )
         if not self.yaw_rate_measured:
-            lines.append("note: the yaw rate is not measured (kinematic_yaw_rate): straight driving is judged by the "
-                         "lateral acceleration alone")
+            lines.append(
+                "note: the yaw rate is not measured (kinematic_yaw_rate): straight driving is judged by the "
+                "lateral acceleration alone"
+            )
         return "\n".join(lines)
 
 
@@ -143,7 +166,9 @@ def _estimate(values: np.ndarray, selected: np.ndarray, stamps_ns: np.ndarray) -
     return Estimate(quartiles[1], 0.5 * (quartiles[2] - quartiles[0]), len(chosen), seconds)
 
 
-def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = None) -> Calibration:
+def calibrate(
+    reader: BagReader, params: dict, remaps: dict[str, str] | None = None
+) -> Calibration:
     """Estimate wheel_speed_scale and steering_offset from the log (vehicle mode parameters)."""
     if params["mode"] != "vehicle":
         raise UserError("calibrate needs mode: vehicle in the parameter file")
@@ -152,10 +177,12 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
         neutral["acceleration_source"] = "twist"
     estimator, routes, vehicle = make_estimator(neutral)
     roles = input_topics(reader, remaps or {}, routes)
-    unit_radius = vehicle.geometry.wheel_radii if neutral["wheel_speed_unit"] == "rad/s" else np.ones(4)
+    unit_radius = (
+        vehicle.geometry.wheel_radii if neutral["wheel_speed_unit"] == "rad/s" else np.ones(4)
+    )
     # (log ns, measured linear (4), wheel vx (4), ax, ay, yaw rate, body vx, steering input)
     rows = []
-    raw: dict[str, list] = {}   # {route topic: [(log ns, value)]}: the signals, for their noise
+    raw: dict[str, list] = {}  # {route topic: [(log ns, value)]}: the signals, for their noise
     first = last = None
     for message in reader.messages(topics=list(roles)):
         first = message.log_time_ns if first is None else first
@@ -170,24 +197,48 @@ def calibrate(reader: BagReader, params: dict, remaps: dict[str, str] | None = N
             continue
         speeds = value[0]
         ax, ay = vehicle.acceleration
-        rows.append((message.log_time_ns, np.asarray(speeds, float) * unit_radius, estimator.inputs().vx.copy(),
-                     ax, ay, vehicle.yaw_rate, vehicle.airspeed, vehicle.steering_input))
+        rows.append(
+            (
+                message.log_time_ns,
+                np.asarray(speeds, float) * unit_radius,
+                estimator.inputs().vx.copy(),
+                ax,
+                ay,
+                vehicle.yaw_rate,
+                vehicle.airspeed,
+                vehicle.steering_input,
+            )
+        )
     duration = 0.0 if first is None else (last - first) / 1e9
     yaw_measured = not neutral["kinematic_yaw_rate"]
     if not rows:
         empty = Estimate(None, None, 0, 0.0)
-        return Calibration(empty, empty, yaw_measured, duration, noise_of(raw, neutral, unit_radius))
-    stamps, linear, wheel_vx, ax, ay, yaw, speed, steering = (np.array(column) for column in zip(*rows))
+        return Calibration(
+            empty, empty, yaw_measured, duration, noise_of(raw, neutral, unit_radius)
+        )
+    stamps, linear, wheel_vx, ax, ay, yaw, speed, steering = (
+        np.array(column) for column in zip(*rows)
+    )
     moving = (speed > MIN_SPEED) & np.all(linear > 0.5 * MIN_SPEED, axis=1)
     yaw_ignored = np.full(len(stamps), not yaw_measured)
-    free = moving & (np.abs(ax) < FREE_ROLLING_ACCEL) & (yaw_ignored | (np.abs(yaw) < FREE_ROLLING_YAW))
-    straight = moving & (np.abs(ay) < STRAIGHT_ACCEL) & (yaw_ignored | (np.abs(yaw) < STRAIGHT_YAW))
+    free = (
+        moving
+        & (np.abs(ax) < FREE_ROLLING_ACCEL)
+        & (yaw_ignored | (np.abs(yaw) < FREE_ROLLING_YAW))
+    )
+    straight = (
+        moving & (np.abs(ay) < STRAIGHT_ACCEL) & (yaw_ignored | (np.abs(yaw) < STRAIGHT_YAW))
+    )
     with np.errstate(divide="ignore", invalid="ignore"):
         ratios = wheel_vx / linear
     has_steering = not np.all(np.isnan(steering))
-    return Calibration(_estimate(ratios, free, stamps),
-                       _estimate(steering, straight & has_steering & ~np.isnan(steering), stamps),
-                       yaw_measured, duration, noise_of(raw, neutral, unit_radius))
+    return Calibration(
+        _estimate(ratios, free, stamps),
+        _estimate(steering, straight & has_steering & ~np.isnan(steering), stamps),
+        yaw_measured,
+        duration,
+        noise_of(raw, neutral, unit_radius),
+    )
 
 
 def white_noise(values: np.ndarray) -> float:
@@ -213,7 +264,7 @@ def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | 
     step = float(np.mean(np.diff(stamps_ns))) / 1e9
     power = np.abs(np.fft.rfft(values - values.mean())) ** 2 / len(values)
     # a white noise's periodogram, exponential about sigma^2
-    floor = NOISE_FLOOR_MARGIN * noise ** 2
+    floor = NOISE_FLOOR_MARGIN * noise**2
     excess = np.maximum(power[1:] - floor, 0.0)
     if excess.sum() <= 0.0:
         return None
@@ -223,45 +274,72 @@ def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | 
 
 def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noise | None:
     """The Noise of the log's signals (raw: {route topic: [(log ns, value)]}, values as the routes read them)."""
+
     def series(topic: str, pick) -> tuple[np.ndarray, np.ndarray] | None:
         samples = raw.get(topic)
         if not samples or len(samples) < 5:
             return None
-        return np.array([ns for ns, _ in samples]), np.array([pick(value) for _, value in samples], float)
+        return np.array([ns for ns, _ in samples]), np.array(
+            [pick(value) for _, value in samples], float
+        )
 
-    streams = {"wheel speed": (series("joint_states", lambda v: np.asarray(v[0], float) * unit_radius), "m/s"),
-               "body vx": (series("body_twist", lambda v: v[0]), "m/s"),
-               "body vy": (series("body_twist", lambda v: v[1]), "m/s"),
-               "yaw rate": (series("body_twist", lambda v: v[2]), "rad/s"),
-               "steering": (series("steering_wheel_angle", lambda v: v[0]) or series("road_wheel_angle",
-                                                                                      lambda v: v[0]), "rad")}
+    streams = {
+        "wheel speed": (
+            series("joint_states", lambda v: np.asarray(v[0], float) * unit_radius),
+            "m/s",
+        ),
+        "body vx": (series("body_twist", lambda v: v[0]), "m/s"),
+        "body vy": (series("body_twist", lambda v: v[1]), "m/s"),
+        "yaw rate": (series("body_twist", lambda v: v[2]), "rad/s"),
+        "steering": (
+            series("steering_wheel_angle", lambda v: v[0])
+            or series("road_wheel_angle", lambda v: v[0]),
+            "rad",
+        ),
+    }
     for axis in imu_axis_names(params):
         if "imu" in raw:
-            streams[f"acceleration {axis}"] = (series("imu", lambda v, k="xy".index(axis): v[k]), "m/s^2")
+            streams[f"acceleration {axis}"] = (
+                series("imu", lambda v, k="xy".index(axis): v[k]),
+                "m/s^2",
+            )
         elif f"acceleration_{axis}" in raw:
-            streams[f"acceleration {axis}"] = (series(f"acceleration_{axis}", lambda v: v[0]), "m/s^2")
+            streams[f"acceleration {axis}"] = (
+                series(f"acceleration_{axis}", lambda v: v[0]),
+                "m/s^2",
+            )
     signals, bands = {}, []
     for name, (found, unit) in streams.items():
         if found is None:
             continue
         stamps, values = found
-        sigma = float(np.median([white_noise(column) for column in np.reshape(values, (len(values), -1)).T]))
+        sigma = float(
+            np.median([white_noise(column) for column in np.reshape(values, (len(values), -1)).T])
+        )
         signals[name] = (sigma, unit)
         if name in ("body vy", "steering"):
             bands.append(band_95(stamps, values, sigma))
     if not signals:
         return None
-    slip = float(np.hypot(signals.get("body vy", (0.0, ""))[0], signals.get("wheel speed", (0.0, ""))[0]))
+    slip = float(
+        np.hypot(signals.get("body vy", (0.0, ""))[0], signals.get("wheel speed", (0.0, ""))[0])
+    )
     share = slip * max(params["sigma1"])
     known = [band for band in bands if band is not None]
     smoothing = fusion = None
     lateral = signals.get("body vy", (0.0, ""))[0]
-    fusable = ("acceleration y" in signals and "y" in imu_axis_names(params) and not params["kinematic_yaw_rate"]
-               and params["acceleration_source"] in ("imu", "topics"))
-    if share > NOISY_DAMPING and fusable and lateral ** 2 > 0.5 * slip ** 2:
+    fusable = (
+        "acceleration y" in signals
+        and "y" in imu_axis_names(params)
+        and not params["kinematic_yaw_rate"]
+        and params["acceleration_source"] in ("imu", "topics")
+    )
+    if share > NOISY_DAMPING and fusable and lateral**2 > 0.5 * slip**2:
         fusion = FUSION_HZ
     elif share > NOISY_DAMPING and known:
-        smoothing = float(np.clip(np.ceil(2.0 * SMOOTHING_FACTOR * max(known)) / 2.0, *SMOOTHING_RANGE))
+        smoothing = float(
+            np.clip(np.ceil(2.0 * SMOOTHING_FACTOR * max(known)) / 2.0, *SMOOTHING_RANGE)
+        )
     return Noise(signals, slip, share, smoothing, fusion)
 
 
@@ -273,5 +351,9 @@ def calibrated_file_text(path: str, changes: dict, node_name: str) -> str:
         document = yaml.safe_load(handle) or {}
     key = next((k for k in (node_name, "/" + node_name, "/**") if k in document), node_name)
     document.setdefault(key, {}).setdefault("ros__parameters", {}).update(changes)
-    return ("# written by lugre-tire calibrate from " + path + "\n"
-            + yaml.safe_dump(document, sort_keys=False, default_flow_style=None))
+    return (
+        "# written by lugre-tire calibrate from "
+        + path
+        + "\n"
+        + yaml.safe_dump(document, sort_keys=False, default_flow_style=None)
+    )

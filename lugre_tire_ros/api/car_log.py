@@ -13,6 +13,7 @@ Defects, as a city car's CAN and sensors have them (LogDefects): wheel speeds (m
 0.05 m/s^2 and white noise of 0.05 m/s^2, an optical sideslip sensor (the twist's linear.y) with
 white noise of 0.3 deg, the yaw-rate gyro with 0.005 rad/s.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,33 +30,50 @@ from ..vehicle.adapter import VehicleInputs, geometry_from_params
 START_NS = 1_717_000_000 * NS
 LOG_HZ = 50.0
 PLANT_HZ = 500.0
-SPEED = 20.0              # m/s
+SPEED = 20.0  # m/s
 BRAKING_G = 0.5
 SEED = 20241224
 #: Rounds of scaling the steering gain and the braking slip to reach the manoeuvre's peaks.
 TUNING_ROUNDS = 3
 #: The car and the logging set-up (vehicle mode), as the user's parameter file would give them.
 CAR_PARAMETERS = {
-    "mode": "vehicle", "wheel_speed_unit": "m/s", "steering_source": "steering_wheel", "steering_ratio": 15.0,
-    "body_twist": "twist", "acceleration_source": "imu", "imu_axes": "y_only", "mass": 1150.0,
-    "cg_to_front_axle": 0.95, "cg_to_rear_axle": 1.45, "track_front": 1.45, "track_rear": 1.43,
-    "cg_height": 0.52, "wheel_radius": 0.29, "input_hold": "linear", "yaw_inertia": 1600.0,
+    "mode": "vehicle",
+    "wheel_speed_unit": "m/s",
+    "steering_source": "steering_wheel",
+    "steering_ratio": 15.0,
+    "body_twist": "twist",
+    "acceleration_source": "imu",
+    "imu_axes": "y_only",
+    "mass": 1150.0,
+    "cg_to_front_axle": 0.95,
+    "cg_to_rear_axle": 1.45,
+    "track_front": 1.45,
+    "track_rear": 1.43,
+    "cg_height": 0.52,
+    "wheel_radius": 0.29,
+    "input_hold": "linear",
+    "yaw_inertia": 1600.0,
 }
 #: The true tires: the defaults but for the stiffness (front 30 % below rear) and
 #: the friction levels.
-TRUE_TIRES = {"front.sigma0": (210.0, 210.0), "rear.sigma0": (300.0, 300.0), "mu_k": 0.6, "mu_s": 0.8}
+TRUE_TIRES = {
+    "front.sigma0": (210.0, 210.0),
+    "rear.sigma0": (300.0, 300.0),
+    "mu_k": 0.6,
+    "mu_s": 0.8,
+}
 
 
 @dataclass(frozen=True)
 class LogDefects:
     """The sensors' defects (SI units; angles in rad)."""
 
-    wheel_speed_step: float = 0.05 / 3.6          # m/s, quantisation of the CAN wheel speeds
-    steering_offset: float = 0.2                  # rad at the steering wheel
-    accel_bias: float = 0.05                      # m/s^2 on a_y
-    accel_noise: float = 0.05                     # m/s^2, standard deviation
-    sideslip_noise: float = math.radians(0.3)     # rad, standard deviation
-    yaw_rate_noise: float = 0.005                 # rad/s, standard deviation
+    wheel_speed_step: float = 0.05 / 3.6  # m/s, quantisation of the CAN wheel speeds
+    steering_offset: float = 0.2  # rad at the steering wheel
+    accel_bias: float = 0.05  # m/s^2 on a_y
+    accel_noise: float = 0.05  # m/s^2, standard deviation
+    sideslip_noise: float = math.radians(0.3)  # rad, standard deviation
+    yaw_rate_noise: float = 0.005  # rad/s, standard deviation
 
 
 @dataclass(frozen=True)
@@ -75,9 +93,13 @@ class Manoeuvre:
         ramp over its first 40 % and hold."""
         straight, slalom, between, braking, _ = self.phases
         inside = (t >= straight) & (t < straight + slalom)
-        lateral = np.where(inside, self.peak_g * G * np.sin(2.0 * math.pi * 2.0 * (t - straight) / slalom), 0.0)
+        lateral = np.where(
+            inside, self.peak_g * G * np.sin(2.0 * math.pi * 2.0 * (t - straight) / slalom), 0.0
+        )
         start = straight + slalom + between
-        ramp = np.clip((t - start) / (0.4 * braking), 0.0, 1.0) * ((t >= start) & (t < start + braking))
+        ramp = np.clip((t - start) / (0.4 * braking), 0.0, 1.0) * (
+            (t >= start) & (t < start + braking)
+        )
         return lateral, -self.braking_g * G * ramp
 
 
@@ -112,7 +134,9 @@ class Drive:
     omega: np.ndarray
 
 
-def simulate_drive(truth: dict, manoeuvre: Manoeuvre, steering_gain: float, braking_slip: float) -> Drive:
+def simulate_drive(
+    truth: dict, manoeuvre: Manoeuvre, steering_gain: float, braking_slip: float
+) -> Drive:
     """The car driven by its tires (truth's model, stepped as the node steps it, inputs held over each
     step): a planar rigid body, m (dvx/dt - r vy) = sum Fx, m (dvy/dt + r vx) = sum Fy and yaw_inertia
     dr/dt = Mz about the CG, stepped at PLANT_HZ with the forces of the step's start (explicit Euler;
@@ -125,7 +149,9 @@ def simulate_drive(truth: dict, manoeuvre: Manoeuvre, steering_gain: float, brak
     lateral, longitudinal = manoeuvre.targets(t)
     delta = steering_gain * lateral
     slip = braking_slip * longitudinal / (-manoeuvre.braking_g * G)
-    steer = steering_from_wheel_angle(delta * truth["steering_ratio"], truth["steering_ratio"], geometry)
+    steer = steering_from_wheel_angle(
+        delta * truth["steering_ratio"], truth["steering_ratio"], geometry
+    )
     estimator = TireForceEstimator(truth, n=4)
     body = VehicleInputs(estimator)
     h, inertia, mass = 1.0 / PLANT_HZ, truth["yaw_inertia"], truth["mass"]
@@ -152,7 +178,7 @@ def tuned_drive(truth: dict, manoeuvre: Manoeuvre) -> Drive:
     lumped model of the same tires: fast, and equal to the distributed one to rounding)."""
     exact = dict(truth, model="exact")
     wheelbase = truth["cg_to_front_axle"] + truth["cg_to_rear_axle"]
-    gain, slip = wheelbase / SPEED ** 2, 0.05            # kinematic steering, a braking slip to start from
+    gain, slip = wheelbase / SPEED**2, 0.05  # kinematic steering, a braking slip to start from
     for _ in range(TUNING_ROUNDS):
         drive = simulate_drive(exact, manoeuvre, gain, slip)
         gain *= manoeuvre.peak_g * G / np.max(np.abs(drive.ay))
@@ -160,8 +186,13 @@ def tuned_drive(truth: dict, manoeuvre: Manoeuvre) -> Drive:
     return simulate_drive(truth, manoeuvre, gain, slip)
 
 
-def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects: LogDefects = LogDefects(),
-                  seed: int = SEED, plant: str = "distributed") -> CarLog:
+def write_car_log(
+    path: str | Path,
+    manoeuvre: Manoeuvre = Manoeuvre(),
+    defects: LogDefects = LogDefects(),
+    seed: int = SEED,
+    plant: str = "distributed",
+) -> CarLog:
     """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters. plant:
     the tires' model (the distributed reference; "exact", equal to it to rounding and a hundred times
     faster, for timing runs)."""
@@ -179,9 +210,13 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
     rows = np.arange(0, len(drive.t), int(round(PLANT_HZ / LOG_HZ)))
     log_ns = START_NS + np.round(drive.t[rows] * NS).astype(np.int64)
     radii = np.asarray(geometry_from_params(truth).wheel_radii)
-    linear = np.round(drive.omega[rows] * radii / defects.wheel_speed_step) * defects.wheel_speed_step
+    linear = (
+        np.round(drive.omega[rows] * radii / defects.wheel_speed_step) * defects.wheel_speed_step
+    )
     speed = drive.vx[rows]
-    sideslip = np.arctan2(drive.vy[rows], speed) + rng.normal(0.0, defects.sideslip_noise, len(rows))
+    sideslip = np.arctan2(drive.vy[rows], speed) + rng.normal(
+        0.0, defects.sideslip_noise, len(rows)
+    )
     ay = drive.ay[rows] + defects.accel_bias + rng.normal(0.0, defects.accel_noise, len(rows))
     gyro = drive.yaw_rate[rows] + rng.normal(0.0, defects.yaw_rate_noise, len(rows))
     steering_wheel = drive.delta[rows] * truth["steering_ratio"] + defects.steering_offset
@@ -192,14 +227,20 @@ def write_car_log(path: str | Path, manoeuvre: Manoeuvre = Manoeuvre(), defects:
         joints.header.stamp = stamp
         twist = TwistStamped()
         twist.header.stamp, twist.header.frame_id = stamp, "base_link"
-        twist.twist.linear.x, twist.twist.linear.y = float(speed[k]), float(speed[k] * math.tan(sideslip[k]))
+        twist.twist.linear.x, twist.twist.linear.y = (
+            float(speed[k]),
+            float(speed[k] * math.tan(sideslip[k])),
+        )
         twist.twist.angular.z = float(gyro[k])
         imu = Imu()
         imu.header.stamp, imu.header.frame_id = stamp, "imu"
         imu.linear_acceleration.y = float(ay[k])
-        messages += [(ns, "/joint_states", JOINT_STATE, joints), (ns, "/body_twist", TWIST, twist),
-                     (ns, "/steering_wheel_angle", FLOAT64, Float64(data=float(steering_wheel[k]))),
-                     (ns, "/imu", IMU, imu)]
+        messages += [
+            (ns, "/joint_states", JOINT_STATE, joints),
+            (ns, "/body_twist", TWIST, twist),
+            (ns, "/steering_wheel_angle", FLOAT64, Float64(data=float(steering_wheel[k]))),
+            (ns, "/imu", IMU, imu),
+        ]
     with BagWriter(path) as writer:
         for ns, topic, type_name, message in messages:
             writer.write(topic, type_name, serialize_message(message), ns)

@@ -1,4 +1,5 @@
 """The paper's Figures 4, 5 and 6 regenerated from this code (section-5 excitation), as PNG."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -16,6 +17,7 @@ NORMAL_FORCE = 4000.0
 def _pyplot():
     try:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
@@ -39,9 +41,12 @@ def history(p: dict, excitation) -> np.ndarray:
 def _caption(p: dict, extra: str) -> str:
     import textwrap
 
-    return textwrap.fill(f"{extra}; sigma1 = {p['sigma1'][0]} s/m, sigma2 = {p['sigma2'][0]} s/m, mu_k = {p['mu_k']}, "
-            f"mu_s = {p['mu_s']}, v_s = {p['stribeck_velocity']} m/s, gamma = {p['stribeck_exponent']}, "
-            f"L = {p['patch_length']} m, r = {p['wheel_radius']} m, Fn = {NORMAL_FORCE:g} N; omega: 32 -> 0 rad/s in 2 s", 150)
+    return textwrap.fill(
+        f"{extra}; sigma1 = {p['sigma1'][0]} s/m, sigma2 = {p['sigma2'][0]} s/m, mu_k = {p['mu_k']}, "
+        f"mu_s = {p['mu_s']}, v_s = {p['stribeck_velocity']} m/s, gamma = {p['stribeck_exponent']}, "
+        f"L = {p['patch_length']} m, r = {p['wheel_radius']} m, Fn = {NORMAL_FORCE:g} N; omega: 32 -> 0 rad/s in 2 s",
+        150,
+    )
 
 
 def _label_rows(axes, names) -> None:
@@ -67,7 +72,11 @@ def figure4(out: Path, plt) -> Path:
     for column, s0 in enumerate((150.0, 500.0)):
         p = params.validate({"distribution": "uniform", "sigma0": [s0, s0]})
         excitation = scenarios.braking_ramp(4.0, p["wheel_radius"])
-        for name, label, style in (("kappa", "kappa = 1.2", "--"), ("kappa_ss", "kappa_ss", ":"), ("exact", "exact lumped", "-")):
+        for name, label, style in (
+            ("kappa", "kappa = 1.2", "--"),
+            ("kappa_ss", "kappa_ss", ":"),
+            ("exact", "exact lumped", "-"),
+        ):
             f = history(dict(p, model=name), excitation)
             for row in (0, 1):
                 axes[row, column].plot(excitation.t, f[:, row], style, label=label)
@@ -75,8 +84,14 @@ def figure4(out: Path, plt) -> Path:
         axes[1, column].set_xlabel("t (s)")
     _label_rows(axes, ("Fx (N)", "Fy (N)"))
     axes[0, 0].legend()
-    return _save(plt, fig, out / "figure4.png", "Fig. 4: exact lumped vs approximate lumped models",
-                 _caption(p, "paper sign"), bottom=0.12)
+    return _save(
+        plt,
+        fig,
+        out / "figure4.png",
+        "Fig. 4: exact lumped vs approximate lumped models",
+        _caption(p, "paper sign"),
+        bottom=0.12,
+    )
 
 
 def figure5(out: Path, plt) -> Path:
@@ -84,8 +99,11 @@ def figure5(out: Path, plt) -> Path:
     for column, alpha in enumerate((4.0, 15.0)):
         p = params.validate({"sigma0": [500.0, 500.0]})
         excitation = scenarios.braking_ramp(alpha, p["wheel_radius"])
-        runs = (("trapezoidal", "exact", "trapezoidal (exact)", "-"), ("quartic", "exact", "quartic (exact)", "--"),
-                ("trapezoidal", "kappa_ss", "approximate lumped (trapezoidal)", ":"))
+        runs = (
+            ("trapezoidal", "exact", "trapezoidal (exact)", "-"),
+            ("quartic", "exact", "quartic (exact)", "--"),
+            ("trapezoidal", "kappa_ss", "approximate lumped (trapezoidal)", ":"),
+        )
         for distribution, name, label, style in runs:
             f = history(dict(p, distribution=distribution, model=name), excitation)
             for row in range(3):
@@ -94,8 +112,14 @@ def figure5(out: Path, plt) -> Path:
         axes[2, column].set_xlabel("t (s)")
     _label_rows(axes, ("Fx (N)", "Fy (N)", "Mz (N m)"))
     axes[0, 0].legend(fontsize=8)
-    return _save(plt, fig, out / "figure5.png", "Fig. 5: trapezoidal and quartic loads (same Fn and pneumatic trail)",
-                 _caption(p, f"paper sign; trapezoid a = {p['trapezoid_a']} m, b = {p['trapezoid_b']} m"), bottom=0.1)
+    return _save(
+        plt,
+        fig,
+        out / "figure5.png",
+        "Fig. 5: trapezoidal and quartic loads (same Fn and pneumatic trail)",
+        _caption(p, f"paper sign; trapezoid a = {p['trapezoid_a']} m, b = {p['trapezoid_b']} m"),
+        bottom=0.1,
+    )
 
 
 def figure6(out: Path, plt) -> Path:
@@ -116,8 +140,14 @@ def figure6(out: Path, plt) -> Path:
         ax.set_ylabel("z_ss,y (mm, paper sign)")
         ax.grid(True, alpha=0.3)
         ax.legend()
-    return _save(plt, fig, out / "figure6.png", "Fig. 6: steady-state lateral deflection along the patch",
-                 _caption(p, "sigma0 = 500 1/m"), bottom=0.25)
+    return _save(
+        plt,
+        fig,
+        out / "figure6.png",
+        "Fig. 6: steady-state lateral deflection along the patch",
+        _caption(p, "sigma0 = 500 1/m"),
+        bottom=0.25,
+    )
 
 
 def make_figures(out_dir: str | Path) -> list[Path]:

@@ -16,6 +16,7 @@ first fitted on COARSE_WINDOWS windows of it, all in one model run (a tire per w
 from there on the whole log (identification.fit). With a holdout, interleaved blocks of the log are
 left out of the fit and the fitted and the start parameters are scored on them.
 """
+
 from __future__ import annotations
 
 import functools
@@ -63,7 +64,7 @@ COARSE_SETTLE_S = 0.1
 COARSE_DECIMATION = 8
 #: Window starts at k GOLDEN mod 1 of the log (k = 0, 1, ...): spread, and no beat with
 #: a periodic manoeuvre.
-GOLDEN = (5.0 ** 0.5 - 1.0) / 2.0
+GOLDEN = (5.0**0.5 - 1.0) / 2.0
 #: --holdout leaves out interleaved blocks of this length (s): every part of the log is both fitted
 #: and tested (a tail held out would test on another manoeuvre), and a block is long against the
 #: tire's memory (relaxation length over speed, 0.01-0.1 s) and the body-acceleration filter's, so
@@ -142,14 +143,26 @@ def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
         t, forces, _ = simulate(p, table)
         at = step_of(t, table.t)
         load = p["normal_force"] if table.normal_force is None else table.normal_force
-        return ModelRun(forces[at][:, columns], _utilisation(p, forces[at][:, None, :],
-                                                             np.reshape(np.broadcast_to(load, table.t.shape), (-1, 1))))
+        return ModelRun(
+            forces[at][:, columns],
+            _utilisation(
+                p,
+                forces[at][:, None, :],
+                np.reshape(np.broadcast_to(load, table.t.shape), (-1, 1)),
+            ),
+        )
 
     measured = np.column_stack([table.extra[name] for name in channels])
-    coarse = None if table.t[-1] - table.t[0] < COARSE_MIN_DURATION else functools.partial(
-        windows_problem, table, measured, columns)
-    load = (params or {}).get("normal_force", SPECS["normal_force"].default) if table.normal_force is None \
+    coarse = (
+        None
+        if table.t[-1] - table.t[0] < COARSE_MIN_DURATION
+        else functools.partial(windows_problem, table, measured, columns)
+    )
+    load = (
+        (params or {}).get("normal_force", SPECS["normal_force"].default)
+        if table.normal_force is None
         else table.normal_force
+    )
     limit_scale = np.broadcast_to(np.asarray(load, float), table.t.shape)
     return FitLog(table.t - table.t[0], measured, channels, run, limit_scale, coarse)
 
@@ -157,13 +170,20 @@ def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
 def held_steps(params: dict, table) -> tuple[np.ndarray, TireInputs]:
     """(step times (T,) s, held inputs (T, 1)) of a one-tire table, as simulate steps it."""
     stamps = table.stamps_ns(params["rate_hz"])
-    steps, _, series = TireForceEstimator(params).held_series(stamps, table.omega, table.vx, table.vy,
-                                                               table.normal_force)
+    steps, _, series = TireForceEstimator(params).held_series(
+        stamps, table.omega, table.vx, table.vy, table.normal_force
+    )
     return steps / NS, series
 
 
-def windows_problem(table, measured: np.ndarray, columns: list[int], params: dict, windows: int = COARSE_WINDOWS,
-                    window_s: float = COARSE_WINDOW_S) -> Problem:
+def windows_problem(
+    table,
+    measured: np.ndarray,
+    columns: list[int],
+    params: dict,
+    windows: int = COARSE_WINDOWS,
+    window_s: float = COARSE_WINDOW_S,
+) -> Problem:
     """The fit's problem on `windows` windows of window_s (s) of a one-tire table: the model over every
     window at once (a tire per window, from the steady state at its start), against the measured
     samples (R, C) (channels `columns` of the model's) that fall in the windows after their first
@@ -171,12 +191,14 @@ def windows_problem(table, measured: np.ndarray, columns: list[int], params: dic
     steps, series = held_steps(params, table)
     length = min(len(steps), int(round(window_s * params["rate_hz"])))
     settle = int(round(COARSE_SETTLE_S * params["rate_hz"]))
-    starts = np.sort(np.floor((np.arange(windows) * GOLDEN % 1.0) * (len(steps) - length + 1)).astype(int))
+    starts = np.sort(
+        np.floor((np.arange(windows) * GOLDEN % 1.0) * (len(steps) - length + 1)).astype(int)
+    )
     at = step_of(steps, table.t)
-    offset = at[None, :] - starts[:, None]                          # (W, R): each sample's step in each window
+    offset = at[None, :] - starts[:, None]  # (W, R): each sample's step in each window
     window, sample = np.nonzero((offset >= settle) & (offset < length))
     rows = offset[window, sample]
-    index = starts[None, :] + np.arange(length)[:, None]            # (L, W) steps of the windows
+    index = starts[None, :] + np.arange(length)[:, None]  # (L, W) steps of the windows
 
     def model_forces(p: dict) -> np.ndarray:
         inputs = TireInputs(*(values[index, 0] for values in held_steps(p, table)[1]))
@@ -185,7 +207,7 @@ def windows_problem(table, measured: np.ndarray, columns: list[int], params: dic
         estimator.hold_velocity(inputs.vx[0], inputs.vy[0])
         estimator.hold_normal_force(inputs.normal_force[0])
         estimator.start(0)
-        forces, _ = estimator.run_held(inputs)                      # (L, W, 3)
+        forces, _ = estimator.run_held(inputs)  # (L, W, 3)
         return forces[rows, window][:, columns]
 
     return Problem(model_forces, measured[sample])
@@ -211,8 +233,12 @@ def smoothed(held, cutoff_hz: float, rate_hz: float):
     import dataclasses
 
     decay = math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
-    both_ways = [low_passed(low_passed(values, decay)[::-1], decay)[::-1] for values in held.inputs]
-    return dataclasses.replace(held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in both_ways)))
+    both_ways = [
+        low_passed(low_passed(values, decay)[::-1], decay)[::-1] for values in held.inputs
+    ]
+    return dataclasses.replace(
+        held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in both_ways))
+    )
 
 
 def fused_sideslip(held, params: dict, cutoff_hz: float):
@@ -234,7 +260,7 @@ def fused_sideslip(held, params: dict, cutoff_hz: float):
     stamps = held.twist_ns
     vx_ref, vy_ref, rate = held.twist.T
     reference_x, reference_y = params["reference_point"]
-    vx, vy = vx_ref + rate * reference_y, vy_ref - rate * reference_x          # at the CG
+    vx, vy = vx_ref + rate * reference_y, vy_ref - rate * reference_x  # at the CG
     lateral = held.acceleration_axes[:, 1]
     a_y = np.interp(stamps, held.acceleration_ns[lateral], held.acceleration[lateral, 1])
     dt = np.diff(stamps) / NS
@@ -249,23 +275,39 @@ def fused_sideslip(held, params: dict, cutoff_hz: float):
         out = np.empty_like(measured)
         out[0] = measured[0]
         for k in range(1, len(measured)):
-            out[k] = gains[k - 1] * (out[k - 1] + steps[k - 1]) + (1.0 - gains[k - 1]) * measured[k]
+            out[k] = (
+                gains[k - 1] * (out[k - 1] + steps[k - 1]) + (1.0 - gains[k - 1]) * measured[k]
+            )
         return out
 
     forward = run(vy, increments, alpha)
     backward = run(vy[::-1], -increments[::-1], alpha[::-1])[::-1]
     correction = 0.5 * (forward + backward) - vy
-    at_steps = np.interp(held.stamps_ns, stamps, correction) if params["input_hold"] == "linear" else \
-        correction[np.clip(np.searchsorted(stamps, held.stamps_ns, side="right") - 1, 0, len(stamps) - 1)]
-    delta = held.steer[:, :len(WHEELS)]
-    inputs = held.inputs._replace(vx=held.inputs.vx + np.sin(delta) * at_steps[:, None],
-                                  vy=held.inputs.vy + np.cos(delta) * at_steps[:, None])
+    at_steps = (
+        np.interp(held.stamps_ns, stamps, correction)
+        if params["input_hold"] == "linear"
+        else correction[
+            np.clip(np.searchsorted(stamps, held.stamps_ns, side="right") - 1, 0, len(stamps) - 1)
+        ]
+    )
+    delta = held.steer[:, : len(WHEELS)]
+    inputs = held.inputs._replace(
+        vx=held.inputs.vx + np.sin(delta) * at_steps[:, None],
+        vy=held.inputs.vy + np.cos(delta) * at_steps[:, None],
+    )
     return dataclasses.replace(held, inputs=TireInputs(*(np.ascontiguousarray(v) for v in inputs)))
 
 
-def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: dict[str, str] | None = None,
-            start_offset: float = 0.0, duration: float | None = None, smoothing_hz: float = 0.0,
-            sideslip_hz: float = 0.0) -> FitLog:
+def bag_log(
+    path: str | Path,
+    params: dict,
+    measured_topic: str | None,
+    remaps: dict[str, str] | None = None,
+    start_offset: float = 0.0,
+    duration: float | None = None,
+    smoothing_hz: float = 0.0,
+    sideslip_hz: float = 0.0,
+) -> FitLog:
     """A bag's FitLog: wheel mode against a measured WrenchStamped topic, vehicle mode against mass
     times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs smoothed();
     sideslip_hz > 0: the lateral velocity fused_sideslip() (before smoothing)."""
@@ -275,10 +317,16 @@ def bag_log(path: str | Path, params: dict, measured_topic: str | None, remaps: 
     try:
         held = held_log(open_bag(path), params, remaps, start_offset, duration)
         if sideslip_hz > 0.0:
-            if params["mode"] != "vehicle" or "y" not in imu_axis_names(params) or \
-                    params["acceleration_source"] not in ("imu", "topics") or not held.yaw_measured:
-                raise UserError("--fuse-sideslip needs vehicle mode with a measured yaw rate and an accelerometer's "
-                                "a_y (acceleration_source imu or topics, imu_axes with y)")
+            if (
+                params["mode"] != "vehicle"
+                or "y" not in imu_axis_names(params)
+                or params["acceleration_source"] not in ("imu", "topics")
+                or not held.yaw_measured
+            ):
+                raise UserError(
+                    "--fuse-sideslip needs vehicle mode with a measured yaw rate and an accelerometer's "
+                    "a_y (acceleration_source imu or topics, imu_axes with y)"
+                )
             if not held.acceleration_axes[:, 1].any() or len(held.twist_ns) < 3:
                 raise UserError(f"{path}: --fuse-sideslip: too few a_y or body twist samples")
             held = fused_sideslip(held, params, sideslip_hz)
@@ -295,13 +343,17 @@ def _wheel_bag_log(path, params: dict, held, measured_topic: str | None) -> FitL
     from ..bag import open_bag
 
     if measured_topic is None:
-        raise UserError("fit from a wheel-mode bag needs --measured TOPIC (geometry_msgs/msg/WrenchStamped)")
+        raise UserError(
+            "fit from a wheel-mode bag needs --measured TOPIC (geometry_msgs/msg/WrenchStamped)"
+        )
     reader = open_bag(path)
     expected = "geometry_msgs/msg/WrenchStamped"
     names = {info.name: info.type_name for info in reader.topics()}
     if names.get(measured_topic) != expected:
-        raise UserError(f"{path}: no {expected} topic {measured_topic} (the bag has: "
-                        f"{', '.join(sorted(names)) or 'none'})")
+        raise UserError(
+            f"{path}: no {expected} topic {measured_topic} (the bag has: "
+            f"{', '.join(sorted(names)) or 'none'})"
+        )
     stamps, values = [], []
     for message in reader.messages([measured_topic]):
         if held.stamps_ns[0] <= message.log_time_ns <= held.stamps_ns[-1]:
@@ -314,8 +366,13 @@ def _wheel_bag_log(path, params: dict, held, measured_topic: str | None) -> FitL
         forces = _run_held(p, held)[at]
         return ModelRun(forces[:, 0], _utilisation(p, forces, held.inputs.normal_force[at]))
 
-    return FitLog((np.array(stamps, dtype=np.int64) - held.first_ns) / NS, np.array(values, float).reshape(-1, 3),
-                  CHANNELS, run, held.inputs.normal_force[at, 0])
+    return FitLog(
+        (np.array(stamps, dtype=np.int64) - held.first_ns) / NS,
+        np.array(values, float).reshape(-1, 3),
+        CHANNELS,
+        run,
+        held.inputs.normal_force[at, 0],
+    )
 
 
 @dataclass(frozen=True)
@@ -331,11 +388,15 @@ class _Stream:
     gains: np.ndarray | None
 
 
-def _derived(stamps_ns: np.ndarray, steps_s: np.ndarray, cutoff_hz: float) -> tuple[np.ndarray, np.ndarray]:
+def _derived(
+    stamps_ns: np.ndarray, steps_s: np.ndarray, cutoff_hz: float
+) -> tuple[np.ndarray, np.ndarray]:
     """A signal derived over sample intervals (a difference quotient: the interval's mean) is compared
     with the model mid-interval: (the steps at the midpoints (S,), the low-pass gains (S,) at cutoff_hz)."""
     times = np.r_[stamps_ns[:1], 0.5 * (stamps_ns[1:] + stamps_ns[:-1])] / NS
-    return step_of(steps_s, times), -np.expm1(-2.0 * math.pi * cutoff_hz * np.diff(stamps_ns, prepend=stamps_ns[0]) / NS)
+    return step_of(steps_s, times), -np.expm1(
+        -2.0 * math.pi * cutoff_hz * np.diff(stamps_ns, prepend=stamps_ns[0]) / NS
+    )
 
 
 def _vehicle_log(path, params: dict, held) -> FitLog:
@@ -347,28 +408,47 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     signals are low-passed as the model's inputs are."""
     source = params["acceleration_source"]
     if source == "none":
-        raise UserError("fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
-                        "(imu, topics or twist) in the parameters")
+        raise UserError(
+            "fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
+            "(imu, topics or twist) in the parameters"
+        )
     steps, cutoff = held.stamps_ns / NS, params["accel_filter_hz"]
     streams = []
     for channel, axis in enumerate(measured_axes(params)):
         rows = held.acceleration_axes[:, axis] & (held.acceleration_ns >= held.stamps_ns[0])
         stamps = held.acceleration_ns[rows]
-        at, gains = _derived(stamps, steps, cutoff) if source == "twist" else (step_of(steps, stamps / NS), None)
-        streams.append(_Stream(channel, stamps, params["mass"] * held.acceleration[rows, axis], at, gains))
+        at, gains = (
+            _derived(stamps, steps, cutoff)
+            if source == "twist"
+            else (step_of(steps, stamps / NS), None)
+        )
+        streams.append(
+            _Stream(channel, stamps, params["mass"] * held.acceleration[rows, axis], at, gains)
+        )
     channels = [BODY_CHANNELS[axis] for axis in measured_axes(params)]
     if params["yaw_inertia"] > 0.0 and held.yaw_measured and len(held.twist_ns) > 2:
         inertia = params["yaw_inertia"]
         rows = held.twist_ns >= held.stamps_ns[0]
         stamps, rate = held.twist_ns[rows], held.twist[rows, 2]
-        quotient = np.diff(rate, prepend=rate[0]) / np.maximum(np.diff(stamps, prepend=stamps[0]) / NS, 1e-9)
+        quotient = np.diff(rate, prepend=rate[0]) / np.maximum(
+            np.diff(stamps, prepend=stamps[0]) / NS, 1e-9
+        )
         at, gains = _derived(stamps, steps, cutoff)
-        streams.append(_Stream(len(channels), stamps, inertia * _low_passed_samples(quotient[:, None], gains)[:, 0],
-                               at, gains))
+        streams.append(
+            _Stream(
+                len(channels),
+                stamps,
+                inertia * _low_passed_samples(quotient[:, None], gains)[:, 0],
+                at,
+                gains,
+            )
+        )
         channels.append(YAW_CHANNEL)
     if not sum(len(stream.stamps_ns) for stream in streams):
-        raise UserError(f"{path}: no {source} acceleration samples in the window (the measurement of fit in "
-                        "vehicle mode)")
+        raise UserError(
+            f"{path}: no {source} acceleration samples in the window (the measurement of fit in "
+            "vehicle mode)"
+        )
     order = np.argsort(np.concatenate([stream.stamps_ns for stream in streams]), kind="stable")
     measured = np.full((len(order), len(channels)), np.nan)
     offset = 0
@@ -376,8 +456,10 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
         values = stream.values
         # the model's inputs are low-passed: its forces lag as the signal would
         if params["input_lowpass_hz"] > 0.0:
-            values = _low_passed_columns(values[:, None], stream.stamps_ns, params["input_lowpass_hz"])[:, 0]
-        measured[offset:offset + len(values), stream.channel] = values
+            values = _low_passed_columns(
+                values[:, None], stream.stamps_ns, params["input_lowpass_hz"]
+            )[:, 0]
+        measured[offset : offset + len(values), stream.channel] = values
         offset += len(values)
     stamps = np.concatenate([stream.stamps_ns for stream in streams])[order]
     at = np.concatenate([stream.at for stream in streams])[order]
@@ -385,15 +467,28 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     run = functools.partial(_vehicle_run, held=held, streams=streams, order=order, yaw=yaw)
     coarse = None
     if len(held.stamps_ns) / params["rate_hz"] >= COARSE_MIN_DURATION:
+
         def coarse(p: dict) -> Problem:
             return Problem(lambda q: run(q, decimation=COARSE_DECIMATION).values, measured[order])
 
-    return FitLog((stamps - held.first_ns) / NS, measured[order], tuple(channels), run,
-                  held.inputs.normal_force[at].sum(axis=1), coarse)
+    return FitLog(
+        (stamps - held.first_ns) / NS,
+        measured[order],
+        tuple(channels),
+        run,
+        held.inputs.normal_force[at].sum(axis=1),
+        coarse,
+    )
 
 
-def _vehicle_run(params: dict, held, streams: list[_Stream], order: np.ndarray, yaw: int | None,
-                 decimation: int = 1) -> ModelRun:
+def _vehicle_run(
+    params: dict,
+    held,
+    streams: list[_Stream],
+    order: np.ndarray,
+    yaw: int | None,
+    decimation: int = 1,
+) -> ModelRun:
     """A vehicle log's ModelRun of params: the tires over the held inputs (every decimation-th step, at
     rate_hz / decimation: the coarse problem's cheaper model), their body wrench at the streams' steps,
     each stream's values (low-passed where it is derived), rows in the log's order."""
@@ -402,29 +497,47 @@ def _vehicle_run(params: dict, held, streams: list[_Stream], order: np.ndarray, 
     from ..vehicle.adapter import VehicleInputs
 
     if decimation > 1:
-        held = dataclasses.replace(held, stamps_ns=held.stamps_ns[::decimation], steer=held.steer[::decimation],
-                                   airspeed=held.airspeed[::decimation],
-                                   inputs=TireInputs(*(np.ascontiguousarray(v[::decimation]) for v in held.inputs)))
+        held = dataclasses.replace(
+            held,
+            stamps_ns=held.stamps_ns[::decimation],
+            steer=held.steer[::decimation],
+            airspeed=held.airspeed[::decimation],
+            inputs=TireInputs(*(np.ascontiguousarray(v[::decimation]) for v in held.inputs)),
+        )
         params = dict(params, rate_hz=params["rate_hz"] / decimation)
-    steps = [np.minimum((stream.at + decimation - 1) // decimation, len(held.stamps_ns) - 1) for stream in streams]
+    steps = [
+        np.minimum((stream.at + decimation - 1) // decimation, len(held.stamps_ns) - 1)
+        for stream in streams
+    ]
     needed = np.unique(np.concatenate(steps))
     forces = _run_held(params, held)[needed]
     vehicle = VehicleInputs(TireForceEstimator(params, n=4))
-    body = np.array([vehicle.body_wrench(f, steer, airspeed) for f, steer, airspeed in
-                     zip(forces, held.steer[needed], held.airspeed[needed])])
+    body = np.array(
+        [
+            vehicle.body_wrench(f, steer, airspeed)
+            for f, steer, airspeed in zip(forces, held.steer[needed], held.airspeed[needed])
+        ]
+    )
     reference_x, reference_y = params["reference_point"]
-    body[:, 2] += reference_x * body[:, 1] - reference_y * body[:, 0]     # the moment about the CG
+    body[:, 2] += reference_x * body[:, 1] - reference_y * body[:, 0]  # the moment about the CG
     values = np.full((len(order), len(streams)), np.nan)
     offset = 0
     for stream, at in zip(streams, steps):
-        component = body[np.searchsorted(needed, at), 2 if stream.channel == yaw else measured_axes(params)[stream.channel]]
+        component = body[
+            np.searchsorted(needed, at),
+            2 if stream.channel == yaw else measured_axes(params)[stream.channel],
+        ]
         if stream.gains is not None:
             component = _low_passed_samples(component[:, None], stream.gains)[:, 0]
-        values[offset:offset + len(component), stream.channel] = component
+        values[offset : offset + len(component), stream.channel] = component
         offset += len(component)
     rows = np.concatenate(steps)[order]
-    return ModelRun(values[order], _utilisation(params, forces[np.searchsorted(needed, rows)],
-                                                held.inputs.normal_force[rows]))
+    return ModelRun(
+        values[order],
+        _utilisation(
+            params, forces[np.searchsorted(needed, rows)], held.inputs.normal_force[rows]
+        ),
+    )
 
 
 def _low_passed_columns(values: np.ndarray, stamps_ns: np.ndarray, cutoff_hz: float) -> np.ndarray:
@@ -435,8 +548,9 @@ def _low_passed_columns(values: np.ndarray, stamps_ns: np.ndarray, cutoff_hz: fl
         rows = np.flatnonzero(np.isfinite(values[:, column]))
         if len(rows):
             dt = np.diff(stamps_ns[rows], prepend=stamps_ns[rows[0]]) / NS
-            out[rows, column] = _low_passed_samples(values[rows, column:column + 1],
-                                                    -np.expm1(-2.0 * math.pi * cutoff_hz * dt))[:, 0]
+            out[rows, column] = _low_passed_samples(
+                values[rows, column : column + 1], -np.expm1(-2.0 * math.pi * cutoff_hz * dt)
+            )[:, 0]
     return out
 
 
@@ -449,9 +563,13 @@ def _low_passed_samples(values: np.ndarray, gains: np.ndarray) -> np.ndarray:
     return out
 
 
-def check_log(path, log: FitLog, free: list[FreeParameter], fitted_rows: np.ndarray | None = None) -> None:
+def check_log(
+    path, log: FitLog, free: list[FreeParameter], fitted_rows: np.ndarray | None = None
+) -> None:
     """UserError for a log that cannot be fitted: non-finite values, too few samples, too short."""
-    if not np.all(np.isfinite(log.measured) | np.isnan(log.measured)) or np.all(np.isnan(log.measured)):
+    if not np.all(np.isfinite(log.measured) | np.isnan(log.measured)) or np.all(
+        np.isnan(log.measured)
+    ):
         raise UserError(f"{path}: no finite measured sample")
     if not np.any(np.isfinite(log.measured), axis=1).all():
         row = int(np.flatnonzero(~np.any(np.isfinite(log.measured), axis=1))[0])
@@ -461,8 +579,10 @@ def check_log(path, log: FitLog, free: list[FreeParameter], fitted_rows: np.ndar
     duration = float(np.ptp(log.t[rows])) if count else 0.0
     if count < needed or duration < MIN_DURATION:
         held_out = "" if fitted_rows is None else " outside the holdout"
-        raise UserError(f"{path}: too short to fit {len(free)} parameter(s): {count} measured samples{held_out} "
-                        f"over {duration:.3g} s (need {needed} over {MIN_DURATION} s)")
+        raise UserError(
+            f"{path}: too short to fit {len(free)} parameter(s): {count} measured samples{held_out} "
+            f"over {duration:.3g} s (need {needed} over {MIN_DURATION} s)"
+        )
 
 
 def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
@@ -472,7 +592,9 @@ def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
     return np.floor((block + 1.0) * fraction) > np.floor(block * fraction)
 
 
-def clamped(log: FitLog, params: dict, free: list[FreeParameter], verdicts: list[Verdict]) -> dict[str, str]:
+def clamped(
+    log: FitLog, params: dict, free: list[FreeParameter], verdicts: list[Verdict]
+) -> dict[str, str]:
     """{free friction parameter: reason} when friction acts as a clamp on the log: on more than CLAMP_SHARE
     of the samples a tire sits at its friction limit while the measured force is far below it; or a
     free stiffness is not determined while the tires sit at the limit on more than CLAMP_SHARE_STIFF of
@@ -482,20 +604,37 @@ def clamped(log: FitLog, params: dict, free: list[FreeParameter], verdicts: list
         return {}
     run = log.run(params)
     limit = params["friction_level"] * params["mu_k"] * log.limit_scale
-    measured = np.sqrt(np.nansum(log.measured[:, [c for c, n in enumerate(log.channels) if n in CHANNELS[:2]
-                                                  or n in BODY_CHANNELS]] ** 2, axis=1))
+    measured = np.sqrt(
+        np.nansum(
+            log.measured[
+                :,
+                [c for c, n in enumerate(log.channels) if n in CHANNELS[:2] or n in BODY_CHANNELS],
+            ]
+            ** 2,
+            axis=1,
+        )
+    )
     at_limit = run.utilisation >= CLAMP_UTILISATION
     capped = at_limit & (measured < CLAMP_MEASURED * limit)
-    stiffness = [v.status for p, v in zip(free, verdicts) if (SPECS[p.parameter].fallback or p.parameter) == "sigma0"]
+    stiffness = [
+        v.status
+        for p, v in zip(free, verdicts)
+        if (SPECS[p.parameter].fallback or p.parameter) == "sigma0"
+    ]
     if capped.mean() > CLAMP_SHARE:
         why = f"the measured force is below {CLAMP_MEASURED:.0%} of it"
     elif at_limit.mean() > CLAMP_SHARE_STIFF and any(status != DETERMINED for status in stiffness):
-        why = "the stiffness is not determined: the limit, not the tire, shapes the modelled forces"
+        why = (
+            "the stiffness is not determined: the limit, not the tire, shapes the modelled forces"
+        )
     else:
         return {}
     share = 100 * (capped if capped.mean() > CLAMP_SHARE else at_limit).mean()
-    return dict.fromkeys(names, f"friction acts as a clamp: on {share:.0f} % of the samples a tire sits at its "
-                                f"friction limit and {why}")
+    return dict.fromkeys(
+        names,
+        f"friction acts as a clamp: on {share:.0f} % of the samples a tire sits at its "
+        f"friction limit and {why}",
+    )
 
 
 @dataclass(frozen=True)
@@ -510,10 +649,15 @@ class Score:
     @classmethod
     def of(cls, predicted: np.ndarray, measured: np.ndarray) -> "Score":
         error = predicted - measured
-        rms = np.sqrt(np.nanmean(error ** 2, axis=0))
-        correlation = np.array([np.corrcoef(p[np.isfinite(m)], m[np.isfinite(m)])[0, 1]
-                                if np.ptp(p[np.isfinite(m)]) > 0 else np.nan
-                                for p, m in zip(predicted.T, measured.T)])
+        rms = np.sqrt(np.nanmean(error**2, axis=0))
+        correlation = np.array(
+            [
+                np.corrcoef(p[np.isfinite(m)], m[np.isfinite(m)])[0, 1]
+                if np.ptp(p[np.isfinite(m)]) > 0
+                else np.nan
+                for p, m in zip(predicted.T, measured.T)
+            ]
+        )
         return cls(rms, correlation, np.nanmean(error, axis=0))
 
 
@@ -547,40 +691,78 @@ def fitted_file_text(params: dict, outcome: FitOutcome, source: str) -> str:
     import yaml
 
     result = outcome.result
-    header = [f"# lugre-tire fit of {source}: {', '.join(p.name for p in result.free)}",
-              "# residual RMS " + ", ".join(f"{b:.6g} -> {a:.6g}" for b, a in zip(result.rms_before, result.rms_after))]
-    header += [f"# {p.name}: {v.status}: {v.reason}" for p, v in zip(result.free, outcome.verdicts) if v.reason]
-    values = {name: list(value) if isinstance(value, tuple) else value for name, value in params.items()
-              if value is not None}
-    body = yaml.safe_dump({NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None)
+    header = [
+        f"# lugre-tire fit of {source}: {', '.join(p.name for p in result.free)}",
+        "# residual RMS "
+        + ", ".join(f"{b:.6g} -> {a:.6g}" for b, a in zip(result.rms_before, result.rms_after)),
+    ]
+    header += [
+        f"# {p.name}: {v.status}: {v.reason}"
+        for p, v in zip(result.free, outcome.verdicts)
+        if v.reason
+    ]
+    values = {
+        name: list(value) if isinstance(value, tuple) else value
+        for name, value in params.items()
+        if value is not None
+    }
+    body = yaml.safe_dump(
+        {NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None
+    )
     return "\n".join(header) + "\n" + body
 
 
 def report_text(outcome: FitOutcome) -> str:
     log, result = outcome.log, outcome.result
     lines = [table_text(result, outcome.verdicts)]
-    lines += [f"residual RMS {name}: {before:.6g} -> {after:.6g}"
-              for name, before, after in zip(log.channels, result.rms_before, result.rms_after)]
-    lines += [f"explained {name} (1 - SS_residual / SS_measured, vs the zero-force predictor): {before:.3f} -> "
-              f"{after:.3f}" for name, before, after in zip(log.channels, result.explained_before,
-                                                              result.explained_after)]
+    lines += [
+        f"residual RMS {name}: {before:.6g} -> {after:.6g}"
+        for name, before, after in zip(log.channels, result.rms_before, result.rms_after)
+    ]
+    lines += [
+        f"explained {name} (1 - SS_residual / SS_measured, vs the zero-force predictor): {before:.3f} -> "
+        f"{after:.3f}"
+        for name, before, after in zip(
+            log.channels, result.explained_before, result.explained_after
+        )
+    ]
     if outcome.holdout is not None:
         held = outcome.holdout
-        lines.append(f"holdout: {held.samples} samples in interleaved {HOLDOUT_BLOCK_S:g} s blocks "
-                     f"({held.fraction:.0%} of the log), not fitted:")
+        lines.append(
+            f"holdout: {held.samples} samples in interleaved {HOLDOUT_BLOCK_S:g} s blocks "
+            f"({held.fraction:.0%} of the log), not fitted:"
+        )
         for k, name in enumerate(log.channels):
-            for label, score in (("start", held.start), ("fitted", held.fitted), ("zero", held.zero)):
+            for label, score in (
+                ("start", held.start),
+                ("fitted", held.fitted),
+                ("zero", held.zero),
+            ):
                 rho = "n/a" if math.isnan(score.correlation[k]) else f"{score.correlation[k]:.3f}"
-                lines.append(f"  {name:<8} {label:<7} RMS {score.rms[k]:<12.6g} correlation {rho:<7} "
-                             f"bias {score.bias[k]:+.6g}")
+                lines.append(
+                    f"  {name:<8} {label:<7} RMS {score.rms[k]:<12.6g} correlation {rho:<7} "
+                    f"bias {score.bias[k]:+.6g}"
+                )
     lines.append(f"model runs: {result.evaluations}")
     return "\n".join(lines)
 
 
-def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: str, measured_topic: str | None = None,
-            plot: str | None = None, *, remaps: dict[str, str] | None = None, start_offset: float = 0.0,
-            duration: float | None = None, holdout: float | None = None, force: bool = False,
-            smoothing_hz: float = 0.0, sideslip_hz: float = 0.0) -> FitOutcome:
+def run_fit(
+    input_path: str,
+    params: dict,
+    free: list[FreeParameter],
+    output: str,
+    measured_topic: str | None = None,
+    plot: str | None = None,
+    *,
+    remaps: dict[str, str] | None = None,
+    start_offset: float = 0.0,
+    duration: float | None = None,
+    holdout: float | None = None,
+    force: bool = False,
+    smoothing_hz: float = 0.0,
+    sideslip_hz: float = 0.0,
+) -> FitOutcome:
     """Fit, then write FITTED.yaml (and the plot) if every free parameter is determined (or force):
     nothing is written if the input is bad."""
     for path in filter(None, (output, plot)):
@@ -593,42 +775,84 @@ def run_fit(input_path: str, params: dict, free: list[FreeParameter], output: st
     vehicle = params["mode"] == "vehicle"
     fixed = [p.name for p in free if vehicle and p.parameter in ("normal_force", "wheel_radius")]
     if fixed:
-        raise UserError(f"--free: {fixed[0]} is set by the car in vehicle mode (loads from mass and geometry, "
-                        "wheel speeds through the radius); free the tire's parameters")
+        raise UserError(
+            f"--free: {fixed[0]} is set by the car in vehicle mode (loads from mass and geometry, "
+            "wheel speeds through the radius); free the tire's parameters"
+        )
     is_csv = Path(input_path).suffix.lower() == ".csv"
-    if is_csv and (vehicle or remaps or start_offset or duration is not None or smoothing_hz or sideslip_hz):
-        raise UserError("fit reads a CSV in wheel mode, whole (vehicle mode, --remap, the window, "
-                        "--smooth-inputs and --fuse-sideslip take a bag)")
+    if is_csv and (
+        vehicle or remaps or start_offset or duration is not None or smoothing_hz or sideslip_hz
+    ):
+        raise UserError(
+            "fit reads a CSV in wheel mode, whole (vehicle mode, --remap, the window, "
+            "--smooth-inputs and --fuse-sideslip take a bag)"
+        )
     for option, value in (("--smooth-inputs", smoothing_hz), ("--fuse-sideslip", sideslip_hz)):
         if not 0.0 <= value <= 0.5 * params["rate_hz"]:
-            raise UserError(f"{option} must be in [0, rate_hz / 2 = {0.5 * params['rate_hz']:g}] Hz")
-    log = csv_log(input_path, params) if is_csv else bag_log(input_path, params, measured_topic, remaps, start_offset,
-                                                     duration, smoothing_hz, sideslip_hz)
+            raise UserError(
+                f"{option} must be in [0, rate_hz / 2 = {0.5 * params['rate_hz']:g}] Hz"
+            )
+    log = (
+        csv_log(input_path, params)
+        if is_csv
+        else bag_log(
+            input_path,
+            params,
+            measured_topic,
+            remaps,
+            start_offset,
+            duration,
+            smoothing_hz,
+            sideslip_hz,
+        )
+    )
     held_out = None if holdout is None else holdout_rows(log.t, holdout)
     check_log(input_path, log, free, None if held_out is None else ~held_out)
     if held_out is not None and int(held_out.sum()) < SAMPLES_PER_PARAMETER:
-        raise UserError(f"{input_path}: --holdout {holdout:g} leaves {int(held_out.sum())} samples to test (need "
-                        f"{SAMPLES_PER_PARAMETER}): the log is {float(np.ptp(log.t)):.3g} s, in {HOLDOUT_BLOCK_S:g} s "
-                        "blocks")
+        raise UserError(
+            f"{input_path}: --holdout {holdout:g} leaves {int(held_out.sum())} samples to test (need "
+            f"{SAMPLES_PER_PARAMETER}): the log is {float(np.ptp(log.t)):.3g} s, in {HOLDOUT_BLOCK_S:g} s "
+            "blocks"
+        )
     if held_out is None:
-        result = fit(params, free, log.model_forces, log.measured,
-                     coarse=None if log.coarse is None else log.coarse(params))
+        result = fit(
+            params,
+            free,
+            log.model_forces,
+            log.measured,
+            coarse=None if log.coarse is None else log.coarse(params),
+        )
         scores = None
     else:
         rows = ~held_out
         coarse = None if log.coarse is None or is_csv else log.coarse(params)
-        result = fit(params, free, lambda p: log.model_forces(p)[rows], log.measured[rows],
-                     coarse=None if coarse is None else Problem(lambda p: coarse.model_forces(p)[rows],
-                                                                coarse.measured[rows]))
+        result = fit(
+            params,
+            free,
+            lambda p: log.model_forces(p)[rows],
+            log.measured[rows],
+            coarse=None
+            if coarse is None
+            else Problem(lambda p: coarse.model_forces(p)[rows], coarse.measured[rows]),
+        )
         measured = log.measured[held_out]
-        scores = Holdout(int(held_out.sum()), holdout, Score.of(log.model_forces(params)[held_out], measured),
-                         Score.of(log.model_forces(result.params)[held_out], measured),
-                         Score.of(np.zeros_like(measured), measured))
-    outcome = FitOutcome(log, result, result.verdicts(clamped(log, result.params, free, result.verdicts())), scores)
+        scores = Holdout(
+            int(held_out.sum()),
+            holdout,
+            Score.of(log.model_forces(params)[held_out], measured),
+            Score.of(log.model_forces(result.params)[held_out], measured),
+            Score.of(np.zeros_like(measured), measured),
+        )
+    outcome = FitOutcome(
+        log, result, result.verdicts(clamped(log, result.params, free, result.verdicts())), scores
+    )
     if plot:
         plot_fit(plot, log, params, result)
     if outcome.determined or force:
-        write_atomically(output, lambda handle: handle.write(fitted_file_text(result.params, outcome, input_path)))
+        write_atomically(
+            output,
+            lambda handle: handle.write(fitted_file_text(result.params, outcome, input_path)),
+        )
     return outcome
 
 
@@ -643,8 +867,9 @@ def plot_fit(path: str, log: FitLog, initial: dict, result: FitResult) -> None:
     import matplotlib.pyplot as plt
 
     before, after = log.model_forces(initial), log.model_forces(result.params)
-    figure, axes = plt.subplots(len(log.channels), 1, sharex=True, figsize=(8, 2.6 * len(log.channels)),
-                                squeeze=False)
+    figure, axes = plt.subplots(
+        len(log.channels), 1, sharex=True, figsize=(8, 2.6 * len(log.channels)), squeeze=False
+    )
     for k, (axis, name) in enumerate(zip(axes[:, 0], log.channels)):
         rows = np.isfinite(log.measured[:, k])
         axis.plot(log.t[rows], log.measured[rows, k], ".", ms=1.5, color="0.6", label="measured")

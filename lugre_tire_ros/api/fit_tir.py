@@ -14,6 +14,7 @@ x forward, y left, z up): vx = V, vy = V tan(alpha), omega = V (1 + kappa) / r. 
 vx = kappa V (positive kappa: traction, fx > 0 in both) and alpha = atan2(vy, vx) (positive: the
 wheel centre moving to its left, fy < 0 in both, as PKY1 < 0).
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -78,10 +79,10 @@ class Deviation:
     """The fitted set's difference from the MF at one load and speed: pure sweeps, and the combined
     grid (None where the file has no combined-slip coefficients)."""
 
-    load: float                   # N
-    speed: float                  # m/s
-    load_factor: float            # of the fitting load
-    speed_factor: float           # of the fitting speed
+    load: float  # N
+    speed: float  # m/s
+    load_factor: float  # of the fitting load
+    speed_factor: float  # of the fitting speed
     pure: ChannelRms
     combined: ChannelRms | None
 
@@ -92,8 +93,8 @@ class TirFit:
     parameter's verdict and the differences."""
 
     tire: TireProperties
-    load: float                   # N
-    speed: float                  # m/s
+    load: float  # N
+    speed: float  # m/s
     radius: WheelRadius
     result: FitResult
     verdicts: list[Verdict]
@@ -113,7 +114,9 @@ def slip_inputs(kappa, alpha, speed: float, radius: float, load: float) -> TireI
     """Held inputs of slip ratios kappa and slip angles alpha (rad, ISO), one tire each:
     vx = V, vy = V tan(alpha), omega = V (1 + kappa) / r, Fn = load."""
     kappa, alpha = np.broadcast_arrays(np.asarray(kappa, float), np.asarray(alpha, float))
-    return TireInputs.of(speed * (1.0 + kappa) / radius, speed, speed * np.tan(alpha), load, n=kappa.size)
+    return TireInputs.of(
+        speed * (1.0 + kappa) / radius, speed, speed * np.tan(alpha), load, n=kappa.size
+    )
 
 
 def steady_forces(params: dict, kappa, alpha, speed: float, load: float) -> Forces:
@@ -128,7 +131,9 @@ def steady_forces(params: dict, kappa, alpha, speed: float, load: float) -> Forc
 def sweep_curves(forces_of) -> Curves:
     """The pure-slip curves of forces_of(kappa, alpha) -> Forces, both sweeps in one call."""
     kappa, alpha = kappa_sweep(), alpha_sweep()
-    forces = forces_of(np.concatenate([kappa, np.zeros(POINTS)]), np.concatenate([np.zeros(POINTS), alpha]))
+    forces = forces_of(
+        np.concatenate([kappa, np.zeros(POINTS)]), np.concatenate([np.zeros(POINTS), alpha])
+    )
     return Curves(forces.fx[:POINTS], forces.fy[POINTS:], forces.mz[POINTS:])
 
 
@@ -142,8 +147,12 @@ def lugre_curves(params: dict, load: float, speed: float) -> Curves:
 
 def rms_percent(model: Forces | Curves, reference: Forces | Curves, peaks: Curves) -> ChannelRms:
     """Per channel 100 RMS(model - reference) / peak |value| (peaks: the MF's pure curves)."""
-    return ChannelRms(*(100.0 * float(np.sqrt(np.mean((np.asarray(a) - b) ** 2)) / np.abs(peak).max())
-                        for a, b, peak in zip(model, reference, peaks)))
+    return ChannelRms(
+        *(
+            100.0 * float(np.sqrt(np.mean((np.asarray(a) - b) ** 2)) / np.abs(peak).max())
+            for a, b, peak in zip(model, reference, peaks)
+        )
+    )
 
 
 def deviations(mf: MagicFormula, params: dict, load: float, speed: float) -> list[Deviation]:
@@ -156,10 +165,15 @@ def deviations(mf: MagicFormula, params: dict, load: float, speed: float) -> lis
         pure = rms_percent(lugre_curves(params, at, going), reference, reference)
         combined = None
         if mf.tire.has_combined_slip:
-            kappa, alpha = np.meshgrid(np.linspace(-KAPPA_MAX, KAPPA_MAX, COMBINED_KAPPAS),
-                                       np.radians(np.linspace(-ALPHA_MAX_DEG, ALPHA_MAX_DEG, COMBINED_ALPHAS)))
-            combined = rms_percent(steady_forces(params, kappa.ravel(), alpha.ravel(), going, at),
-                                   mf.combined(at, kappa.ravel(), alpha.ravel(), going), reference)
+            kappa, alpha = np.meshgrid(
+                np.linspace(-KAPPA_MAX, KAPPA_MAX, COMBINED_KAPPAS),
+                np.radians(np.linspace(-ALPHA_MAX_DEG, ALPHA_MAX_DEG, COMBINED_ALPHAS)),
+            )
+            combined = rms_percent(
+                steady_forces(params, kappa.ravel(), alpha.ravel(), going, at),
+                mf.combined(at, kappa.ravel(), alpha.ravel(), going),
+                reference,
+            )
         rows.append(Deviation(at, going, load_factor, speed_factor, pure, combined))
     return rows
 
@@ -172,35 +186,47 @@ def start_values(params: dict, free, mf: MagicFormula, load: float, speed: float
     slip speed kappa V at the MF's Fx peak."""
     longitudinal, lateral = mf.longitudinal(load), mf.lateral(load)
     small = np.array([-SMALL_SLIP, SMALL_SLIP])
-    slopes = steady_forces(params, np.concatenate([small, 0.0 * small]),
-                           np.concatenate([0.0 * small, np.arctan(small)]), speed, load)
+    slopes = steady_forces(
+        params,
+        np.concatenate([small, 0.0 * small]),
+        np.concatenate([0.0 * small, np.arctan(small)]),
+        speed,
+        load,
+    )
     model_kx = (slopes.fx[1] - slopes.fx[0]) / (2.0 * SMALL_SLIP)
     model_ky = (slopes.fy[3] - slopes.fy[2]) / (2.0 * SMALL_SLIP)
     curves, kappa = mf_curves(mf, load, speed), kappa_sweep()
     traction = kappa > 0.0
     peak = max(float(np.max(longitudinal.peak)), float(np.max(lateral.peak))) / load
     ends = np.abs([curves.fx[0], curves.fx[-1], curves.fy[0], curves.fy[-1]]) / load
-    start = {"sigma0[0]": params["sigma0"][0] * longitudinal.slip_stiffness / model_kx,
-             "sigma0[1]": params["sigma0"][1] * lateral.slip_stiffness / model_ky,
-             "mu_s": START_MU_S * peak, "mu_k": START_MU_K * float(np.mean(ends)),
-             "stribeck_velocity": float(kappa[traction][np.argmax(curves.fx[traction])]) * speed}
+    start = {
+        "sigma0[0]": params["sigma0"][0] * longitudinal.slip_stiffness / model_kx,
+        "sigma0[1]": params["sigma0"][1] * lateral.slip_stiffness / model_ky,
+        "mu_s": START_MU_S * peak,
+        "mu_k": START_MU_K * float(np.mean(ends)),
+        "stribeck_velocity": float(kappa[traction][np.argmax(curves.fx[traction])]) * speed,
+    }
     chosen = [p for p in free if p.name in start]
     names = {p.name for p in chosen}
-    if "mu_s" not in names:                                   # mu_s >= mu_k, with the fixed one
+    if "mu_s" not in names:  # mu_s >= mu_k, with the fixed one
         start["mu_k"] = min(start["mu_k"], params["mu_s"])
     if "mu_k" not in names:
         start["mu_s"] = max(start["mu_s"], params["mu_k"])
     return with_values(params, chosen, [start[p.name] for p in chosen]) if chosen else params
 
 
-def operating_point(tire: TireProperties, load: float | None, speed: float | None) -> tuple[float, float]:
+def operating_point(
+    tire: TireProperties, load: float | None, speed: float | None
+) -> tuple[float, float]:
     """(load, speed): the given ones checked, else FNOMIN and LONGVL; UserError for a load outside
     FZMIN..FZMAX, a speed <= 0 or no speed at all."""
     low, high = tire.load_range
     if load is None:
         load = tire.nominal_load
     elif not low <= load <= high:
-        raise UserError(f"--load {load:g} N is outside {tire.source}'s FZMIN..FZMAX ({low:g}..{high:g} N)")
+        raise UserError(
+            f"--load {load:g} N is outside {tire.source}'s FZMIN..FZMAX ({low:g}..{high:g} N)"
+        )
     if speed is None:
         speed = tire.reference_speed
         if speed is None:
@@ -210,8 +236,15 @@ def operating_point(tire: TireProperties, load: float | None, speed: float | Non
     return float(load), float(speed)
 
 
-def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, load: float | None = None,
-                speed: float | None = None, plot: str | None = None) -> TirFit:
+def run_tir_fit(
+    path: str,
+    params: dict,
+    free_text: str | None,
+    output: str,
+    load: float | None = None,
+    speed: float | None = None,
+    plot: str | None = None,
+) -> TirFit:
     """Fit the free parameters (default DEFAULT_FREE) to the .tir's curves, then write FITTED.yaml
     (normal_force the load, wheel_radius the file's rolling radius at it) and the plot; nothing is
     written if the input is bad."""
@@ -224,12 +257,19 @@ def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, loa
     load, speed = operating_point(tire, load, speed)
     free = free_parameters(free_text or DEFAULT_FREE)
     if has_axle_tires(params) or any(p.parameter.split(".")[0] in AXLES for p in free):
-        raise UserError("a .tir is one tire: fit it with the shared tire parameters (no front.* or rear.*), then "
-                        "put the fitted values under front: or rear: of a car whose axles differ")
+        raise UserError(
+            "a .tir is one tire: fit it with the shared tire parameters (no front.* or rear.*), then "
+            "put the fitted values under front: or rear: of a car whose axles differ"
+        )
     mf = MagicFormula(tire)
     radius = tire.rolling_radius(load)
-    start = start_values(validate({"normal_force": load, "wheel_radius": radius.value}, base=params), free, mf,
-                         load, speed)
+    start = start_values(
+        validate({"normal_force": load, "wheel_radius": radius.value}, base=params),
+        free,
+        mf,
+        load,
+        speed,
+    )
     measured = mf_curves(mf, load, speed)
 
     def model_forces(candidate: dict) -> np.ndarray:
@@ -237,7 +277,15 @@ def run_tir_fit(path: str, params: dict, free_text: str | None, output: str, loa
         return np.column_stack([curves.fx, curves.fy])
 
     result = fit(start, free, model_forces, np.column_stack([measured.fx, measured.fy]))
-    fitted = TirFit(tire, load, speed, radius, result, result.verdicts(), deviations(mf, result.params, load, speed))
+    fitted = TirFit(
+        tire,
+        load,
+        speed,
+        radius,
+        result,
+        result.verdicts(),
+        deviations(mf, result.params, load, speed),
+    )
     if plot:
         plot_tir_fit(plot, fitted, mf, start)
     write_atomically(output, lambda handle: handle.write(fitted_text(fitted)))
@@ -250,28 +298,45 @@ def fitted_text(fitted: TirFit) -> str:
     import yaml
 
     result = fitted.result
-    header = [f"# lugre-tire fit of {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = {fitted.load:g} N, "
-              f"V = {fitted.speed:g} m/s, camber 0: {', '.join(p.name for p in result.free)}",
-              f"# wheel_radius: {fitted.radius.source}"]
-    header += [f"# {p.name}: {v.status}: {v.reason}" for p, v in zip(result.free, fitted.verdicts) if v.reason]
+    header = [
+        f"# lugre-tire fit of {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = {fitted.load:g} N, "
+        f"V = {fitted.speed:g} m/s, camber 0: {', '.join(p.name for p in result.free)}",
+        f"# wheel_radius: {fitted.radius.source}",
+    ]
+    header += [
+        f"# {p.name}: {v.status}: {v.reason}"
+        for p, v in zip(result.free, fitted.verdicts)
+        if v.reason
+    ]
     header += [f"# {line}" for line in deviation_lines(fitted)]
-    values = {name: list(value) if isinstance(value, tuple) else value for name, value in result.params.items()
-              if value is not None}
-    body = yaml.safe_dump({NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None)
+    values = {
+        name: list(value) if isinstance(value, tuple) else value
+        for name, value in result.params.items()
+        if value is not None
+    }
+    body = yaml.safe_dump(
+        {NODE_NAME: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None
+    )
     return "\n".join(header) + "\n" + body
 
 
 def deviation_lines(fitted: TirFit) -> list[str]:
     """The RMS differences from the MF, one line per operating point."""
-    lines = [f"RMS difference from the Magic Formula, % of its peak (|kappa| <= {KAPPA_MAX:g}, "
-             f"|alpha| <= {ALPHA_MAX_DEG:g} deg):"]
+    lines = [
+        f"RMS difference from the Magic Formula, % of its peak (|kappa| <= {KAPPA_MAX:g}, "
+        f"|alpha| <= {ALPHA_MAX_DEG:g} deg):"
+    ]
     for row in fitted.deviations:
         loads, speeds = f"({row.load_factor:g}x),", f"({row.speed_factor:g}x):"
-        text = (f"  Fz {row.load:6.0f} N {loads:<8} V {row.speed:5.1f} m/s {speeds:<8} "
-                f"pure Fx {row.pure.fx:5.2f}  Fy {row.pure.fy:5.2f}  Mz {row.pure.mz:6.2f}")
+        text = (
+            f"  Fz {row.load:6.0f} N {loads:<8} V {row.speed:5.1f} m/s {speeds:<8} "
+            f"pure Fx {row.pure.fx:5.2f}  Fy {row.pure.fy:5.2f}  Mz {row.pure.mz:6.2f}"
+        )
         if row.combined is not None:
-            text += (f"   combined Fx {row.combined.fx:5.2f}  Fy {row.combined.fy:5.2f}  "
-                     f"Mz {row.combined.mz:6.2f}")
+            text += (
+                f"   combined Fx {row.combined.fx:5.2f}  Fy {row.combined.fy:5.2f}  "
+                f"Mz {row.combined.mz:6.2f}"
+            )
         lines.append(text)
     if fitted.deviations[0].combined is None:
         lines.append("  (no combined-slip coefficients in the file: combined slip not compared)")
@@ -279,10 +344,15 @@ def deviation_lines(fitted: TirFit) -> list[str]:
 
 
 def report_text(fitted: TirFit) -> str:
-    return "\n".join([table_text(fitted.result, fitted.verdicts),
-                      f"fitted at Fz = {fitted.load:g} N, V = {fitted.speed:g} m/s ({fitted.tire.format}); "
-                      f"wheel_radius {fitted.radius.value:.4g} m: {fitted.radius.source}",
-                      *deviation_lines(fitted), f"model runs: {fitted.result.evaluations}"])
+    return "\n".join(
+        [
+            table_text(fitted.result, fitted.verdicts),
+            f"fitted at Fz = {fitted.load:g} N, V = {fitted.speed:g} m/s ({fitted.tire.format}); "
+            f"wheel_radius {fitted.radius.value:.4g} m: {fitted.radius.source}",
+            *deviation_lines(fitted),
+            f"model runs: {fitted.result.evaluations}",
+        ]
+    )
 
 
 def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> None:
@@ -297,15 +367,33 @@ def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> No
 
     kappa, alpha = kappa_sweep(), np.degrees(alpha_sweep())
     figure, axes = plt.subplots(1, 3, figsize=(10.5, 3.3))
-    panels = (("fx (N)", "slip ratio kappa", kappa), ("fy (N)", "slip angle alpha (deg)", alpha),
-              ("mz (N m)", "slip angle alpha (deg)", alpha))
+    panels = (
+        ("fx (N)", "slip ratio kappa", kappa),
+        ("fy (N)", "slip angle alpha (deg)", alpha),
+        ("mz (N m)", "slip angle alpha (deg)", alpha),
+    )
     at_speed = [row for row in fitted.deviations if row.speed_factor == 1.0]
     for row, color in zip(at_speed, ("tab:blue", "tab:green", "tab:red")):
-        reference, model = mf_curves(mf, row.load, fitted.speed), lugre_curves(fitted.result.params, row.load,
-                                                                                 fitted.speed)
+        reference, model = (
+            mf_curves(mf, row.load, fitted.speed),
+            lugre_curves(fitted.result.params, row.load, fitted.speed),
+        )
         for k, (axis, (label, xlabel, x)) in enumerate(zip(axes, panels)):
-            axis.plot(x, reference[k], color=color, lw=1.6, label=f"MF {row.load:.0f} N" if k == 0 else None)
-            axis.plot(x, model[k], "--", color=color, lw=1.2, label=f"LuGre {row.load:.0f} N" if k == 0 else None)
+            axis.plot(
+                x,
+                reference[k],
+                color=color,
+                lw=1.6,
+                label=f"MF {row.load:.0f} N" if k == 0 else None,
+            )
+            axis.plot(
+                x,
+                model[k],
+                "--",
+                color=color,
+                lw=1.2,
+                label=f"LuGre {row.load:.0f} N" if k == 0 else None,
+            )
             axis.set_ylabel(label)
             axis.set_xlabel(xlabel)
     initial = lugre_curves(start, fitted.load, fitted.speed)
@@ -313,8 +401,11 @@ def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> No
         axis.plot(x, initial[k], ":", color="0.5", lw=1, label="start" if k == 0 else None)
         axis.grid(alpha=0.3)
     axes[0].legend(fontsize=6, loc="lower right")
-    figure.suptitle(f"{Path(fitted.tire.source).name}: Magic Formula (solid) and fitted LuGre steady state "
-                    f"(dashed), V = {fitted.speed:g} m/s", fontsize=9)
+    figure.suptitle(
+        f"{Path(fitted.tire.source).name}: Magic Formula (solid) and fitted LuGre steady state "
+        f"(dashed), V = {fitted.speed:g} m/s",
+        fontsize=9,
+    )
     figure.tight_layout()
     figure.savefig(path, dpi=80)
     plt.close(figure)

@@ -7,6 +7,7 @@ appear under their final names only complete (written to a temporary name, then 
 is up to date when all its outputs exist and are newer than the bag and the parameter file.
 dask.distributed is imported only when there are bags to replay.
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -36,10 +37,10 @@ CONNECT_TIMEOUT_S = 30.0
 class BagJob:
     """One input bag (a .mcap file or bag directory, absolute) and its outputs in the out dir."""
 
-    name: str                 # the outputs' stem: the file's name without .mcap, or the directory's
+    name: str  # the outputs' stem: the file's name without .mcap, or the directory's
     source: Path
-    bag: Path                 # DIR/<name>.mcap
-    table: Path | None        # DIR/<name>.csv (--csv), else None
+    bag: Path  # DIR/<name>.mcap
+    table: Path | None  # DIR/<name>.csv (--csv), else None
 
     @property
     def outputs(self) -> list[Path]:
@@ -54,16 +55,18 @@ class BagOutcome:
 
     name: str
     source: Path
-    status: str               # OK, UP_TO_DATE or FAILED
+    status: str  # OK, UP_TO_DATE or FAILED
     steps: int | None = None
     bag_s: float | None = None
     wall_s: float | None = None
-    error: str = ""           # one line: why FAILED (without the bag's path in front), or OK's warnings
+    error: str = ""  # one line: why FAILED (without the bag's path in front), or OK's warnings
 
     def row(self) -> list[str]:
         """The outcome's cells in COLUMNS order."""
-        figures = [("" if value is None else form % value)
-                   for value, form in ((self.steps, "%d"), (self.bag_s, "%.3f"), (self.wall_s, "%.3f"))]
+        figures = [
+            ("" if value is None else form % value)
+            for value, form in ((self.steps, "%d"), (self.bag_s, "%.3f"), (self.wall_s, "%.3f"))
+        ]
         return [self.name, self.status, *figures, str(self.source), self.error]
 
 
@@ -98,9 +101,13 @@ def input_bags(specs: Iterable[str], out_dir: str | os.PathLike) -> list[Path]:
     for spec in specs:
         if glob.has_magic(spec):
             every = sorted(glob.glob(os.path.expanduser(spec), recursive=True))
-            matches = [Path(match) for match in every if out_dir not in Path(match).resolve().parents]
+            matches = [
+                Path(match) for match in every if out_dir not in Path(match).resolve().parents
+            ]
             if not matches:
-                raise UserError(f"{spec}: matches no file" + (f" outside --out-dir {out_dir}" if every else ""))
+                raise UserError(
+                    f"{spec}: matches no file" + (f" outside --out-dir {out_dir}" if every else "")
+                )
         elif Path(spec).expanduser().exists():
             matches = [Path(spec).expanduser()]
         else:
@@ -115,11 +122,19 @@ def plan(sources: list[Path], out_dir: str | os.PathLike, csv_too: bool) -> list
     out_dir = Path(out_dir).resolve()
     jobs: dict[str, BagJob] = {}
     for source in sources:
-        name = source.name[:-len(".mcap")] if source.is_file() and source.name.endswith(".mcap") else source.name
+        name = (
+            source.name[: -len(".mcap")]
+            if source.is_file() and source.name.endswith(".mcap")
+            else source.name
+        )
         if name in jobs:
-            raise UserError(f"{source} and {jobs[name].source} would both be written to {out_dir / name}.mcap; "
-                            "give bags of distinct names")
-        job = BagJob(name, source, out_dir / f"{name}.mcap", out_dir / f"{name}.csv" if csv_too else None)
+            raise UserError(
+                f"{source} and {jobs[name].source} would both be written to {out_dir / name}.mcap; "
+                "give bags of distinct names"
+            )
+        job = BagJob(
+            name, source, out_dir / f"{name}.mcap", out_dir / f"{name}.csv" if csv_too else None
+        )
         for output in job.outputs:
             if output == source or source in output.parents:
                 raise UserError(f"{output}: is the input bag; give another --out-dir")
@@ -161,7 +176,11 @@ def one_line(exc: BaseException) -> str:
     type name for anything else."""
     from ..bag import BagError
 
-    text = str(exc) if isinstance(exc, (UserError, BagError, OSError)) else f"{type(exc).__name__}: {exc}"
+    text = (
+        str(exc)
+        if isinstance(exc, (UserError, BagError, OSError))
+        else f"{type(exc).__name__}: {exc}"
+    )
     return " ".join(text.split())
 
 
@@ -176,14 +195,26 @@ def replay_job(job: BagJob, params: dict, remaps: dict[str, str], not_before: fl
         result = replay_bag(job.source, params, remaps, job.bag, job.table)
     except Exception as exc:  # noqa: BLE001 - one bag's failure is its line in the summary
         error = one_line(exc).removeprefix(f"{job.source}: ")
-        return BagOutcome(job.name, job.source, FAILED, wall_s=time.perf_counter() - began, error=error)
+        return BagOutcome(
+            job.name, job.source, FAILED, wall_s=time.perf_counter() - began, error=error
+        )
     warnings = "; ".join("warning: " + " ".join(text.split()) for text in result.warnings)
-    return BagOutcome(job.name, job.source, OK, result.steps, result.duration, time.perf_counter() - began, warnings)
+    return BagOutcome(
+        job.name,
+        job.source,
+        OK,
+        result.steps,
+        result.duration,
+        time.perf_counter() - began,
+        warnings,
+    )
 
 
 def local_workers() -> int:
     """One worker process per core this process may run on."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    return (
+        len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    )
 
 
 @contextlib.contextmanager
@@ -193,8 +224,10 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
-        raise UserError("replay-many runs on dask.distributed, which is not installed: "
-                        "pip install 'lugre_tire_ros[fleet]' (or apt install python3-distributed)") from None
+        raise UserError(
+            "replay-many runs on dask.distributed, which is not installed: "
+            "pip install 'lugre_tire_ros[fleet]' (or apt install python3-distributed)"
+        ) from None
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT_S)
@@ -208,14 +241,28 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     # Dask gives worker processes MALLOC_TRIM_THRESHOLD_=65536, which stops glibc from moving its
     # mmap threshold up: every large NumPy temporary of the model is then mapped and unmapped (a
     # 60 s bag's replay: 4.5x the page faults, 1.6x the CPU time). Unset for these workers.
-    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}), \
-            LocalCluster(n_workers=workers or local_workers(), threads_per_worker=1, processes=True,
-                         dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with (
+        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
+        LocalCluster(
+            n_workers=workers or local_workers(),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 
-def replay_many(jobs: list[BagJob], params: dict, remaps: dict[str, str], not_before: float, client,
-                progress: Callable[[Progress, BagOutcome], None] | None = None) -> list[BagOutcome]:
+def replay_many(
+    jobs: list[BagJob],
+    params: dict,
+    remaps: dict[str, str],
+    not_before: float,
+    client,
+    progress: Callable[[Progress, BagOutcome], None] | None = None,
+) -> list[BagOutcome]:
     """Replay jobs as tasks on the Dask client's cluster; outcomes in the order of jobs.
 
     A task whose worker dies is run again on another (Dask reschedules it); one whose workers
@@ -227,8 +274,12 @@ def replay_many(jobs: list[BagJob], params: dict, remaps: dict[str, str], not_be
     # keys are the cluster's: distinct from those of any other run on it
     run = uuid.uuid4().hex[:8]
     began = time.perf_counter()
-    futures = {client.submit(replay_job, job, params, remaps, not_before, key=f"replay-{job.name}-{run}"): job
-               for job in jobs}
+    futures = {
+        client.submit(
+            replay_job, job, params, remaps, not_before, key=f"replay-{job.name}-{run}"
+        ): job
+        for job in jobs
+    }
     outcomes: dict[str, BagOutcome] = {}
     state = Progress(len(jobs))
     for future in as_completed(futures):
@@ -236,7 +287,9 @@ def replay_many(jobs: list[BagJob], params: dict, remaps: dict[str, str], not_be
         try:
             outcome = future.result()
         except Exception as exc:  # noqa: BLE001 - the task itself catches all but its workers' deaths
-            outcome = BagOutcome(job.name, job.source, FAILED, error=f"worker lost: {one_line(exc)}")
+            outcome = BagOutcome(
+                job.name, job.source, FAILED, error=f"worker lost: {one_line(exc)}"
+            )
         outcomes[job.name] = outcome
         state.add(outcome, time.perf_counter() - began)
         if progress is not None:
@@ -268,15 +321,17 @@ def kept(job: BagJob, previous: dict[str, dict[str, str]]) -> BagOutcome:
     if row.get("status") not in (OK, UP_TO_DATE) or row.get("input") != str(job.source):
         return BagOutcome(job.name, job.source, UP_TO_DATE)
     try:
-        figures = [None if not row[column] else kind(row[column])
-                   for column, kind in (("steps", int), ("bag_s", float), ("wall_s", float))]
+        figures = [
+            None if not row[column] else kind(row[column])
+            for column, kind in (("steps", int), ("bag_s", float), ("wall_s", float))
+        ]
     except (KeyError, ValueError):
         return BagOutcome(job.name, job.source, UP_TO_DATE)
     return BagOutcome(job.name, job.source, UP_TO_DATE, *figures, row.get("error") or "")
 
 
 def bag_count(count: int) -> str:
-    """"1 bag", "2 bags"."""
+    """ "1 bag", "2 bags"."""
     return f"{count} bag" + ("" if count == 1 else "s")
 
 
@@ -284,11 +339,17 @@ def summary_table(outcomes: list[BagOutcome]) -> str:
     """The outcomes as an aligned text table (COLUMNS) and a totals line."""
     rows = [list(COLUMNS)] + [outcome.row() for outcome in outcomes]
     widths = [max(len(row[k]) for row in rows) for k in range(len(COLUMNS))]
-    lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip() for row in rows]
-    counts = {status: sum(o.status == status for o in outcomes) for status in (OK, UP_TO_DATE, FAILED)}
+    lines = [
+        "  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip() for row in rows
+    ]
+    counts = {
+        status: sum(o.status == status for o in outcomes) for status in (OK, UP_TO_DATE, FAILED)
+    }
     hours = sum(o.bag_s or 0.0 for o in outcomes if o.status == OK) / 3600.0
-    lines.append(f"{bag_count(len(outcomes))}: {counts[OK]} replayed ({hours:.4g} h of bag time), "
-                 f"{counts[UP_TO_DATE]} up to date, {counts[FAILED]} failed")
+    lines.append(
+        f"{bag_count(len(outcomes))}: {counts[OK]} replayed ({hours:.4g} h of bag time), "
+        f"{counts[UP_TO_DATE]} up to date, {counts[FAILED]} failed"
+    )
     return "\n".join(lines)
 
 

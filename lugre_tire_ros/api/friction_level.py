@@ -6,6 +6,7 @@ each step like the other inputs (the latest message at or before the step's time
 first); then identification.level.run_tracked steps the estimator in the node's update blocks. The estimates go to the output bag as /friction_level
 (geometry_msgs/msg/Vector3Stamped, fields as the node's) and to the CSV as columns.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -25,11 +26,15 @@ TOPIC = "/friction_level"
 TYPE = "geometry_msgs/msg/Vector3Stamped"
 
 
-def held_signal(log_ns: np.ndarray, values: np.ndarray, steps_ns: np.ndarray, width: int) -> np.ndarray:
+def held_signal(
+    log_ns: np.ndarray, values: np.ndarray, steps_ns: np.ndarray, width: int
+) -> np.ndarray:
     """(T, width): the latest of the messages (log_ns (E,), values (E, width)) at or before each step."""
     values = np.asarray(values, float).reshape(-1, width)
     latest = np.searchsorted(np.asarray(log_ns, np.int64), steps_ns, side="right") - 1
-    return np.where((latest >= 0)[:, None], values[np.maximum(latest, 0)] if len(values) else 0.0, 0.0)
+    return np.where(
+        (latest >= 0)[:, None], values[np.maximum(latest, 0)] if len(values) else 0.0, 0.0
+    )
 
 
 class OfflineLevel:
@@ -40,7 +45,9 @@ class OfflineLevel:
     def __init__(self, estimator, vehicle):
         self.estimator, self.vehicle = estimator, vehicle
         self.width = 1 if vehicle is None else 2
-        measurement_of = wheel_measurement if vehicle is None else vehicle_measurement(vehicle.body_wrench)
+        measurement_of = (
+            wheel_measurement if vehicle is None else vehicle_measurement(vehicle.body_wrench)
+        )
         self.tracker = FrictionLevelTracker(estimator.params, estimator.n, measurement_of)
         # (log ns, value) from the one held before the next part
         self._signal: list[tuple[int, tuple]] = []
@@ -57,17 +64,23 @@ class OfflineLevel:
         log_ns, values = zip(*self._signal) if self._signal else ((), ())
         held = held_signal(log_ns, values, steps_ns, self.width)
         if len(steps_ns) and self._signal:
-            latest = int(np.searchsorted(np.asarray(log_ns, np.int64), steps_ns[-1], side="right")) - 1
-            del self._signal[:max(latest, 0)]
+            latest = (
+                int(np.searchsorted(np.asarray(log_ns, np.int64), steps_ns[-1], side="right")) - 1
+            )
+            del self._signal[: max(latest, 0)]
         if self.vehicle is None:
             applied, momentum = wheel_signals(p, held[:, 0], held_inputs.omega[:, 0])
         else:
             applied, momentum = vehicle_signals(p, held)
         series = self.estimator.low_passed_steps(held_inputs)
         first = self.tracker.steps
-        forces, theta, std, estimates = run_tracked(self.estimator, self.tracker, series, applied, momentum, steer)
+        forces, theta, std, estimates = run_tracked(
+            self.estimator, self.tracker, series, applied, momentum, steer
+        )
         stamps = np.array([steps_ns[e.step - first] for e in estimates], np.int64)
-        values = np.array([(e.theta, e.std, e.excitation) for e in estimates], float).reshape(-1, 3)
+        values = np.array([(e.theta, e.std, e.excitation) for e in estimates], float).reshape(
+            -1, 3
+        )
         return forces, theta, std, (stamps, values)
 
 
@@ -79,8 +92,14 @@ def level_block(stamps_ns: np.ndarray, frame_id: str, values: np.ndarray) -> Mes
 
     from ..bag.typesupport import stamp
 
-    data = b"".join(serialize_message(Vector3Stamped(header=Header(stamp=stamp(int(t)), frame_id=frame_id),
-                                                     vector=Vector3(x=x, y=y, z=z)))
-                    for t, (x, y, z) in zip(stamps_ns.tolist(), values.tolist()))
+    data = b"".join(
+        serialize_message(
+            Vector3Stamped(
+                header=Header(stamp=stamp(int(t)), frame_id=frame_id),
+                vector=Vector3(x=x, y=y, z=z),
+            )
+        )
+        for t, (x, y, z) in zip(stamps_ns.tolist(), values.tolist())
+    )
     rows = np.frombuffer(data, np.uint8).reshape(len(stamps_ns), -1)
     return stacked([TOPIC], [TYPE], stamps_ns, [rows])

@@ -1,4 +1,5 @@
 """Parameters for the command-line verbs: the shared YAML file plus overrides, with one-line errors."""
+
 from __future__ import annotations
 
 from pathlib import Path

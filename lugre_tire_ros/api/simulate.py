@@ -1,4 +1,5 @@
 """`simulate`: step the estimator through a time-ordered input table (the verb and the Python API)."""
+
 from __future__ import annotations
 
 import os
@@ -23,11 +24,15 @@ def simulate(params: dict, table: InputTable):
     tires = 1 if table.omega.ndim == 1 else table.omega.shape[1]
     problem = column_problem("omega", table.omega, spin_limit(params["wheel_radius"]))
     if problem:
-        raise UserError(f"row {problem.row + 1}: {problem.reason} (a surface speed |omega r| over "
-                        f"{MAX_SPEED:g} m/s at wheel_radius {np.max(params['wheel_radius']):g} m)")
+        raise UserError(
+            f"row {problem.row + 1}: {problem.reason} (a surface speed |omega r| over "
+            f"{MAX_SPEED:g} m/s at wheel_radius {np.max(params['wheel_radius']):g} m)"
+        )
     estimator = TireForceEstimator(params, n=tires)
     stamps = table.stamps_ns(params["rate_hz"])
-    steps, forces, substeps = estimator.run_series(stamps, table.omega, table.vx, table.vy, table.normal_force)
+    steps, forces, substeps = estimator.run_series(
+        stamps, table.omega, table.vx, table.vy, table.normal_force
+    )
     return steps / NS, forces[:, 0] if tires == 1 else forces, substeps
 
 
@@ -48,8 +53,10 @@ def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.
         raise ValueError(f"t, omega, vx, vy must have the same length, got {lengths}")
     bad = np.flatnonzero(np.diff(columns["t"]) <= 0.0)
     if len(bad):
-        raise ValueError(f"t must increase: t[{bad[0] + 1}] = {columns['t'][bad[0] + 1]!r} is not after "
-                         f"t[{bad[0]}] = {columns['t'][bad[0]]!r}")
+        raise ValueError(
+            f"t must increase: t[{bad[0] + 1}] = {columns['t'][bad[0] + 1]!r} is not after "
+            f"t[{bad[0]}] = {columns['t'][bad[0]]!r}"
+        )
     table = InputTable(columns["t"], columns["omega"], columns["vx"], columns["vy"])
     problem = table.problem()
     if problem:
@@ -58,7 +65,12 @@ def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.
         steps, forces, _ = simulate(p, table)
     except UserError as exc:
         raise ValueError(str(exc)) from None
-    return {"t": steps, "fx": forces[:, 0].copy(), "fy": forces[:, 1].copy(), "mz": forces[:, 2].copy()}
+    return {
+        "t": steps,
+        "fx": forces[:, 0].copy(),
+        "fy": forces[:, 1].copy(),
+        "mz": forces[:, 2].copy(),
+    }
 
 
 def _parameters(params, overrides: dict) -> dict:
@@ -72,7 +84,9 @@ def _parameters(params, overrides: dict) -> dict:
             return load_params(os.fspath(params), overrides)
     except UserError as exc:
         raise ValueError(str(exc)) from None
-    raise ValueError(f"params: expected a parameters YAML path or a dict, got {type(params).__name__}")
+    raise ValueError(
+        f"params: expected a parameters YAML path or a dict, got {type(params).__name__}"
+    )
 
 
 #: The measured column the friction-level estimate needs in a one-tire table (N
@@ -92,13 +106,18 @@ def simulate_friction_level(params: dict, table: InputTable):
     )
 
     if table.omega.ndim != 1 or TORQUE not in table.extra:
-        raise UserError(f"estimate_friction: the input needs a '{TORQUE}' column (wheel torque about the axle, "
-                        "N m, drive minus brake) and one tire's columns")
+        raise UserError(
+            f"estimate_friction: the input needs a '{TORQUE}' column (wheel torque about the axle, "
+            "N m, drive minus brake) and one tire's columns"
+        )
     estimator = TireForceEstimator(params)
     p = estimator.params
     stamps = table.stamps_ns(p["rate_hz"])
-    steps, rows, series = estimator.held_series(stamps, table.omega, table.vx, table.vy, table.normal_force)
+    steps, rows, series = estimator.held_series(
+        stamps, table.omega, table.vx, table.vy, table.normal_force
+    )
     applied, momentum = wheel_signals(p, table.extra[TORQUE][rows], table.omega[rows])
-    forces, theta, std, _ = run_tracked(estimator, FrictionLevelTracker(p, 1, wheel_measurement), series,
-                                        applied, momentum)
+    forces, theta, std, _ = run_tracked(
+        estimator, FrictionLevelTracker(p, 1, wheel_measurement), series, applied, momentum
+    )
     return steps / NS, forces[:, 0], {"friction_level": theta, "friction_level_std": std}

@@ -1,4 +1,5 @@
 """Input and output tables of `simulate`: CSV with a header row, checked with one-line errors."""
+
 from __future__ import annotations
 
 import contextlib
@@ -70,9 +71,11 @@ def read_inputs(path: str | Path, extra: tuple[str, ...] = ()) -> InputTable:
         raise UserError(f"{path}: no such file")
     data = path.read_bytes()
     try:
-        text = data.decode("utf-8-sig")               # a byte-order mark is no part of the header
+        text = data.decode("utf-8-sig")  # a byte-order mark is no part of the header
     except UnicodeDecodeError as exc:
-        raise UserError(f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})") from None
+        raise UserError(
+            f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
     parsed = _parse_plain(path, text, extra)
     if parsed is None:
         lines = [line for line in text.splitlines() if line.strip(" ,\t")]
@@ -85,23 +88,39 @@ def read_inputs(path: str | Path, extra: tuple[str, ...] = ()) -> InputTable:
         index = {name: header.index(name) for name in wanted}
         for r, line in enumerate(lines[1:], start=2):
             cells = _RAW_CELL.findall(line) if '"' in line else ()
-            quoted = next((name for name in wanted if index[name] < len(cells) and cells[index[name]].strip()[:1] == '"'), None)
+            quoted = next(
+                (
+                    name
+                    for name in wanted
+                    if index[name] < len(cells) and cells[index[name]].strip()[:1] == '"'
+                ),
+                None,
+            )
             if quoted:
-                raise UserError(f"{path}: row {r}, column {quoted}: a quoted cell; write numbers unquoted")
+                raise UserError(
+                    f"{path}: row {r}, column {quoted}: a quoted cell; write numbers unquoted"
+                )
         data = _parse_checked(path, list(csv.reader(lines[1:])), len(header), wanted, index)
     else:
         four, wanted, data = parsed
     t = data[:, 0]
     bad = np.nonzero(np.diff(t) <= 0.0)[0]
     if len(bad):
-        raise UserError(f"{path}: row {bad[0] + 3}: t = {t[bad[0] + 1]!r} is not after the previous row's "
-                        f"{t[bad[0]]!r} (t must increase)")
+        raise UserError(
+            f"{path}: row {bad[0] + 3}: t = {t[bad[0] + 1]!r} is not after the previous row's "
+            f"{t[bad[0]]!r} (t must increase)"
+        )
     width = len(WHEELS) if four else 1
     extras = {name: data[:, wanted.index(name)] for name in extra if name in wanted}
     inputs = len(wanted) - len(extras)
-    columns = [data[:, 1 + k * width:1 + (k + 1) * width] for k in range(4 if inputs > 1 + 3 * width else 3)]
+    columns = [
+        data[:, 1 + k * width : 1 + (k + 1) * width]
+        for k in range(4 if inputs > 1 + 3 * width else 3)
+    ]
     columns = [c if four else c[:, 0] for c in columns]
-    table = InputTable(t, columns[0], columns[1], columns[2], columns[3] if len(columns) == 4 else None, extras)
+    table = InputTable(
+        t, columns[0], columns[1], columns[2], columns[3] if len(columns) == 4 else None, extras
+    )
     problem = table.problem()
     if problem:
         raise UserError(f"{path}: row {problem.row + 2}: {problem.reason}")
@@ -119,8 +138,12 @@ def _columns(path, header: list[str], extra: tuple[str, ...] = ()) -> tuple[bool
         raise UserError(f"{path}: column(s) {', '.join(repeated)} more than once in the header")
     missing = [c for c in required if c not in header]
     if missing:
-        raise UserError(f"{path}: missing column(s) {', '.join(missing)} (header has {', '.join(header)})")
-    return four, list(required) + [c for c in optional if c in header] + [c for c in extra if c in header]
+        raise UserError(
+            f"{path}: missing column(s) {', '.join(missing)} (header has {', '.join(header)})"
+        )
+    return four, list(required) + [c for c in optional if c in header] + [
+        c for c in extra if c in header
+    ]
 
 
 def _parse_plain(path, text: str, extra: tuple[str, ...] = ()):
@@ -132,11 +155,13 @@ def _parse_plain(path, text: str, extra: tuple[str, ...] = ()):
     if not first_line.strip() or '"' in first_line or header_end < 0:
         return None
     header = [h.strip() for h in first_line.split(",")]
-    if not any(header) or not text[header_end + 1:].strip():                # a blank first row, or no data
+    if not any(header) or not text[header_end + 1 :].strip():  # a blank first row, or no data
         return None
     four, wanted = _columns(path, header, extra)
     try:
-        values = np.loadtxt(io.StringIO(text[header_end + 1:]), delimiter=",", comments=None, ndmin=2, dtype=float)
+        values = np.loadtxt(
+            io.StringIO(text[header_end + 1 :]), delimiter=",", comments=None, ndmin=2, dtype=float
+        )
     except ValueError:
         return None
     if not values.shape[0] or values.shape[1] != len(header):
@@ -157,7 +182,9 @@ def _parse_checked(path, rows, width: int, wanted, index) -> np.ndarray:
                 value = float(row[index[name]])
             except (ValueError, IndexError):
                 cell = row[index[name]] if index[name] < len(row) else ""
-                raise UserError(f"{path}: row {r}, column {name}: not a number ({cell!r})") from None
+                raise UserError(
+                    f"{path}: row {r}, column {name}: not a number ({cell!r})"
+                ) from None
             if not math.isfinite(value):
                 raise UserError(f"{path}: row {r}, column {name}: not finite ({value})")
             data[r - 2, c] = value
@@ -202,16 +229,24 @@ class ForcesCsv:
     t,fx_<name>,fy_<name>,mz_<name>,... for forces of several names (default the four wheels), then
     the extra columns by name."""
 
-    def __init__(self, path: str | Path, names=WHEELS, per_name: bool = False, extra: tuple[str, ...] = ()):
+    def __init__(
+        self, path: str | Path, names=WHEELS, per_name: bool = False, extra: tuple[str, ...] = ()
+    ):
         self.path = Path(path)
         self._file = atomic_text(path)
         self._handle = self._file.__enter__()
-        columns = [f"{name}_{label}" for label in names for name in ("fx", "fy", "mz")] if per_name else ["fx", "fy", "mz"]
+        columns = (
+            [f"{name}_{label}" for label in names for name in ("fx", "fy", "mz")]
+            if per_name
+            else ["fx", "fy", "mz"]
+        )
         self._handle.write(",".join(["t", *columns, *extra]) + "\n")
 
     def write(self, t: np.ndarray, forces: np.ndarray, *extra: np.ndarray) -> None:
         """Rows of t (T,) s and forces (T, 3), or (T, m, 3) for the m names, and the extra columns (T,)."""
-        table = np.column_stack([t, forces.reshape(len(forces), int(np.prod(forces.shape[1:]))), *extra])
+        table = np.column_stack(
+            [t, forces.reshape(len(forces), int(np.prod(forces.shape[1:]))), *extra]
+        )
         row = ",".join(["%.17g"] * table.shape[1]) + "\n"
         self._handle.write((row * len(table)) % tuple(table.ravel().tolist()))
 
@@ -222,8 +257,13 @@ class ForcesCsv:
         self._file.__exit__(exc_type, exc, traceback)
 
 
-def write_forces(path: str | Path, t: np.ndarray, forces: np.ndarray, names=WHEELS,
-                 extra: dict[str, np.ndarray] | None = None) -> None:
+def write_forces(
+    path: str | Path,
+    t: np.ndarray,
+    forces: np.ndarray,
+    names=WHEELS,
+    extra: dict[str, np.ndarray] | None = None,
+) -> None:
     """OUT.csv (ForcesCsv) of forces (T, 3), or (T, m, 3) for the m names, then the extra columns
     (T,) by name."""
     extra = extra or {}

@@ -1,4 +1,5 @@
 """The one exception type of the bag layer."""
+
 from __future__ import annotations
 
 import os

@@ -6,6 +6,7 @@ file, a chunk whose indexes disagree) is read by mcap's StreamReader, in _librar
 Every chunk is inflated here, to at most MAX_CHUNK_BYTES, and refused where a record's opcode is 0
 (memory stays bounded for any file). Damage worked around (stated sizes that disagree with the
 bytes, among others) is a line in warnings; anything else raises BagError."""
+
 from __future__ import annotations
 
 import contextlib
@@ -89,11 +90,15 @@ class BagReader:
         streams: dict[tuple[str, str], int] = {}  # (topic, type name) -> topic index of the blocks
         for file in self._files:
             for channel_id, channel in file.channels.items():
-                file.topic_of[channel_id] = streams.setdefault((channel.topic, file.type_names[channel_id]),
-                                                               len(streams))
+                file.topic_of[channel_id] = streams.setdefault(
+                    (channel.topic, file.type_names[channel_id]), len(streams)
+                )
         self._topic_names = tuple(topic for topic, _ in streams)
         for file in self._files:
-            file.topics, file.topic_types = self._topic_names, tuple(type_name for _, type_name in streams)
+            file.topics, file.topic_types = (
+                self._topic_names,
+                tuple(type_name for _, type_name in streams),
+            )
 
     def topics(self) -> list[TopicInfo]:
         """Every topic of the bag, with or without messages, in order of first appearance."""
@@ -102,38 +107,66 @@ class BagReader:
             for channel_id, channel in file.channels.items():
                 schema = file.schemas.get(channel.schema_id)
                 known = found.get(channel.topic) or TopicInfo(
-                    channel.topic, file.type_names[channel_id], 0, channel.message_encoding,
-                    schema.encoding if schema else "", channel.metadata.get("offered_qos_profiles", ""))
+                    channel.topic,
+                    file.type_names[channel_id],
+                    0,
+                    channel.message_encoding,
+                    schema.encoding if schema else "",
+                    channel.metadata.get("offered_qos_profiles", ""),
+                )
                 count = known.message_count + file.counts.get(channel_id, 0)
                 found[channel.topic] = replace(known, message_count=count)
         return list(found.values())
 
-    def messages(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
-                 end_ns: int | None = None) -> Iterator[BagMessage]:
+    def messages(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+    ) -> Iterator[BagMessage]:
         """Messages with start_ns <= log time < end_ns, of the given topics (default all). Topics
         are checked at once: an unknown one, or one not CDR with a ROS 2 schema, raises BagError."""
-        return (message for block in self.blocks(topics, start_ns, end_ns) for message in block.messages())
+        return (
+            message
+            for block in self.blocks(topics, start_ns, end_ns)
+            for message in block.messages()
+        )
 
-    def blocks(self, topics: Iterable[str] | None = None, start_ns: int | None = None,
-               end_ns: int | None = None) -> Iterator[MessageBlock]:
+    def blocks(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+    ) -> Iterator[MessageBlock]:
         """The messages of messages(), in blocks (about a chunk each), checked the same way."""
         wanted = None if topics is None else {topics} if isinstance(topics, str) else set(topics)
         present = {channel.topic for file in self._files for channel in file.channels.values()}
         if (wanted or set()) - present:
-            raise BagError(self.path, f"no topic {', '.join(sorted(wanted - present))} "
-                                      f"(topics: {', '.join(sorted(present))})")
+            raise BagError(
+                self.path,
+                f"no topic {', '.join(sorted(wanted - present))} "
+                f"(topics: {', '.join(sorted(present))})",
+            )
         for file in self._files:
             for channel in file.channels.values():
                 if wanted is None or channel.topic in wanted:
                     file.check_channel(channel)
-        keep = np.array([wanted is None or name in wanted for name in self._topic_names], dtype=bool)
-        low, high = (-1 if start_ns is None else start_ns), (np.iinfo(np.int64).max if end_ns is None else end_ns)
+        keep = np.array(
+            [wanted is None or name in wanted for name in self._topic_names], dtype=bool
+        )
+        low, high = (
+            (-1 if start_ns is None else start_ns),
+            (np.iinfo(np.int64).max if end_ns is None else end_ns),
+        )
 
         def selected(block: MessageBlock) -> np.ndarray:
             return keep[block.topic] & (block.log_time_ns >= low) & (block.log_time_ns < high)
 
-        segments = [segment for rank, file in enumerate(self._files)
-                    for segment in file.segments(rank, wanted, start_ns, end_ns)]
+        segments = [
+            segment
+            for rank, file in enumerate(self._files)
+            for segment in file.segments(rank, wanted, start_ns, end_ns)
+        ]
         return _merged(segments, selected)
 
     def deserialize(self, message: BagMessage) -> Any:
@@ -143,9 +176,11 @@ class BagReader:
         try:
             return deserialize_message(message.data, message_class(message.type_name))
         except (LookupError, ValueError, RuntimeError) as exc:
-            raise BagError(self.path, f"cannot deserialize the {message.topic} message at log time "
-                                      f"{message.log_time_ns} ns as {message.type_name or 'an unknown type'}: {exc}"
-                           ) from None
+            raise BagError(
+                self.path,
+                f"cannot deserialize the {message.topic} message at log time "
+                f"{message.log_time_ns} ns as {message.type_name or 'an unknown type'}: {exc}",
+            ) from None
 
 
 @dataclass(frozen=True)
@@ -161,18 +196,28 @@ class _Segment:
     load: Callable[[], MessageBlock]
 
 
-def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndarray]) -> Iterator[MessageBlock]:
+def _merged(
+    segments: list[_Segment], selected: Callable[[MessageBlock], np.ndarray]
+) -> Iterator[MessageBlock]:
     """The selected messages of the segments in log-time order, ties in (rank, record) order:
     segments loaded in (start, rank) order, the pending (ordered) messages before the next one's
     start, or at it but of a lower rank, are final (only overlapping segments leave any)."""
-    queue = sorted((segment.start, number, segment)
-                   for number, segment in enumerate(sorted(segments, key=attrgetter("rank"))))
+    queue = sorted(
+        (segment.start, number, segment)
+        for number, segment in enumerate(sorted(segments, key=attrgetter("rank")))
+    )
     pending = None  # (block, key: rank number << 32 | record number), ordered
     for i, (_, number, segment) in enumerate(queue):
         block = segment.load()
-        if len(block) and (int(block.log_time_ns.min()) < segment.start or int(block.log_time_ns.max()) > segment.end):
-            raise BagError(segment.path, f"the messages of the chunk at byte {segment.rank[1]} are outside "
-                                         f"the log-time range of its chunk index")
+        if len(block) and (
+            int(block.log_time_ns.min()) < segment.start
+            or int(block.log_time_ns.max()) > segment.end
+        ):
+            raise BagError(
+                segment.path,
+                f"the messages of the chunk at byte {segment.rank[1]} are outside "
+                f"the log-time range of its chunk index",
+            )
         rows = np.flatnonzero(selected(block))
         block, key = block if len(rows) == len(block) else block.take(rows), number << 32 | rows
         if pending is not None:
@@ -181,7 +226,11 @@ def _merged(segments: list[_Segment], selected: Callable[[MessageBlock], np.ndar
         cut = len(block)
         if i + 1 < len(queue):  # before the next segment's (start, rank)
             start, after = queue[i + 1][0], queue[i + 1][1] << 32
-            cut = int(np.count_nonzero((block.log_time_ns < start) | ((block.log_time_ns == start) & (key < after))))
+            cut = int(
+                np.count_nonzero(
+                    (block.log_time_ns < start) | ((block.log_time_ns == start) & (key < after))
+                )
+            )
         if cut:
             yield block.rows(0, cut)
         pending = block.rows(cut, len(block)), key[cut:]
@@ -196,7 +245,9 @@ class _McapFile:
         self.path = path
         self.warnings = warnings
         size, closed, header_intact = _sniff(path)
-        summary, damage = _read_summary(path, size) if closed else (None, "summary missing or truncated")
+        summary, damage = (
+            _read_summary(path, size) if closed else (None, "summary missing or truncated")
+        )
         self._messages: list[Message] | None = None  # all of them, if read by the library
         self._chunk_indexes: list[ChunkIndex] = []
         if summary is not None:
@@ -206,46 +257,86 @@ class _McapFile:
         else:
             with path.open("rb") as stream, _corruption_as_bag_error(path):
                 messages, self.schemas, self.channels, complete = _library_records(
-                    stream, skip_magic=False, chunk_contents=self.chunk_contents)
+                    stream, skip_magic=False, chunk_contents=self.chunk_contents
+                )
             self._messages = sorted(messages, key=attrgetter("log_time"))
             self.counts = dict(Counter(message.channel_id for message in messages))
             if not complete and not messages:
                 raise BagError(path, "truncated before the first complete message")
             if not complete or damage:
-                warnings.append(f"{path}: truncated after {len(messages)} messages; recovered them" if not complete
-                                else f"{path}: {damage}; read {len(messages)} messages from the data section")
+                warnings.append(
+                    f"{path}: truncated after {len(messages)} messages; recovered them"
+                    if not complete
+                    else f"{path}: {damage}; read {len(messages)} messages from the data section"
+                )
         if not header_intact:
-            warnings.append(f"{path}: header record damaged (its profile and library unknown); read on without it")
-        self.type_names = {channel_id: _type_name(self.schemas.get(channel.schema_id))
-                           for channel_id, channel in self.channels.items()}
+            warnings.append(
+                f"{path}: header record damaged (its profile and library unknown); read on without it"
+            )
+        self.type_names = {
+            channel_id: _type_name(self.schemas.get(channel.schema_id))
+            for channel_id, channel in self.channels.items()
+        }
         self.topic_of = np.full(max(self.channels, default=0) + 1, -1, dtype=np.int64)
 
     def check_channel(self, channel: Channel) -> None:
         """Raise BagError unless the channel holds CDR messages with a ROS 2 schema."""
         if channel.message_encoding != MESSAGE_ENCODING:
-            raise BagError(self.path, f"topic {channel.topic} has message encoding {channel.message_encoding!r}; "
-                                      f"only {MESSAGE_ENCODING!r} is supported")
+            raise BagError(
+                self.path,
+                f"topic {channel.topic} has message encoding {channel.message_encoding!r}; "
+                f"only {MESSAGE_ENCODING!r} is supported",
+            )
         schema = self.schemas.get(channel.schema_id)
         if schema is None or schema.encoding not in SCHEMA_ENCODINGS:
             encoding = "no schema" if schema is None else f"schema encoding {schema.encoding!r}"
-            raise BagError(self.path, f"topic {channel.topic} has {encoding}; "
-                                      f"expected one of {', '.join(SCHEMA_ENCODINGS)}")
+            raise BagError(
+                self.path,
+                f"topic {channel.topic} has {encoding}; "
+                f"expected one of {', '.join(SCHEMA_ENCODINGS)}",
+            )
 
-    def segments(self, rank: int, wanted: set[str] | None, start_ns: int | None, end_ns: int | None) -> list[_Segment]:
+    def segments(
+        self, rank: int, wanted: set[str] | None, start_ns: int | None, end_ns: int | None
+    ) -> list[_Segment]:
         """The file's chunks that may hold wanted messages in [start_ns, end_ns), or all its
         messages as one segment if the library read them."""
         if self._messages is not None:
             block = self._block(self._messages)
-            return [_Segment(self.path, int(block.log_time_ns.min()), int(block.log_time_ns.max()), (rank, 0),
-                             lambda: block)] if self._messages else []
-        return [_Segment(self.path, index.message_start_time, index.message_end_time, (rank, index.chunk_start_offset),
-                         functools.partial(self._chunk_block, index))
-                for index in self._chunk_indexes
-                if (start_ns is None or index.message_end_time >= start_ns)
-                and (end_ns is None or index.message_start_time < end_ns)
-                and (wanted is None or not index.message_index_offsets or any(
+            return (
+                [
+                    _Segment(
+                        self.path,
+                        int(block.log_time_ns.min()),
+                        int(block.log_time_ns.max()),
+                        (rank, 0),
+                        lambda: block,
+                    )
+                ]
+                if self._messages
+                else []
+            )
+        return [
+            _Segment(
+                self.path,
+                index.message_start_time,
+                index.message_end_time,
+                (rank, index.chunk_start_offset),
+                functools.partial(self._chunk_block, index),
+            )
+            for index in self._chunk_indexes
+            if (start_ns is None or index.message_end_time >= start_ns)
+            and (end_ns is None or index.message_start_time < end_ns)
+            and (
+                wanted is None
+                or not index.message_index_offsets
+                or any(
                     self.channels[channel_id].topic in wanted
-                    for channel_id in index.message_index_offsets if channel_id in self.channels))]
+                    for channel_id in index.message_index_offsets
+                    if channel_id in self.channels
+                )
+            )
+        ]
 
     def _chunk_block(self, index: ChunkIndex) -> MessageBlock:
         """The messages of a chunk in record order: in columns where its message indexes agree
@@ -254,19 +345,34 @@ class _McapFile:
             available = max(0, self.path.stat().st_size - index.chunk_start_offset)
             stated = index.chunk_length + index.message_index_length
             if stated > available:
-                self.warn(f"the chunk at byte {index.chunk_start_offset} states {stated} bytes with its indexes, "
-                          f"the file has {available} after it; read what is there")
+                self.warn(
+                    f"the chunk at byte {index.chunk_start_offset} states {stated} bytes with its indexes, "
+                    f"the file has {available} after it; read what is there"
+                )
             stream.seek(index.chunk_start_offset)
             raw = stream.read(min(stated, available))
-            chunk = Chunk.read(ReadDataStream(io.BytesIO(raw[RECORD_PREFIX:index.chunk_length])))
-            records = np.frombuffer(self.inflated(chunk, f"the chunk at byte {index.chunk_start_offset}"), dtype=np.uint8)
+            chunk = Chunk.read(ReadDataStream(io.BytesIO(raw[RECORD_PREFIX : index.chunk_length])))
+            records = np.frombuffer(
+                self.inflated(chunk, f"the chunk at byte {index.chunk_start_offset}"),
+                dtype=np.uint8,
+            )
             indexed = _indexed_messages(records, raw, index)
             if indexed is None:
-                return self._block(self.chunk_records(records.tobytes(), f"the chunk at byte {index.chunk_start_offset}")[0])
+                return self._block(
+                    self.chunk_records(
+                        records.tobytes(), f"the chunk at byte {index.chunk_start_offset}"
+                    )[0]
+                )
         offsets, head = indexed
-        return MessageBlock(self.topics, self.topic_types, self._topics_of(head["channel_id"].astype(np.int64)),
-                            head["log_time"].astype(np.int64), offsets,
-                            head["length"].astype(np.int64) + RECORD_PREFIX, records)
+        return MessageBlock(
+            self.topics,
+            self.topic_types,
+            self._topics_of(head["channel_id"].astype(np.int64)),
+            head["log_time"].astype(np.int64),
+            offsets,
+            head["length"].astype(np.int64) + RECORD_PREFIX,
+            records,
+        )
 
     def warn(self, problem: str) -> None:
         """A line in the bag's warnings, once per file and problem."""
@@ -306,8 +412,10 @@ class _McapFile:
             raise UnsupportedCompressionError(chunk.compression)
         parts = [read(1)]
         if parts[0] == b"\0":
-            raise BagError(self.path, f"{where} begins with record opcode 0, which no MCAP "
-                                      "record has; refused unread")
+            raise BagError(
+                self.path,
+                f"{where} begins with record opcode 0, which no MCAP record has; refused unread",
+            )
         size = 1
         while size <= MAX_CHUNK_BYTES:
             part = read(min(1 << 22, MAX_CHUNK_BYTES + 1 - size))
@@ -316,14 +424,21 @@ class _McapFile:
             parts.append(part)
             size += len(part)
         if size > MAX_CHUNK_BYTES:
-            raise BagError(self.path, f"{where} inflates past {MAX_CHUNK_BYTES >> 20} MiB, the most "
-                                      "a chunk may (bag.reader.MAX_CHUNK_BYTES)")
+            raise BagError(
+                self.path,
+                f"{where} inflates past {MAX_CHUNK_BYTES >> 20} MiB, the most "
+                "a chunk may (bag.reader.MAX_CHUNK_BYTES)",
+            )
         data = b"".join(parts)
         if len(data) != chunk.uncompressed_size:
-            self.warn(f"{where} states {chunk.uncompressed_size} bytes uncompressed, its data "
-                      f"inflate to {len(data)}; read those")
+            self.warn(
+                f"{where} states {chunk.uncompressed_size} bytes uncompressed, its data "
+                f"inflate to {len(data)}; read those"
+            )
         if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=zlib.crc32(data), record=chunk)
+            raise CRCValidationError(
+                expected=chunk.uncompressed_crc, actual=zlib.crc32(data), record=chunk
+            )
         return data
 
     def chunk_records(self, records: bytes, where: str):
@@ -331,13 +446,20 @@ class _McapFile:
         (BagError) or whose stated length passes the chunk's end (a warning)."""
         at = 0
         while at + RECORD_PREFIX <= len(records):
-            opcode, length = records[at], int.from_bytes(records[at + 1:at + RECORD_PREFIX], "little")
+            opcode, length = (
+                records[at],
+                int.from_bytes(records[at + 1 : at + RECORD_PREFIX], "little"),
+            )
             if opcode == 0:
-                raise BagError(self.path, f"{where} has record opcode 0 at its byte {at}, "
-                                          "which no MCAP record has")
+                raise BagError(
+                    self.path,
+                    f"{where} has record opcode 0 at its byte {at}, which no MCAP record has",
+                )
             if at + RECORD_PREFIX + length > len(records):
-                self.warn(f"a record at byte {at} of {where} states {length} bytes, past the "
-                          f"chunk's {len(records)}; read the records before it")
+                self.warn(
+                    f"a record at byte {at} of {where} states {length} bytes, past the "
+                    f"chunk's {len(records)}; read the records before it"
+                )
                 break
             at += RECORD_PREFIX + length
         return _library_records(io.BytesIO(records[:at]), skip_magic=True)
@@ -348,14 +470,21 @@ class _McapFile:
 
     def _topics_of(self, channel_ids: np.ndarray) -> np.ndarray:
         """The blocks' topic index of each channel id; BagError for an undeclared channel."""
-        topic = np.where(channel_ids < len(self.topic_of),
-                         self.topic_of[np.minimum(channel_ids, len(self.topic_of) - 1)], -1)
+        topic = np.where(
+            channel_ids < len(self.topic_of),
+            self.topic_of[np.minimum(channel_ids, len(self.topic_of) - 1)],
+            -1,
+        )
         if len(topic) and topic.min() < 0:
-            raise BagError(self.path, f"message on undeclared channel {int(channel_ids[topic < 0][0])}")
+            raise BagError(
+                self.path, f"message on undeclared channel {int(channel_ids[topic < 0][0])}"
+            )
         return topic
 
 
-def _indexed_messages(records: np.ndarray, raw: bytes, index: ChunkIndex) -> tuple[np.ndarray, np.ndarray] | None:
+def _indexed_messages(
+    records: np.ndarray, raw: bytes, index: ChunkIndex
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The offsets and heads of a chunk's message records by its message indexes (raw: the chunk
     record, then its message index records, each MESSAGE_INDEX_HEAD and its entries) if they tile
     the chunk's records exactly, else None (also where other records are in the chunk, such as the
@@ -376,19 +505,27 @@ def _indexed_messages(records: np.ndarray, raw: bytes, index: ChunkIndex) -> tup
     head = heads(records, offsets)
     ends = offsets + head["length"].astype(np.int64) + RECORD_PREFIX
     tiled = offsets[0] == 0 and ends[-1] == len(records) and np.array_equal(ends[:-1], offsets[1:])
-    return (offsets, head) if tiled and np.all(head["opcode"] == Opcode.MESSAGE) and np.all(
-        head["length"] >= HEAD.itemsize - RECORD_PREFIX) else None
+    return (
+        (offsets, head)
+        if tiled
+        and np.all(head["opcode"] == Opcode.MESSAGE)
+        and np.all(head["length"] >= HEAD.itemsize - RECORD_PREFIX)
+        else None
+    )
 
 
-def _library_records(stream, skip_magic: bool, chunk_contents: Callable | None = None
-                     ) -> tuple[list[Message], dict[int, Schema], dict[int, Channel], bool]:
+def _library_records(
+    stream, skip_magic: bool, chunk_contents: Callable | None = None
+) -> tuple[list[Message], dict[int, Schema], dict[int, Channel], bool]:
     """The messages (in record order), schemas and channels of MCAP records read by mcap's
     StreamReader with CRCs checked (a file from its magic, or a chunk's records: skip_magic), up to
     the data section's end or the last complete record, and whether DataEnd was reached; each chunk
     record's by chunk_contents(chunk) (a file's: _McapFile.chunk_contents, which bounds them)."""
     messages, schemas, channels = [], {}, {}
     try:
-        for record in StreamReader(stream, skip_magic=skip_magic, emit_chunks=True, validate_crcs=True).records:
+        for record in StreamReader(
+            stream, skip_magic=skip_magic, emit_chunks=True, validate_crcs=True
+        ).records:
             if isinstance(record, DataEnd):
                 return messages, schemas, channels, True
             if isinstance(record, Chunk) and chunk_contents is not None:
@@ -422,7 +559,9 @@ def _read_summary(path: Path, size: int) -> tuple[Summary | None, str | None]:
     except Exception:  # noqa: BLE001 - the library raises many types on a damaged summary: scan instead
         return None, "summary damaged"
     statistics = summary and summary.statistics
-    return (summary if statistics and (summary.chunk_indexes or not statistics.message_count) else None), None
+    return (
+        summary if statistics and (summary.chunk_indexes or not statistics.message_count) else None
+    ), None
 
 
 @contextlib.contextmanager
@@ -445,8 +584,12 @@ def _bag_files(path: Path) -> list[Path]:
     metadata = path / "metadata.yaml"
     if metadata.is_file():
         return _files_from_metadata(metadata)
-    files = sorted(path.glob("*.mcap"), key=lambda file: [int(part) if part.isdigit() else part
-                                                           for part in re.split(r"(\d+)", file.name)])
+    files = sorted(
+        path.glob("*.mcap"),
+        key=lambda file: [
+            int(part) if part.isdigit() else part for part in re.split(r"(\d+)", file.name)
+        ],
+    )
     if not files:
         raise BagError(path, "no metadata.yaml and no .mcap files in this directory")
     return files
@@ -469,7 +612,11 @@ def _files_from_metadata(metadata: Path) -> list[Path]:
         raise BagError(metadata, f"storage {storage!r} is not supported, only 'mcap'")
     files = []
     for name in map(str, names):  # old rosbag2 versions prefixed the bag directory name
-        found = [file for file in (metadata.parent / name, metadata.parent / Path(name).name) if file.is_file()]
+        found = [
+            file
+            for file in (metadata.parent / name, metadata.parent / Path(name).name)
+            if file.is_file()
+        ]
         if not found:
             raise BagError(metadata, f"lists {name}, which does not exist")
         files.append(found[0])
@@ -491,9 +638,12 @@ def _sniff(path: Path) -> tuple[int, bool, bool]:
         raise BagError(path, "empty file")
     if not start.startswith(MAGIC):
         raise BagError(path, "not an MCAP file" + _looks_like(start))
-    length, at = int.from_bytes(start[len(MAGIC) + 1:len(MAGIC) + RECORD_PREFIX], "little"), len(MAGIC) + RECORD_PREFIX
+    length, at = (
+        int.from_bytes(start[len(MAGIC) + 1 : len(MAGIC) + RECORD_PREFIX], "little"),
+        len(MAGIC) + RECORD_PREFIX,
+    )
     try:
-        Header.read(ReadDataStream(io.BytesIO(start[at:at + length])))
+        Header.read(ReadDataStream(io.BytesIO(start[at : at + length])))
         header_intact = start[len(MAGIC)] == Opcode.HEADER and len(start) >= at + length
     except (EndOfFile, UnicodeDecodeError, ValueError, struct.error):
         # struct: cut inside a length prefix
@@ -502,7 +652,7 @@ def _sniff(path: Path) -> tuple[int, bool, bool]:
 
 
 def _looks_like(start: bytes) -> str:
-    """" (looks like ...)" for a recognisable non-MCAP file start, else ""."""
+    """ " (looks like ...)" for a recognisable non-MCAP file start, else ""."""
     for prefix, what in _LOOKALIKES.items():
         if start.startswith(prefix):
             return f" (looks like {what})"

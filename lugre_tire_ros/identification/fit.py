@@ -9,6 +9,7 @@ residual sum of squares / (m - p)), hence each parameter's 95 % interval and the
 Each free parameter is then judged (verdicts): determined, at a bound, or not determined by this
 log, with the reason. scipy is imported here only: the node never loads this module. No rclpy here.
 """
+
 from __future__ import annotations
 
 import math
@@ -52,18 +53,31 @@ DETERMINED, AT_A_BOUND, NOT_DETERMINED = "determined", "at a bound", "not determ
 #: Residual of a parameter set the schema rejects (mu_s < mu_k on the way): a wall for the solver.
 REJECTED_RESIDUAL = 1.0e3
 #: The fit's parameters: the friction law and load (not the stepping, the wiring or the vehicle).
-TIRE = ("kappa", "patch_length", "sigma0", "sigma1", "sigma2", "mu_k", "mu_s", "stribeck_velocity",
-        "stribeck_exponent", "friction_level")
-FITTABLE = TIRE + ("normal_force", "wheel_radius") + tuple(
-    f"{axle}.{name}" for axle in AXLES for name in TIRE if name in AXLE_PARAMETERS)
+TIRE = (
+    "kappa",
+    "patch_length",
+    "sigma0",
+    "sigma1",
+    "sigma2",
+    "mu_k",
+    "mu_s",
+    "stribeck_velocity",
+    "stribeck_exponent",
+    "friction_level",
+)
+FITTABLE = (
+    TIRE
+    + ("normal_force", "wheel_radius")
+    + tuple(f"{axle}.{name}" for axle in AXLES for name in TIRE if name in AXLE_PARAMETERS)
+)
 
 
 @dataclass(frozen=True)
 class FreeParameter:
     """One fitted value: a scalar parameter, or component `index` of an array parameter."""
 
-    name: str                  # as printed: mu_k, sigma0[1]
-    parameter: str             # schema name
+    name: str  # as printed: mu_k, sigma0[1]
+    parameter: str  # schema name
     index: int | None = None
 
     def value(self, params: dict) -> float:
@@ -91,7 +105,9 @@ def free_parameters(text: str) -> list[FreeParameter]:
         match = re.fullmatch(r"([a-z_0-9.]+)(?:\[(\d+)\])?", item)
         name = match.group(1) if match else item
         if name not in SPECS:
-            raise UserError(f"--free: '{item}' is not a parameter (fittable: {', '.join(FITTABLE)})")
+            raise UserError(
+                f"--free: '{item}' is not a parameter (fittable: {', '.join(FITTABLE)})"
+            )
         if name not in FITTABLE:
             raise UserError(f"--free: '{name}' cannot be fitted (fittable: {', '.join(FITTABLE)})")
         spec = SPECS[name]
@@ -119,7 +135,9 @@ def with_values(params: dict, free: list[FreeParameter], x) -> dict:
         if parameter.index is None:
             changes[parameter.parameter] = value
         else:
-            components = list(changes.get(parameter.parameter, current(params, parameter.parameter)))
+            components = list(
+                changes.get(parameter.parameter, current(params, parameter.parameter))
+            )
             components[parameter.index] = value
             changes[parameter.parameter] = components
     return validate(changes, base=params)
@@ -142,14 +160,14 @@ class FitResult:
     free: list[FreeParameter]
     initial: np.ndarray
     values: np.ndarray
-    std: np.ndarray               # inf where the input does not determine the parameter
+    std: np.ndarray  # inf where the input does not determine the parameter
     correlation: np.ndarray
     rms_before: np.ndarray
     rms_after: np.ndarray
     explained_before: np.ndarray
     explained_after: np.ndarray
-    evaluations: int              # model runs (the Jacobian's included)
-    params: dict                  # the fitted parameter set
+    evaluations: int  # model runs (the Jacobian's included)
+    params: dict  # the fitted parameter set
 
     @property
     def half_width(self) -> np.ndarray:
@@ -157,9 +175,13 @@ class FitResult:
 
     def correlated_pairs(self) -> list[tuple[str, str, float]]:
         n = len(self.free)
-        return [(self.free[i].name, self.free[j].name, float(self.correlation[i, j]))
-                for i in range(n) for j in range(i + 1, n)
-                if math.isfinite(self.correlation[i, j]) and abs(self.correlation[i, j]) > CORRELATION_WARNING]
+        return [
+            (self.free[i].name, self.free[j].name, float(self.correlation[i, j]))
+            for i in range(n)
+            for j in range(i + 1, n)
+            if math.isfinite(self.correlation[i, j])
+            and abs(self.correlation[i, j]) > CORRELATION_WARNING
+        ]
 
     def verdicts(self, clamped: dict[str, str] | None = None) -> list[Verdict]:
         """Each free parameter's verdict: not determined, all of them, when the fitted forces explain less
@@ -173,27 +195,53 @@ class FitResult:
         exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))
         best = float(np.max(self.explained_after))
         if best < EXPLAINED_MIN:
-            return [Verdict(NOT_DETERMINED, f"the fitted forces explain {100 * max(best, 0.0):.0f} % of the measured "
-                                            "signal (against zero force): this log does not measure the tire")
-                    for _ in self.free]
+            return [
+                Verdict(
+                    NOT_DETERMINED,
+                    f"the fitted forces explain {100 * max(best, 0.0):.0f} % of the measured "
+                    "signal (against zero force): this log does not measure the tire",
+                )
+                for _ in self.free
+            ]
         partners = {}
         for first, second, rho in self.correlated_pairs():
-            partners.setdefault(first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart")
-            partners.setdefault(second, f"correlated with {first} ({rho:+.3f}): this log hardly tells them apart")
+            partners.setdefault(
+                first, f"correlated with {second} ({rho:+.3f}): this log hardly tells them apart"
+            )
+            partners.setdefault(
+                second, f"correlated with {first} ({rho:+.3f}): this log hardly tells them apart"
+            )
         out = []
         excess = _excess_map(self.free) - np.eye(len(self.free))
-        for row, (parameter, value, half) in enumerate(zip(self.free, self.values.tolist(), self.half_width.tolist())):
-            bound = next((b for b in parameter.bounds() if math.isfinite(b)
-                          and abs(value - b) <= AT_BOUND * max(abs(b), 1.0)), None)
+        for row, (parameter, value, half) in enumerate(
+            zip(self.free, self.values.tolist(), self.half_width.tolist())
+        ):
+            bound = next(
+                (
+                    b
+                    for b in parameter.bounds()
+                    if math.isfinite(b) and abs(value - b) <= AT_BOUND * max(abs(b), 1.0)
+                ),
+                None,
+            )
             partner = float(excess[row] @ self.values) if excess[row].any() else None
             if bound is not None:
                 out.append(Verdict(AT_A_BOUND, f"at the bound {bound:.6g} of its range"))
             elif partner is not None and value - partner <= AT_BOUND * max(abs(partner), 1.0):
-                out.append(Verdict(AT_A_BOUND, "at mu_k (mu_s >= mu_k): no Stribeck peak in this log"))
+                out.append(
+                    Verdict(AT_A_BOUND, "at mu_k (mu_s >= mu_k): no Stribeck peak in this log")
+                )
             elif not math.isfinite(half):
-                out.append(Verdict(NOT_DETERMINED, "unbounded interval: the forces do not change with it"))
+                out.append(
+                    Verdict(NOT_DETERMINED, "unbounded interval: the forces do not change with it")
+                )
             elif half <= ZERO_WIDTH * abs(value) and not exact:
-                out.append(Verdict(NOT_DETERMINED, "interval of zero width: a bound or a kink of the model reached"))
+                out.append(
+                    Verdict(
+                        NOT_DETERMINED,
+                        "interval of zero width: a bound or a kink of the model reached",
+                    )
+                )
             elif half > IDENTIFIABLE_HALF_WIDTH * abs(value):
                 out.append(Verdict(NOT_DETERMINED, "interval wider than the value"))
             elif parameter.name in clamped:
@@ -213,8 +261,14 @@ class Problem:
     measured: np.ndarray
 
 
-def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], np.ndarray],
-        measured: np.ndarray, workers: int | None = None, coarse: Problem | None = None) -> FitResult:
+def fit(
+    params: dict,
+    free: list[FreeParameter],
+    model_forces: Callable[[dict], np.ndarray],
+    measured: np.ndarray,
+    workers: int | None = None,
+    coarse: Problem | None = None,
+) -> FitResult:
     """Least-squares fit of the free parameters: model_forces(params) -> (R, C) at the rows of
     measured (R, C). The start is params' own values (clipped into the bounds). The Jacobian's
     columns (one model run each) run on `workers` forked processes (default: the cores, at most
@@ -229,7 +283,9 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
     try:
         from scipy.optimize import least_squares
     except ImportError:
-        raise UserError("fit needs scipy (pip install 'lugre_tire_ros[fit]', or apt install python3-scipy)") from None
+        raise UserError(
+            "fit needs scipy (pip install 'lugre_tire_ros[fit]', or apt install python3-scipy)"
+        ) from None
 
     measured = np.asarray(measured, float)
     whole = Problem(model_forces, measured)
@@ -242,7 +298,9 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
     lower, upper = np.where(excess, 0.0, value_lower), value_upper
     initial = np.clip(np.linalg.solve(to_values, initial_values), lower, upper)
     # each parameter scaled by its start (dogbox: about 40 % fewer model runs than trf here)
-    scale_x = np.where(initial != 0.0, np.abs(initial), np.where(excess, 0.1 * np.abs(initial_values), 1.0))
+    scale_x = np.where(
+        initial != 0.0, np.abs(initial), np.where(excess, 0.1 * np.abs(initial_values), 1.0)
+    )
     workers = min(len(free), os.cpu_count() or 1) if workers is None else workers
     runs = [0]
 
@@ -253,6 +311,7 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         cache = {tuple(x): f for x, f in known}
         last: dict = {}
         with _Columns(residuals, workers) as columns:
+
             def evaluate(x):
                 if tuple(x) not in cache:
                     runs[0] += 1
@@ -269,11 +328,21 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
 
             def converged(intermediate_result) -> None:
                 x, f = intermediate_result.x, intermediate_result.fun
-                if _below_noise(_gauss_newton_step(last["jac"], f, x, lower, upper), last["jac"], f):
+                if _below_noise(
+                    _gauss_newton_step(last["jac"], f, x, lower, upper), last["jac"], f
+                ):
                     raise StopIteration
 
-            solution = least_squares(evaluate, x0, jac=jacobian, bounds=(lower, upper), x_scale=scale_x,
-                                     method="dogbox", max_nfev=MAX_EVALUATIONS, callback=converged)
+            solution = least_squares(
+                evaluate,
+                x0,
+                jac=jacobian,
+                bounds=(lower, upper),
+                x_scale=scale_x,
+                method="dogbox",
+                max_nfev=MAX_EVALUATIONS,
+                callback=converged,
+            )
         return solution.x, solution.fun, solution.jac
 
     if coarse is None:
@@ -292,19 +361,35 @@ def fit(params: dict, free: list[FreeParameter], model_forces: Callable[[dict], 
         residual = residuals(x)
         runs[0] += 3 + len(shifted)
         improved = residual @ residual <= rough_residual @ rough_residual
-        if not (improved and _below_noise(_gauss_newton_step(jac, residual, x, lower, upper), jac, residual)):
-            x, residual, jac = solve(whole, *((x, [(x, residual)]) if improved else (rough, [(rough, rough_residual)])))
+        if not (
+            improved
+            and _below_noise(_gauss_newton_step(jac, residual, x, lower, upper), jac, residual)
+        ):
+            x, residual, jac = solve(
+                whole, *((x, [(x, residual)]) if improved else (rough, [(rough, rough_residual)]))
+            )
     # the intervals of the values: d residual / d values = jac to_values^-1
-    std, correlation = _covariance(jac @ np.linalg.inv(to_values), residual, len(free),
-                                   int(np.isfinite(measured).sum()))
+    std, correlation = _covariance(
+        jac @ np.linalg.inv(to_values), residual, len(free), int(np.isfinite(measured).sum())
+    )
     scale, counts = _channel_scale(measured), np.maximum(np.isfinite(measured).sum(axis=0), 1)
     signal = np.nansum((measured / scale) ** 2, axis=0)
     squares = lambda r: np.sum(r.reshape(measured.shape) ** 2, axis=0)  # noqa: E731
     explained = lambda r: 1.0 - squares(r) / np.where(signal > 0.0, signal, 1.0)  # noqa: E731
     values = to_values @ x
-    return FitResult(free, initial_values, values, std, correlation, np.sqrt(squares(start) / counts) * scale,
-                     np.sqrt(squares(residual) / counts) * scale, explained(start), explained(residual), runs[0],
-                     with_values(params, free, values))
+    return FitResult(
+        free,
+        initial_values,
+        values,
+        std,
+        correlation,
+        np.sqrt(squares(start) / counts) * scale,
+        np.sqrt(squares(residual) / counts) * scale,
+        explained(start),
+        explained(residual),
+        runs[0],
+        with_values(params, free, values),
+    )
 
 
 def _excess_map(free: list[FreeParameter]) -> np.ndarray:
@@ -314,19 +399,24 @@ def _excess_map(free: list[FreeParameter]) -> np.ndarray:
     names = [p.name for p in free]
     to_values = np.eye(len(free))
     for row, parameter in enumerate(free):
-        partner = parameter.name[:-len("mu_s")] + "mu_k" if parameter.name.endswith("mu_s") else None
+        partner = (
+            parameter.name[: -len("mu_s")] + "mu_k" if parameter.name.endswith("mu_s") else None
+        )
         if partner in names:
             to_values[row, names.index(partner)] = 1.0
     return to_values
 
 
-def _gauss_newton_step(jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray, lower: np.ndarray,
-                       upper: np.ndarray) -> np.ndarray:
+def _gauss_newton_step(
+    jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray
+) -> np.ndarray:
     """The Gauss-Newton step from x, min |J d + f|, with a parameter that sits on a bound its step would
     cross held there (the others' steps solved without it), clipped into the bounds."""
     moving = np.ones(len(x), bool)
-    pinned_low, pinned_high = x <= lower + AT_BOUND * np.maximum(np.abs(lower), 1.0), \
-        x >= upper - AT_BOUND * np.maximum(np.abs(upper), 1.0)
+    pinned_low, pinned_high = (
+        x <= lower + AT_BOUND * np.maximum(np.abs(lower), 1.0),
+        x >= upper - AT_BOUND * np.maximum(np.abs(upper), 1.0),
+    )
     step = np.zeros(len(x))
     for _ in range(len(x)):
         step[:] = 0.0
@@ -354,7 +444,9 @@ def _difference_points(x: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, li
     return steps, [x + step * unit for step, unit in zip(steps, np.eye(len(x)))]
 
 
-def _difference_jacobian(f0: np.ndarray, shifted: list[np.ndarray], steps: np.ndarray) -> np.ndarray:
+def _difference_jacobian(
+    f0: np.ndarray, shifted: list[np.ndarray], steps: np.ndarray
+) -> np.ndarray:
     return np.column_stack([(f - f0) / step for f, step in zip(shifted, steps)])
 
 
@@ -364,8 +456,9 @@ def _channel_scale(measured: np.ndarray) -> np.ndarray:
     return np.where(peak > 0.0, peak, 1.0)
 
 
-def _residuals(params: dict, free: list[FreeParameter], problem: Problem,
-               to_values: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+def _residuals(
+    params: dict, free: list[FreeParameter], problem: Problem, to_values: np.ndarray
+) -> Callable[[np.ndarray], np.ndarray]:
     """x -> the problem's residual vector at the values to_values @ x, each channel divided by its measured
     peak, 0 where a row has no sample of a channel (NaN)."""
     measured = np.asarray(problem.measured, float)
@@ -410,7 +503,11 @@ class _Columns:
         return self
 
     def map(self, points: list[np.ndarray]) -> list[np.ndarray]:
-        return self.pool.map(_forked, points) if self.pool is not None else [self.residuals(x) for x in points]
+        return (
+            self.pool.map(_forked, points)
+            if self.pool is not None
+            else [self.residuals(x) for x in points]
+        )
 
     def __exit__(self, *exc) -> None:
         global _RESIDUALS
@@ -420,21 +517,30 @@ class _Columns:
         _RESIDUALS = None
 
 
-def _covariance(jacobian: np.ndarray, residual: np.ndarray, p: int, m: int) -> tuple[np.ndarray, np.ndarray]:
+def _covariance(
+    jacobian: np.ndarray, residual: np.ndarray, p: int, m: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(standard errors (p,), correlation (p, p)) from the Jacobian at the optimum (m residuals that
     are samples), by its SVD: directions it does not see (singular values below 1e-10 of the largest,
     or all zero) get an infinite variance."""
     variance = float(residual @ residual) / max(m - p, 1)
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
-    seen = singular > 1e-10 * singular.max() if singular.size and singular.max() > 0.0 else np.zeros(p, bool)
+    seen = (
+        singular > 1e-10 * singular.max()
+        if singular.size and singular.max() > 0.0
+        else np.zeros(p, bool)
+    )
     inverse = np.where(seen, 1.0 / np.where(seen, singular, 1.0) ** 2, np.inf)
     with np.errstate(invalid="ignore"):
         covariance = variance * (vt.T * np.where(np.isinf(inverse), 0.0, inverse)) @ vt
         blind = np.any(np.abs(vt[~seen]) > 1e-6, axis=0) if (~seen).any() else np.zeros(p, bool)
         std = np.where(blind, np.inf, np.sqrt(np.maximum(np.diag(covariance), 0.0)))
         outer = np.outer(std, std)
-        correlation = np.where(np.isfinite(outer) & (outer > 0.0), covariance / np.where(outer > 0, outer, 1.0),
-                               np.nan)
+        correlation = np.where(
+            np.isfinite(outer) & (outer > 0.0),
+            covariance / np.where(outer > 0, outer, 1.0),
+            np.nan,
+        )
     np.fill_diagonal(correlation, 1.0)
     return std, correlation
 
@@ -444,11 +550,17 @@ def table_text(result: FitResult, verdicts: list[Verdict]) -> str:
     lines = [f"{'parameter':<22}{'start':>12}{'fitted':>14}   {'95 % interval':<28}verdict"]
     for k, (parameter, verdict) in enumerate(zip(result.free, verdicts)):
         value, half = result.values[k], result.half_width[k]
-        interval = f"[{value - half:.6g}, {value + half:.6g}]" if math.isfinite(half) else "unbounded"
+        interval = (
+            f"[{value - half:.6g}, {value + half:.6g}]" if math.isfinite(half) else "unbounded"
+        )
         reason = f": {verdict.reason}" if verdict.reason else ""
-        lines.append(f"{parameter.name:<22}{result.initial[k]:>12.6g}{value:>14.6g}   {interval:<28}"
-                     f"{verdict.status}{reason}")
+        lines.append(
+            f"{parameter.name:<22}{result.initial[k]:>12.6g}{value:>14.6g}   {interval:<28}"
+            f"{verdict.status}{reason}"
+        )
     for first, second, rho in result.correlated_pairs():
-        lines.append(f"warning: {first} and {second} are correlated ({rho:+.3f}): this input hardly tells them apart "
-                     "(a model error moves both along their ridge)")
+        lines.append(
+            f"warning: {first} and {second} are correlated ({rho:+.3f}): this input hardly tells them apart "
+            "(a model error moves both along their ridge)"
+        )
     return "\n".join(lines)

@@ -28,6 +28,7 @@ lengths rolled, at least MIN_TIME_CONSTANT) update nothing. The estimate depends
 held inputs and measured signals of the steps, so the node, replay and simulate give the same.
 The model publishing the forces runs at the estimate (the caller applies `theta`). No rclpy here.
 """
+
 from __future__ import annotations
 
 import functools
@@ -85,15 +86,21 @@ class FrictionLevelFilter:
 
     def predict(self, duration: float) -> None:
         """Propagate over duration (s): theta held, its variance grown by rate_std^2 duration."""
-        self.variance += self.rate_std ** 2 * duration
+        self.variance += self.rate_std**2 * duration
 
-    def update(self, innovation: np.ndarray, jacobian: np.ndarray, noise_variance: np.ndarray) -> None:
+    def update(
+        self, innovation: np.ndarray, jacobian: np.ndarray, noise_variance: np.ndarray
+    ) -> None:
         """Correct with a measurement of independent components: innovation y - h(theta) (m,),
         H = dh/dtheta (m,), measurement noise variances R (m,); theta is kept in bounds."""
         jacobian, noise = np.asarray(jacobian, float), np.asarray(noise_variance, float)
         # K = P H^T (H P H^T + R)^-1 = P H^T R^-1 / (1 + P H^T R^-1 H) for diagonal R.
-        gain = self.variance * jacobian / noise / (1.0 + self.variance * np.sum(jacobian ** 2 / noise))
-        self.theta = float(np.clip(self.theta + gain @ np.asarray(innovation, float), THETA_MIN, self.maximum))
+        gain = (
+            self.variance * jacobian / noise / (1.0 + self.variance * np.sum(jacobian**2 / noise))
+        )
+        self.theta = float(
+            np.clip(self.theta + gain @ np.asarray(innovation, float), THETA_MIN, self.maximum)
+        )
         self.variance *= 1.0 - float(gain @ jacobian)
 
 
@@ -115,12 +122,16 @@ class Measurement:
 def wheel_measurement(params: dict) -> Measurement:
     """Single-wheel mode: applied = T / r (N), momentum = J omega / r (N s); measured fx."""
     radius, inertia = params["wheel_radius"], params["wheel_inertia"]
-    return Measurement(lambda forces, extras: forces[:, 0, :1],
-                       np.array([params["wheel_torque_noise"] / radius]),
-                       np.array([inertia * params["wheel_speed_noise"] / radius]))
+    return Measurement(
+        lambda forces, extras: forces[:, 0, :1],
+        np.array([params["wheel_torque_noise"] / radius]),
+        np.array([inertia * params["wheel_speed_noise"] / radius]),
+    )
 
 
-def wheel_signals(params: dict, torque: np.ndarray, omega: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def wheel_signals(
+    params: dict, torque: np.ndarray, omega: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(applied (B, 1), momentum (B, 1)) of wheel mode from the held torque (B,) N m and spin (B,) rad/s."""
     radius = params["wheel_radius"]
     applied = np.asarray(torque, float) / radius
@@ -147,7 +158,9 @@ def _vehicle_measurement(params: dict, body_wrench) -> Measurement:
     axes = measured_axes(params)
 
     def project(forces, steer):
-        return np.array([body_wrench(f, s)[axes] for f, s in zip(forces, steer)]).reshape(len(forces), len(axes))
+        return np.array([body_wrench(f, s)[axes] for f, s in zip(forces, steer)]).reshape(
+            len(forces), len(axes)
+        )
 
     noise = params["mass"] * params["acceleration_noise"]
     return Measurement(project, np.full(len(axes), noise), np.zeros(len(axes)))
@@ -155,7 +168,9 @@ def _vehicle_measurement(params: dict, body_wrench) -> Measurement:
 
 def vehicle_signals(params: dict, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(applied (B, m), momentum (B, m)) of vehicle mode from the held body acceleration (B, 2) m/s^2."""
-    applied = params["mass"] * np.asarray(acceleration, float).reshape(-1, 2)[:, measured_axes(params)]
+    applied = (
+        params["mass"] * np.asarray(acceleration, float).reshape(-1, 2)[:, measured_axes(params)]
+    )
     return applied, np.zeros_like(applied)
 
 
@@ -173,7 +188,7 @@ class _Block:
     momentum: list = field(default_factory=list)
     reference: list = field(default_factory=list)
     perturbed: list = field(default_factory=list)
-    patch_speed: list = field(default_factory=list)     # slowest tire's |omega r|, m/s
+    patch_speed: list = field(default_factory=list)  # slowest tire's |omega r|, m/s
 
     def lists(self) -> tuple[list, list, list, list, list]:
         return self.applied, self.momentum, self.reference, self.perturbed, self.patch_speed
@@ -194,19 +209,23 @@ class FrictionLevelTracker:
         self.maximum = SPECS["friction_level"].maximum
         self.block_steps = max(1, int(round(params["friction_update_period"] * params["rate_hz"])))
         self.filter = self._new_filter()
-        self.reference = self.filter.theta      # theta_r of the linearisation models
+        self.reference = self.filter.theta  # theta_r of the linearisation models
         self._models: tuple[TireForceEstimator, TireForceEstimator] | None = None
         # last step of the previous block: applied, momentum, h, h'
         self._previous: tuple | None = None
         self._block = _Block()
-        self._settling = (0.0, 0.0)               # (m rolled, s) since the linearisation models last moved
-        self.steps = 0                            # steps added since the tracker was made
+        self._settling = (0.0, 0.0)  # (m rolled, s) since the linearisation models last moved
+        self.steps = 0  # steps added since the tracker was made
         self.last: LevelEstimate | None = None
 
     def _new_filter(self) -> FrictionLevelFilter:
         p = self.params
-        return FrictionLevelFilter(p["friction_level"], p["friction_level_std"], p["friction_level_rate_std"],
-                                   self.maximum)
+        return FrictionLevelFilter(
+            p["friction_level"],
+            p["friction_level_std"],
+            p["friction_level_rate_std"],
+            self.maximum,
+        )
 
     @property
     def theta(self) -> float:
@@ -230,8 +249,10 @@ class FrictionLevelTracker:
         """(Re)start the linearisation models at the estimate, at the steady state of the held inputs
         (the main estimator's start); the filter keeps its estimate, the block restarts."""
         self.reference = self.filter.theta
-        self._models = tuple(TireForceEstimator(dict(self.params, friction_level=level), self.n)
-                             for level in (self.reference, perturbed_level(self.reference, self.maximum)))
+        self._models = tuple(
+            TireForceEstimator(dict(self.params, friction_level=level), self.n)
+            for level in (self.reference, perturbed_level(self.reference, self.maximum))
+        )
         for estimator in self._models:
             estimator.hold_spin(inputs.omega)
             estimator.hold_velocity(inputs.vx, inputs.vy)
@@ -245,7 +266,9 @@ class FrictionLevelTracker:
         from friction_level."""
         self.params = validate(changes, base=self.params)
         self.measurement = self.measurement_of(self.params)
-        self.block_steps = max(1, int(round(self.params["friction_update_period"] * self.params["rate_hz"])))
+        self.block_steps = max(
+            1, int(round(self.params["friction_update_period"] * self.params["rate_hz"]))
+        )
         if any(name in changes for name in RESTARTS_FILTER):
             self.filter = self._new_filter()
         if "friction_update_period" in changes or "rate_hz" in changes:
@@ -256,11 +279,15 @@ class FrictionLevelTracker:
     def _move(self, changes: dict) -> None:
         """Apply changes (and the estimate as theta_r) to the linearisation models, which then settle."""
         self.reference = self.filter.theta
-        for estimator, level in zip(self._models, (self.reference, perturbed_level(self.reference, self.maximum))):
+        for estimator, level in zip(
+            self._models, (self.reference, perturbed_level(self.reference, self.maximum))
+        ):
             estimator.reconfigure(dict(changes, friction_level=level))
         self._settling = (0.0, 0.0)
 
-    def add(self, inputs: TireInputs, applied: np.ndarray, momentum: np.ndarray, extras=None) -> list[LevelEstimate]:
+    def add(
+        self, inputs: TireInputs, applied: np.ndarray, momentum: np.ndarray, extras=None
+    ) -> list[LevelEstimate]:
         """Steps in order: held inputs (B, n), measured applied (B, m) and momentum (B, m) (see
         Measurement), extras (B, ...) for the projection. Returns the estimates of the blocks these
         steps completed."""
@@ -272,10 +299,14 @@ class FrictionLevelTracker:
             rows = slice(first, min(count, first + self.block_steps - self.block_fill))
             part = TireInputs(*(np.asarray(values)[rows] for values in inputs))
             extra = None if extras is None else extras[rows]
-            reference, perturbed = (self.measurement.project(estimator.run_held(part)[0], extra)
-                                    for estimator in self._models)
+            reference, perturbed = (
+                self.measurement.project(estimator.run_held(part)[0], extra)
+                for estimator in self._models
+            )
             speed = np.abs(part.omega).min(axis=1) * self.params["wheel_radius"]
-            for store, values in zip(self._block.lists(), (applied[rows], momentum[rows], reference, perturbed, speed)):
+            for store, values in zip(
+                self._block.lists(), (applied[rows], momentum[rows], reference, perturbed, speed)
+            ):
                 store.extend(values)
             first = rows.stop
             if self.block_fill == self.block_steps:
@@ -289,17 +320,27 @@ class FrictionLevelTracker:
     def _update(self, step: int) -> LevelEstimate | None:
         """The EKF update with the completed block (None, and no update, if a value is not finite), then
         the linearisation models' move if the estimate left them."""
-        applied, momentum, reference, perturbed, patch_speed = (np.array(values) for values in self._block.lists())
+        applied, momentum, reference, perturbed, patch_speed = (
+            np.array(values) for values in self._block.lists()
+        )
         self._block = _Block()
-        previous, self._previous = self._previous, (applied[-1], momentum[-1], reference[-1], perturbed[-1])
+        previous, self._previous = (
+            self._previous,
+            (applied[-1], momentum[-1], reference[-1], perturbed[-1]),
+        )
         if previous is not None:
-            applied, momentum, reference, perturbed = (np.vstack([before, now]) for before, now in
-                                                       zip(previous, (applied, momentum, reference, perturbed)))
+            applied, momentum, reference, perturbed = (
+                np.vstack([before, now])
+                for before, now in zip(previous, (applied, momentum, reference, perturbed))
+            )
         intervals = len(applied) - 1
         duration = intervals * self.period
         settled = self._settled()
         rolled, elapsed = self._settling
-        self._settling = (rolled + float(np.sum(patch_speed)) * self.period, elapsed + len(patch_speed) * self.period)
+        self._settling = (
+            rolled + float(np.sum(patch_speed)) * self.period,
+            elapsed + len(patch_speed) * self.period,
+        )
         self.filter.predict(duration)
         if intervals == 0:
             return None
@@ -307,15 +348,26 @@ class FrictionLevelTracker:
         h = _trapezoid(reference, self.period)
         delta = perturbed_level(self.reference, self.maximum) - self.reference
         jacobian = (_trapezoid(perturbed, self.period) - h) / delta
-        if not (np.all(np.isfinite(impulse)) and np.all(np.isfinite(h)) and np.all(np.isfinite(jacobian))):
+        if not (
+            np.all(np.isfinite(impulse))
+            and np.all(np.isfinite(h))
+            and np.all(np.isfinite(jacobian))
+        ):
             return None
         excitation = float(np.linalg.norm(jacobian)) / duration
         if settled and excitation >= self.params["friction_min_excitation"]:
             m = self.measurement
-            noise = (len(applied) - 0.5) * (m.applied_std * self.period) ** 2 + 2.0 * m.momentum_std ** 2
+            noise = (len(applied) - 0.5) * (
+                m.applied_std * self.period
+            ) ** 2 + 2.0 * m.momentum_std**2
             # Linearised about the reference: h(theta) = h(theta_r) + H (theta - theta_r).
-            self.filter.update(impulse - h - jacobian * (self.filter.theta - self.reference), jacobian, noise)
-        if self._settled() and abs(self.filter.theta - self.reference) > RELINEARISE * self.reference:
+            self.filter.update(
+                impulse - h - jacobian * (self.filter.theta - self.reference), jacobian, noise
+            )
+        if (
+            self._settled()
+            and abs(self.filter.theta - self.reference) > RELINEARISE * self.reference
+        ):
             self._move({})
         return LevelEstimate(step, self.filter.theta, self.filter.std, excitation)
 
@@ -330,8 +382,14 @@ def _trapezoid(values: np.ndarray, period: float) -> np.ndarray:
     return period * (values.sum(axis=0) - 0.5 * (values[0] + values[-1]))
 
 
-def run_tracked(estimator: TireForceEstimator, tracker: FrictionLevelTracker, series: TireInputs,
-                applied: np.ndarray, momentum: np.ndarray, extras=None):
+def run_tracked(
+    estimator: TireForceEstimator,
+    tracker: FrictionLevelTracker,
+    series: TireInputs,
+    applied: np.ndarray,
+    momentum: np.ndarray,
+    extras=None,
+):
     """Held series (TireForceEstimator.held_series) with the estimate on, as the node runs it: the
     estimator's forces by run_held in pieces that end at the tracker's block ends, each piece also
     given to the tracker, whose estimate the estimator takes for the next piece. The first call
@@ -353,7 +411,9 @@ def run_tracked(estimator: TireForceEstimator, tracker: FrictionLevelTracker, se
         part = TireInputs(*(values[rows] for values in series))
         theta[rows], std[rows] = tracker.theta, tracker.filter.std
         forces[rows], _ = estimator.run_held(part)
-        estimates += tracker.add(part, applied[rows], momentum[rows], None if extras is None else extras[rows])
+        estimates += tracker.add(
+            part, applied[rows], momentum[rows], None if extras is None else extras[rows]
+        )
         apply_estimate(estimator, tracker)
         first = min(count, rows.stop)
     return forces, theta, std, estimates
@@ -381,11 +441,13 @@ class FrictionLevelFeed:
 
     def __init__(self, estimator: TireForceEstimator, vehicle=None):
         self.estimator, self.vehicle = estimator, vehicle
-        measurement_of = wheel_measurement if vehicle is None else vehicle_measurement(vehicle.body_wrench)
+        measurement_of = (
+            wheel_measurement if vehicle is None else vehicle_measurement(vehicle.body_wrench)
+        )
         self.tracker = FrictionLevelTracker(estimator.params, estimator.n, measurement_of)
-        self.torque = 0.0                      # N m, drive minus brake
-        self._steps: list[tuple] = []          # (stamp, inputs, signal, steer) of steps not yet fed
-        self._smoothed: TireInputs | None = None   # the last step's low-passed inputs
+        self.torque = 0.0  # N m, drive minus brake
+        self._steps: list[tuple] = []  # (stamp, inputs, signal, steer) of steps not yet fed
+        self._smoothed: TireInputs | None = None  # the last step's low-passed inputs
 
     def hold_torque(self, torque: float) -> None:
         self.torque = float(torque)
@@ -406,7 +468,7 @@ class FrictionLevelFeed:
         self._steps = []
         series = TireInputs(*(np.stack(values) for values in zip(*inputs)))
         p = self.tracker.params
-        if self.vehicle is None:                    # the measured spin, not the model's low-passed input
+        if self.vehicle is None:  # the measured spin, not the model's low-passed input
             applied, momentum = wheel_signals(p, np.array(signal), series.omega[:, 0])
         else:
             applied, momentum = vehicle_signals(p, np.array(signal))

@@ -6,6 +6,7 @@ solvers are in the repository's benchmarks/, not in the package).
 initialize(inputs), step(inputs) -> sub-steps, output(inputs) -> (n, 3) [fx, fy, mz];
 run_series(model, inputs) runs held inputs (T, n) from the current state.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -19,8 +20,18 @@ from .friction import FrictionLaw
 #: The reference solver, imported on first use (a replay or simulate of a lumped model needs none).
 _REFERENCES = {"DistributedModel": "distributed"}
 
-__all__ = ["ApproximateLumpedModel", "DistributedModel", "ExactLumpedModel", "FrictionLaw",
-           "Kinematics", "TireInputs", "build", "loads", "run_series", "run_stepwise"]
+__all__ = [
+    "ApproximateLumpedModel",
+    "DistributedModel",
+    "ExactLumpedModel",
+    "FrictionLaw",
+    "Kinematics",
+    "TireInputs",
+    "build",
+    "loads",
+    "run_series",
+    "run_stepwise",
+]
 
 
 def build(params: dict, n: int = 1):
@@ -30,7 +41,9 @@ def build(params: dict, n: int = 1):
     common = (law, load, float(np.mean(params["wheel_radius"])), 1.0 / params["rate_hz"], n)
     kind = params["model"]
     if kind == "exact":
-        return ExactLumpedModel(*common, history_s=params["closure_history"], integrator=params["integrator"])
+        return ExactLumpedModel(
+            *common, history_s=params["closure_history"], integrator=params["integrator"]
+        )
     if kind == "kappa":
         return ApproximateLumpedModel(*common, kappa=params["kappa"])
     if kind == "kappa_ss":

@@ -22,6 +22,7 @@ coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one stage 
 Sign conventions (model/friction.py): v_r = [omega r - vx, -vy]; outputs are the force and
 moment of the road on the tire, REP 103 (-F, -M_z of the paper).
 """
+
 import math
 
 import cython
@@ -81,7 +82,16 @@ Series = cython.typedef(cython.const[cython.double][:, :])
 #: The sub-step rule, for the NumPy reference solvers (benchmarks/eulerian.py).
 SUBSTEP_RULE = {"rate_limit": STEP_RATE_LIMIT, "max_substeps": MAX_SUBSTEPS}
 #: Named fields of a closure record, in History.records(): (name, components).
-RECORD_FIELDS = (("s", 1), ("w", 1), ("lam", 2), ("y", 2), ("vr", 2), ("c0", 2), ("alpha", 2), ("q", 2))
+RECORD_FIELDS = (
+    ("s", 1),
+    ("w", 1),
+    ("lam", 2),
+    ("y", 2),
+    ("vr", 2),
+    ("c0", 2),
+    ("alpha", 2),
+    ("q", 2),
+)
 
 
 @cython.cfunc
@@ -139,35 +149,40 @@ class LumpedKernel:
     stribeck_exponent: cython.double
     # v_0, m/s: low-speed regularisation of v_r and C0 (_hold_tire); 0: off
     standstill_speed: cython.double
-    bound: cython.bint                 # limit the bristle force to theta mu_s Fn (_bound_tire)
-    theta: cython.double[::1]          # (n,) friction level: g_theta = theta g
-    omega: cython.double[::1]          # (n,) held inputs, rad/s, m/s, m/s, N
+    bound: cython.bint  # limit the bristle force to theta mu_s Fn (_bound_tire)
+    theta: cython.double[::1]  # (n,) friction level: g_theta = theta g
+    omega: cython.double[::1]  # (n,) held inputs, rad/s, m/s, m/s, N
     vx: cython.double[::1]
     vy: cython.double[::1]
     fn: cython.double[::1]
-    vr: cython.double[:, ::1]          # (n, 2) relative velocity, m/s (eqs. 7-8)
-    c0: cython.double[:, ::1]          # (n, 2) C0 = sigma0 |v_r| / g (eq. 5), 1/s
-    decay: cython.double[:, ::1]       # (n, 2) exp(-C0 period)
-    w: cython.double[::1]              # (n,) |omega r|, m/s
-    roll: cython.double[::1]           # (n,) +1 rolling forward, -1 backward
-    counts: cython.int[::1]            # (n,) sub-steps of each tire's last step (exact closed form: pieces)
+    vr: cython.double[:, ::1]  # (n, 2) relative velocity, m/s (eqs. 7-8)
+    c0: cython.double[:, ::1]  # (n, 2) C0 = sigma0 |v_r| / g (eq. 5), 1/s
+    decay: cython.double[:, ::1]  # (n, 2) exp(-C0 period)
+    w: cython.double[::1]  # (n,) |omega r|, m/s
+    roll: cython.double[::1]  # (n,) +1 rolling forward, -1 backward
+    counts: cython.int[::1]  # (n,) sub-steps of each tire's last step (exact closed form: pieces)
     # (n, states): exact, the moments then z at the ends; else z_x, z_y, z~_y
     state: cython.double[:, ::1]
     # (n, 3) the outputs of _output_tire, and forces_array, a NumPy view of them
     forces: cython.double[:, ::1]
     forces_array: object
     entry_moments: cython.double[:, ::1]  # (rows, terms) E_k of _exponential_moments, scratch
-    relax_moments: cython.double[::1]     # (terms,) F_k
-    reciprocals: cython.double[::1]       # RECIPROCALS
-    stage: cython.double[:, ::1]          # (7, S) _rk4's rows RATE_START .. STAGE_A of S states
+    relax_moments: cython.double[::1]  # (terms,) F_k
+    reciprocals: cython.double[::1]  # RECIPROCALS
+    stage: cython.double[:, ::1]  # (7, S) _rk4's rows RATE_START .. STAGE_A of S states
     # (n, S) each one's decay the exponential RK4 takes exactly, 1/s (0: classical)
     linear: cython.double[:, ::1]
-    weights: cython.double[:, ::1]        # (S, 6) _set_weights of each for a sub-step
-    weights_of: cython.double[:, ::1]     # (S, 2) the rate and sub-step the weights are of
-    series: cython.double[:, ::1]         # PHI_SERIES
+    weights: cython.double[:, ::1]  # (S, 6) _set_weights of each for a sub-step
+    weights_of: cython.double[:, ::1]  # (S, 2) the rate and sub-step the weights are of
+    series: cython.double[:, ::1]  # PHI_SERIES
 
-    def __init__(self, n: cython.Py_ssize_t, period: cython.double, radius: cython.double,
-                 length: cython.double):
+    def __init__(
+        self,
+        n: cython.Py_ssize_t,
+        period: cython.double,
+        radius: cython.double,
+        length: cython.double,
+    ):
         self.n, self.period, self.radius, self.length = n, period, radius, length
         self.sigma0, self.sigma1, self.sigma2 = np.zeros(2), np.zeros(2), np.zeros(2)
         self.theta = np.ones(n)
@@ -183,9 +198,17 @@ class LumpedKernel:
         self._set_rk4_states(0)
 
     # --- held inputs and friction law (Python API)
-    def set_law(self, sigma0, sigma1, sigma2, mu_k: cython.double, mu_s: cython.double,
-                stribeck_velocity: cython.double, stribeck_exponent: cython.double,
-                standstill_speed: cython.double = 0.0):
+    def set_law(
+        self,
+        sigma0,
+        sigma1,
+        sigma2,
+        mu_k: cython.double,
+        mu_s: cython.double,
+        stribeck_velocity: cython.double,
+        stribeck_exponent: cython.double,
+        standstill_speed: cython.double = 0.0,
+    ):
         """The LuGre law (eqs. 5-6; sigma* per direction [x, y]) and the standstill speed v_0 of the
         low-speed regularisation (_hold_tire); takes effect on the next output or step, the state kept."""
         d: cython.Py_ssize_t
@@ -247,21 +270,38 @@ class LumpedKernel:
         count: cython.int = self._step_all()
         return self.forces_array.copy(), count
 
-    def run(self, omega: Series, vx: Series, vy: Series, fn: Series, out: cython.double[:, :, ::1],
-            counts: cython.longlong[::1], theta: Series = None):
+    def run(
+        self,
+        omega: Series,
+        vx: Series,
+        vy: Series,
+        fn: Series,
+        out: cython.double[:, :, ::1],
+        counts: cython.longlong[::1],
+        theta: Series = None,
+    ):
         """A series from the current state: at each k hold row k of the inputs (T, n) and of
         theta (T, n; None: unchanged), write the outputs into out[k] (T, n, 3), step, and put
         the largest sub-step count into counts[k] (T,)."""
         changed: cython.bint
         for k in range(omega.shape[0]):
             for i in range(self.n):
-                changed = (omega[k, i] != self.omega[i] or vx[k, i] != self.vx[i] or vy[k, i] != self.vy[i]
-                           or fn[k, i] != self.fn[i])
+                changed = (
+                    omega[k, i] != self.omega[i]
+                    or vx[k, i] != self.vx[i]
+                    or vy[k, i] != self.vy[i]
+                    or fn[k, i] != self.fn[i]
+                )
                 if theta is not None and theta[k, i] != self.theta[i]:
                     self.theta[i] = theta[k, i]
                     changed = True
                 if changed:
-                    self.omega[i], self.vx[i], self.vy[i], self.fn[i] = omega[k, i], vx[k, i], vy[k, i], fn[k, i]
+                    self.omega[i], self.vx[i], self.vy[i], self.fn[i] = (
+                        omega[k, i],
+                        vx[k, i],
+                        vy[k, i],
+                        fn[k, i],
+                    )
                     self._hold_tire(i)
                 self._output_tire(i)
                 if self.bound:
@@ -313,8 +353,11 @@ class LumpedKernel:
                 self.vr[i, 1] *= 1.0 - weight
                 speed *= 1.0 - weight
                 numerator = hypot(speed, self.standstill_speed * weight)
-        g = self.theta[i] * (self.mu_k + (self.mu_s - self.mu_k)
-                             * exp(-((speed / self.stribeck_velocity) ** self.stribeck_exponent)))
+        g = self.theta[i] * (
+            self.mu_k
+            + (self.mu_s - self.mu_k)
+            * exp(-((speed / self.stribeck_velocity) ** self.stribeck_exponent))
+        )
         for d in range(2):
             self.c0[i, d] = self.sigma0[d] * (numerator / g)
             self.decay[i, d] = exp(-self.period * self.c0[i, d])
@@ -336,7 +379,9 @@ class LumpedKernel:
         viscous0: cython.double = self.sigma2[0] * self.vr[i, 0] * self.fn[i]
         viscous1: cython.double = self.sigma2[1] * self.vr[i, 1] * self.fn[i]
         limit: cython.double = self.theta[i] * self.mu_s * self.fn[i]
-        magnitude: cython.double = hypot(self.forces[i, 0] - viscous0, self.forces[i, 1] - viscous1)
+        magnitude: cython.double = hypot(
+            self.forces[i, 0] - viscous0, self.forces[i, 1] - viscous1
+        )
         scale: cython.double
         if magnitude > limit and magnitude > 0.0:
             scale = limit / magnitude
@@ -355,7 +400,9 @@ class LumpedKernel:
 
     @cython.cfunc
     @cython.exceptval(check=False)
-    def _exponential_moments(self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint) -> cython.double:
+    def _exponential_moments(
+        self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint
+    ) -> cython.double:
         """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[row, k] and (with_f) F_k(x) = int_0^1 u^k
         (1 - exp(-x u)) / x du = (1 / (k + 1) - E_k) / x into relax_moments[k], x >= 0. To x = 2: E_top by
         its series sum_n (-x)^n / n! / (n + top + 1) (terms at most 2, sums at least 0.02: rounding of a
@@ -365,7 +412,7 @@ class LumpedKernel:
         Returns exp(-x)."""
         count: cython.Py_ssize_t = self.entry_moments.shape[1]
         top: cython.Py_ssize_t = count - 1
-        term: cython.double = 1.0                 # (-x)^n / n!
+        term: cython.double = 1.0  # (-x)^n / n!
         n: cython.int = 0
         tail: cython.double = exp(-x)
         total: cython.double = 0.0
@@ -378,7 +425,9 @@ class LumpedKernel:
                 term *= -x * self.reciprocals[n]
             self.entry_moments[row, top] = total
             for k in range(top, 0, -1):
-                self.entry_moments[row, k - 1] = (x * self.entry_moments[row, k] + tail) * self.reciprocals[k]
+                self.entry_moments[row, k - 1] = (
+                    x * self.entry_moments[row, k] + tail
+                ) * self.reciprocals[k]
             if not with_f:
                 return tail
             for k in range(count):
@@ -386,7 +435,9 @@ class LumpedKernel:
             term, n = 1.0, 0
             while term > 1e-18 or term < -1e-18:
                 for k in range(count):
-                    self.relax_moments[k] += term * (self.reciprocals[n + 1] * self.reciprocals[n + k + 2])
+                    self.relax_moments[k] += term * (
+                        self.reciprocals[n + 1] * self.reciprocals[n + k + 2]
+                    )
                 n += 1
                 term *= -x * self.reciprocals[n]
             return tail
@@ -396,7 +447,9 @@ class LumpedKernel:
             self.entry_moments[row, k] = (k * self.entry_moments[row, k - 1] - tail) * inverse
         if with_f:
             for k in range(count):
-                self.relax_moments[k] = (self.reciprocals[k + 1] - self.entry_moments[row, k]) * inverse
+                self.relax_moments[k] = (
+                    self.reciprocals[k + 1] - self.entry_moments[row, k]
+                ) * inverse
         return tail
 
     @cython.cfunc
@@ -410,7 +463,9 @@ class LumpedKernel:
     @cython.final
     @cython.cfunc
     @cython.exceptval(check=False)
-    def _set_weights(self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double) -> cython.void:
+    def _set_weights(
+        self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double
+    ) -> cython.void:
         """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
         of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
         exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
@@ -423,12 +478,12 @@ class LumpedKernel:
         phi2: cython.double
         phi3: cython.double
         n: cython.int
-        if x == 0.0:                                   # classical RK4
+        if x == 0.0:  # classical RK4
             self.weights[c, 0] = self.weights[c, 2] = 1.0
             self.weights[c, 1] = 0.5 * hs
             self.weights[c, 3] = self.weights[c, 4] = self.weights[c, 5] = hs / 6.0
             return
-        half = expm1(-0.5 * x)                         # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
+        half = expm1(-0.5 * x)  # exp(-x/2) - 1; exp(-x) - 1 = half (half + 2)
         self.weights[c, 0] = half + 1.0
         self.weights[c, 1] = 0.5 * hs * (-half / (0.5 * x) if x > TINY else 1.0)
         self.weights[c, 2] = self.weights[c, 0] * self.weights[c, 0]
@@ -457,15 +512,15 @@ class LumpedKernel:
         linear is 0."""
         self._prepare_weights(i, hs)
         self._rate(i, STATE, RATE_START)
-        self._stage(STAGE_A, STATE, RATE_START)          # a = E2 u + P N_u
+        self._stage(STAGE_A, STATE, RATE_START)  # a = E2 u + P N_u
         self._rate(i, STAGE_A, RATE_MIDDLE_A)
-        self._stage(TRIAL, STATE, RATE_MIDDLE_A)         # b = E2 u + P N_a
+        self._stage(TRIAL, STATE, RATE_MIDDLE_A)  # b = E2 u + P N_a
         self._rate(i, TRIAL, RATE_MIDDLE_B)
         for c in range(self.stage.shape[1]):
             self.stage[TRIAL, c] = 2.0 * self.stage[RATE_MIDDLE_B, c] - self.stage[RATE_START, c]
-        self._stage(TRIAL, STAGE_A, TRIAL)               # c = E2 a + P (2 N_b - N_u)
+        self._stage(TRIAL, STAGE_A, TRIAL)  # c = E2 a + P (2 N_b - N_u)
         self._rate(i, TRIAL, RATE_END)
-        self._stage(STATE, STATE, -1)                    # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
+        self._stage(STATE, STATE, -1)  # u+ = E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c
 
     @cython.final
     @cython.cfunc
@@ -489,13 +544,19 @@ class LumpedKernel:
         sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
         for c in range(self.stage.shape[1]):
             if rate < 0:
-                self.stage[out, c] = (self.weights[c, 2] * self.stage[base, c]
-                                      + self.weights[c, 3] * self.stage[RATE_START, c]
-                                      + 2.0 * self.weights[c, 4] * (self.stage[RATE_MIDDLE_A, c]
-                                                                    + self.stage[RATE_MIDDLE_B, c])
-                                      + self.weights[c, 5] * self.stage[RATE_END, c])
+                self.stage[out, c] = (
+                    self.weights[c, 2] * self.stage[base, c]
+                    + self.weights[c, 3] * self.stage[RATE_START, c]
+                    + 2.0
+                    * self.weights[c, 4]
+                    * (self.stage[RATE_MIDDLE_A, c] + self.stage[RATE_MIDDLE_B, c])
+                    + self.weights[c, 5] * self.stage[RATE_END, c]
+                )
             else:
-                self.stage[out, c] = self.weights[c, 0] * self.stage[base, c] + self.weights[c, 1] * self.stage[rate, c]
+                self.stage[out, c] = (
+                    self.weights[c, 0] * self.stage[base, c]
+                    + self.weights[c, 1] * self.stage[rate, c]
+                )
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
@@ -540,7 +601,7 @@ class History:
     """
 
     n: cython.Py_ssize_t
-    capacity = cython.declare(cython.Py_ssize_t, visibility="readonly")    # records a tire may hold
+    capacity = cython.declare(cython.Py_ssize_t, visibility="readonly")  # records a tire may hold
     slots: cython.Py_ssize_t
     length: cython.double
     period: cython.double
@@ -560,10 +621,15 @@ class History:
     anchor_s: cython.double[::1]
     anchor_lam: cython.double[:, ::1]
     anchor_y: cython.double[:, ::1]
-    parts: cython.double[:, ::1]         # (2, 2) closed_form's result per direction: held, inflow
+    parts: cython.double[:, ::1]  # (2, 2) closed_form's result per direction: held, inflow
 
-    def __init__(self, n: cython.Py_ssize_t, length: cython.double, period: cython.double,
-                 capacity: cython.Py_ssize_t):
+    def __init__(
+        self,
+        n: cython.Py_ssize_t,
+        length: cython.double,
+        period: cython.double,
+        capacity: cython.Py_ssize_t,
+    ):
         self.n, self.length, self.period = n, length, period
         self.capacity = max(capacity, 2)
         self.slots = 2 * self.capacity + 2
@@ -573,8 +639,15 @@ class History:
         self.vr, self.c0 = np.zeros((n, self.slots, 2)), np.zeros((n, self.slots, 2))
         self.alpha, self.q = np.zeros((n, self.slots, 2)), np.zeros((n, self.slots, 2))
         self.anchor_count = np.zeros(n, dtype=np.intc)
-        self.anchor_pos, self.anchor_val = np.zeros((n, ANCHOR_CAPACITY)), np.zeros((n, ANCHOR_CAPACITY, 2))
-        self.anchor_s, self.anchor_lam, self.anchor_y = np.zeros(n), np.zeros((n, 2)), np.zeros((n, 2))
+        self.anchor_pos, self.anchor_val = (
+            np.zeros((n, ANCHOR_CAPACITY)),
+            np.zeros((n, ANCHOR_CAPACITY, 2)),
+        )
+        self.anchor_s, self.anchor_lam, self.anchor_y = (
+            np.zeros(n),
+            np.zeros((n, 2)),
+            np.zeros((n, 2)),
+        )
         self.parts = np.zeros((2, 2))
 
     # --- Python API
@@ -591,16 +664,32 @@ class History:
     def fields_of(self, i: cython.Py_ssize_t):
         """Tire i's records, oldest first, by field name: {field: array (R,) or (R, 2)} (RECORD_FIELDS)."""
         lo, hi = self.lo[i], self.hi[i]
-        return {name: field[i, lo:hi].copy() for (name, _), field in zip(RECORD_FIELDS, self.fields())}
+        return {
+            name: field[i, lo:hi].copy() for (name, _), field in zip(RECORD_FIELDS, self.fields())
+        }
 
     def fields(self) -> list:
         """The record fields as NumPy arrays (views), in RECORD_FIELDS order."""
-        return [np.asarray(self.s), np.asarray(self.w), np.asarray(self.lam), np.asarray(self.y),
-                np.asarray(self.vr), np.asarray(self.c0), np.asarray(self.alpha), np.asarray(self.q)]
+        return [
+            np.asarray(self.s),
+            np.asarray(self.w),
+            np.asarray(self.lam),
+            np.asarray(self.y),
+            np.asarray(self.vr),
+            np.asarray(self.c0),
+            np.asarray(self.alpha),
+            np.asarray(self.q),
+        ]
 
     # --- records
     @cython.cfunc
-    def reset(self, i: cython.Py_ssize_t, w: cython.double, vr: cython.double[:, ::1], c0: cython.double[:, ::1]):
+    def reset(
+        self,
+        i: cython.Py_ssize_t,
+        w: cython.double,
+        vr: cython.double[:, ::1],
+        c0: cython.double[:, ::1],
+    ):
         """Tire i from the steady state of held inputs (row i of vr, c0): one virtual record ending now."""
         self.lo[i], self.hi[i] = 0, 1
         self.s[i, 0] = 0.0
@@ -610,8 +699,14 @@ class History:
         self.anchor_count[i] = 0
 
     @cython.cfunc
-    def _set_inputs(self, i: cython.Py_ssize_t, k: cython.Py_ssize_t, w: cython.double, vr: cython.double[:, ::1],
-                    c0: cython.double[:, ::1]):
+    def _set_inputs(
+        self,
+        i: cython.Py_ssize_t,
+        k: cython.Py_ssize_t,
+        w: cython.double,
+        vr: cython.double[:, ::1],
+        c0: cython.double[:, ::1],
+    ):
         self.w[i, k] = w
         for d in range(2):
             self.vr[i, k, d], self.c0[i, k, d] = vr[i, d], c0[i, d]
@@ -622,8 +717,14 @@ class History:
                 self.alpha[i, k, d] = INF if c0[i, d] > 0.0 else 0.0
 
     @cython.cfunc
-    def append(self, i: cython.Py_ssize_t, w: cython.double, vr: cython.double[:, ::1], c0: cython.double[:, ::1],
-               decay: cython.double[:, ::1]):
+    def append(
+        self,
+        i: cython.Py_ssize_t,
+        w: cython.double,
+        vr: cython.double[:, ::1],
+        c0: cython.double[:, ::1],
+        decay: cython.double[:, ::1],
+    ):
         """Record one completed step of tire i with held inputs (row i of vr, c0 and decay = exp(-C0 period))."""
         if self.hi[i] == self.slots:
             self._compact(i)
@@ -633,7 +734,9 @@ class History:
         self.s[i, new] = w * self.period + self.s[i, last]
         for d in range(2):
             self.lam[i, new, d] = c0[i, d] * self.period + self.lam[i, last, d]
-            self.y[i, new, d] = (self.y[i, last, d] - self.q[i, new, d]) * decay[i, d] + self.q[i, new, d]
+            self.y[i, new, d] = (self.y[i, last, d] - self.q[i, new, d]) * decay[i, d] + self.q[
+                i, new, d
+            ]
         self.hi[i] += 1
         now: cython.double = self.s[i, new]
         # A record (but the newest two) whose end has travelled past L is never reached again.
@@ -652,7 +755,7 @@ class History:
         base_s = self.s[i, lo]
         base_lam = np.asarray(self.lam)[i, lo].copy()
         for array in self.fields():
-            array[i, :count] = array[i, lo:lo + count]
+            array[i, :count] = array[i, lo : lo + count]
         np.asarray(self.s)[i, :count] -= base_s
         np.asarray(self.lam)[i, :count] -= base_lam
         self.anchor_s[i] -= base_s
@@ -662,7 +765,9 @@ class History:
     # --- queries
     @cython.cfunc
     @cython.exceptval(check=False)
-    def entry(self, i: cython.Py_ssize_t, s_query: cython.double, stop: cython.Py_ssize_t) -> cython.Py_ssize_t:
+    def entry(
+        self, i: cython.Py_ssize_t, s_query: cython.double, stop: cython.Py_ssize_t
+    ) -> cython.Py_ssize_t:
         """The record in which the characteristic at entry distance s_query entered: the first of
         lo .. stop - 1 whose end is past s_query, at most the last."""
         first: cython.Py_ssize_t = self.lo[i]
@@ -676,8 +781,13 @@ class History:
         return first if first < stop else stop - 1
 
     @cython.cfunc
-    def closed_form(self, i: cython.Py_ssize_t, j: cython.Py_ssize_t, now: cython.Py_ssize_t,
-                    s_query: cython.double):
+    def closed_form(
+        self,
+        i: cython.Py_ssize_t,
+        j: cython.Py_ssize_t,
+        now: cython.Py_ssize_t,
+        s_query: cython.double,
+    ):
         """zeta_j - y_j of the characteristic at s_query (entered in record j), carried to the end of record
         now, in two parts into parts[d]: exp(lam_j - lam_now) (q_j - y_j), and the inflow
         -exp(lam_j - lam_now) q_j exp(alpha_j reach), reach = min(s_query - s_j, 0)."""
@@ -685,8 +795,12 @@ class History:
         inflow: cython.double = 1.0
         carry: cython.double = 1.0
         for d in range(2):
-            if d == 0 or self.c0[i, j, 1] != self.c0[i, j, 0] or self.lam[i, j, 1] != self.lam[i, j, 0] or \
-                    self.lam[i, now, 1] != self.lam[i, now, 0]:
+            if (
+                d == 0
+                or self.c0[i, j, 1] != self.c0[i, j, 0]
+                or self.lam[i, j, 1] != self.lam[i, j, 0]
+                or self.lam[i, now, 1] != self.lam[i, now, 0]
+            ):
                 inflow = exp(self.alpha[i, j, d] * reach) if reach < 0.0 else 1.0
                 carry = exp(self.lam[i, j, d] - self.lam[i, now, d])
             self.parts[d, 0] = (self.q[i, j, d] - self.y[i, j, d]) * carry
@@ -708,7 +822,9 @@ class History:
 
     @cython.cfunc
     @cython.exceptval(check=False)
-    def anchor_value(self, i: cython.Py_ssize_t, position: cython.double, d: cython.Py_ssize_t) -> cython.double:
+    def anchor_value(
+        self, i: cython.Py_ssize_t, position: cython.double, d: cython.Py_ssize_t
+    ) -> cython.double:
         """The anchor's profile of tire i at a position (m from the entry), linear between its
         particles, z(0) = 0, constant past the last."""
         count: cython.Py_ssize_t = self.anchor_count[i]
@@ -782,7 +898,9 @@ class History:
                 u = (p + 1.0) / fresh
                 self.anchor_pos[i, p] = entered * (u * u)
                 for d in range(2):
-                    self.anchor_val[i, p, d] = relax(self.vr[i, k, d], self.c0[i, k, d], self.anchor_pos[i, p] / w)
+                    self.anchor_val[i, p, d] = relax(
+                        self.vr[i, k, d], self.c0[i, k, d], self.anchor_pos[i, p] / w
+                    )
             count += fresh
         p = 0
         while p < count and self.anchor_pos[i, p] < self.length:
@@ -808,45 +926,66 @@ class ExactKernel(LumpedKernel):
     moments: cython.Py_ssize_t
     ends_count: cython.Py_ssize_t
     direction: cython.int[::1]
-    shift: cython.double[::1]          # (K,) p / l, 1/m
-    source: cython.double[::1]         # (K,) l / (p + 1), m
+    shift: cython.double[::1]  # (K,) p / l, 1/m
+    source: cython.double[::1]  # (K,) l / (p + 1), m
     # (E,) segment right ends, m (segment sg flows out at end sg, in at sg - 1)
     ends: cython.double[::1]
     segment_start: cython.double[::1]  # (S,)
     segment_stop: cython.double[::1]
     # (2, S) the first moment row of each direction and segment (powers 0, 1, .. follow)
     row_first: cython.int[:, ::1]
-    row_count: cython.int[:, ::1]      # (2, S) its number of powers
-    output_weights: cython.double[:, ::1]   # (K + 2E, 6) see MomentLayout.state_output_weights
-    source_output: cython.double[::1]       # (3,)
-    viscous: cython.double[::1]             # (3,)
-    since: cython.double[::1]               # (n,) steps since the last re-derivation
-    resync_damping: cython.double           # C0 L / |omega r| at and below which the moments are re-derived
+    row_count: cython.int[:, ::1]  # (2, S) its number of powers
+    output_weights: cython.double[:, ::1]  # (K + 2E, 6) see MomentLayout.state_output_weights
+    source_output: cython.double[::1]  # (3,)
+    viscous: cython.double[::1]  # (3,)
+    since: cython.double[::1]  # (n,) steps since the last re-derivation
+    resync_damping: cython.double  # C0 L / |omega r| at and below which the moments are re-derived
     resyncs: cython.long
     history: History
     # (4, 2, E) z_d(t, b_e) over a piece (_boundary_terms): rows HELD .. INFLOW
     boundary: cython.double[:, :, ::1]
-    inflow_decay: cython.double[:, ::1]     # (2, E) the inflow part's rate times the piece's span
-    inverse_factorial: cython.double[::1]   # (P + 1,) 1 / m!, P the largest power
-    horner: cython.double[::1]              # (K,) _propagate's sum; _moments_from_profile's terms
-    binomial: cython.double[:, ::1]         # (P + 1, P + 1) C(p, k)
+    inflow_decay: cython.double[:, ::1]  # (2, E) the inflow part's rate times the piece's span
+    inverse_factorial: cython.double[::1]  # (P + 1,) 1 / m!, P the largest power
+    horner: cython.double[::1]  # (K,) _propagate's sum; _moments_from_profile's terms
+    binomial: cython.double[:, ::1]  # (P + 1, P + 1) C(p, k)
     # (E (records + 2 + PARTICLE_KINKS) + 2,) a step's kinks of z(t, b), s from its start
     kinks: cython.double[::1]
-    scratch: cython.double[::1]             # (K,) moments of a re-derivation
-    steady: cython.double[:, ::1]           # (n, 2) v_r / C0 (0 where C0 = 0), m
-    rk4: cython.bint                        # integrator rk4: classical RK4 (_rk4) instead of _propagate
+    scratch: cython.double[::1]  # (K,) moments of a re-derivation
+    steady: cython.double[:, ::1]  # (n, 2) v_r / C0 (0 where C0 = 0), m
+    rk4: cython.bint  # integrator rk4: classical RK4 (_rk4) instead of _propagate
     # 1 / the shortest load segment, 1/m: |omega r| times it is the RK4's transport rate
     transport_scale: cython.double
     # (3, 2, E) z_d(t, b_e) at an RK4 sub-step's NODE_START, _MIDDLE, _END
     nodes: cython.double[:, :, ::1]
 
-    def __init__(self, n, period, radius, length, history_steps, direction, segment, power, shift, source, ends,
-                 segment_start, segment_stop, output_weights, source_output, viscous):
+    def __init__(
+        self,
+        n,
+        period,
+        radius,
+        length,
+        history_steps,
+        direction,
+        segment,
+        power,
+        shift,
+        source,
+        ends,
+        segment_start,
+        segment_stop,
+        output_weights,
+        source_output,
+        viscous,
+    ):
         LumpedKernel.__init__(self, n, period, radius, length)
         self.direction = direction
         self.shift, self.source, self.ends = shift, source, ends
         self.segment_start, self.segment_stop = segment_start, segment_stop
-        self.output_weights, self.source_output, self.viscous = output_weights, source_output, viscous
+        self.output_weights, self.source_output, self.viscous = (
+            output_weights,
+            source_output,
+            viscous,
+        )
         self.moments, self.ends_count = len(direction), len(ends)
         self.row_first = np.zeros((2, len(segment_start)), dtype=np.intc)
         self.row_count = np.zeros((2, len(segment_start)), dtype=np.intc)
@@ -861,22 +1000,36 @@ class ExactKernel(LumpedKernel):
         # transits, D = C0 L / |omega r|: at most (P (L / l) / (e D))^P / P!, which stays below
         # RESYNC_GROWTH for D above this
         top = max(int(np.max(power)), 1)
-        self.resync_damping = (top * length / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
-                               / (math.e * (RESYNC_GROWTH * math.factorial(top)) ** (1.0 / top)))
+        self.resync_damping = (
+            top
+            * length
+            / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
+            / (math.e * (RESYNC_GROWTH * math.factorial(top)) ** (1.0 / top))
+        )
         self.history = History(n, length, period, history_steps)
-        self.boundary, self.inflow_decay = np.zeros((4, 2, self.ends_count)), np.zeros((2, self.ends_count))
+        self.boundary, self.inflow_decay = (
+            np.zeros((4, 2, self.ends_count)),
+            np.zeros((2, self.ends_count)),
+        )
         top = int(np.max(power)) + 1
         self.inverse_factorial = np.array([1.0 / math.factorial(m) for m in range(top)])
-        self.entry_moments, self.relax_moments = np.zeros((2 + 2 * self.ends_count, top)), np.zeros(top)
+        self.entry_moments, self.relax_moments = (
+            np.zeros((2 + 2 * self.ends_count, top)),
+            np.zeros(top),
+        )
         self.horner = np.zeros(self.moments)
-        self.binomial = np.array([[math.comb(p, k) for k in range(top)] for p in range(top)], dtype=float)
+        self.binomial = np.array(
+            [[math.comb(p, k) for k in range(top)] for p in range(top)], dtype=float
+        )
         self.kinks = np.zeros(self.ends_count * (self.history.capacity + 2 + PARTICLE_KINKS) + 2)
         self.scratch = np.zeros(self.moments)
         self.steady = np.zeros((n, 2))
         self.rk4 = False
-        self.transport_scale = 1.0 / float(np.min(np.asarray(segment_stop) - np.asarray(segment_start)))
+        self.transport_scale = 1.0 / float(
+            np.min(np.asarray(segment_stop) - np.asarray(segment_start))
+        )
         self.nodes = np.zeros((3, 2, self.ends_count))
-        self._set_rk4_states(self.moments)      # the moments, no decay taken exactly: classical RK4
+        self._set_rk4_states(self.moments)  # the moments, no decay taken exactly: classical RK4
 
     def set_integrator(self, rk4: cython.bint):
         """Closed form (False) or classical RK4 (True) from the next step on, the state kept."""
@@ -905,8 +1058,9 @@ class ExactKernel(LumpedKernel):
             self.state[i, r] = self.scratch[r]
         for d in range(2):
             for e in range(self.ends_count):
-                self.state[i, self.moments + d * self.ends_count + e] = relax(self.vr[i, d], self.c0[i, d],
-                                                                             self._transit(self.ends[e], w))
+                self.state[i, self.moments + d * self.ends_count + e] = relax(
+                    self.vr[i, d], self.c0[i, d], self._transit(self.ends[e], w)
+                )
         self.since[i] = INF
 
     @cython.cfunc
@@ -928,10 +1082,12 @@ class ExactKernel(LumpedKernel):
             for j in range(self.size):
                 stiff += self.output_weights[j, c] * self.state[i, j]
                 transport += self.output_weights[j, 3 + c] * self.state[i, j]
-            self.forces[i, c] = self.fn[i] * (stiff * (self.sigma0[d] - self.sigma1[d] * self.c0[i, d])
-                                   + transport * (self.w[i] * self.sigma1[d])
-                                   + self.vr[i, d] * (self.sigma1[d] * self.source_output[c]
-                                                      + self.sigma2[d] * self.viscous[c]))
+            self.forces[i, c] = self.fn[i] * (
+                stiff * (self.sigma0[d] - self.sigma1[d] * self.c0[i, d])
+                + transport * (self.w[i] * self.sigma1[d])
+                + self.vr[i, d]
+                * (self.sigma1[d] * self.source_output[c] + self.sigma2[d] * self.viscous[c])
+            )
         self.forces[i, 2] *= self.roll[i]
 
     @cython.cfunc
@@ -985,10 +1141,13 @@ class ExactKernel(LumpedKernel):
         if self.rk4:
             for r in range(K):
                 self.state[i, r] = self.stage[STATE, r]
-        for d in range(2):                       # z(t + h, b): the last piece's terms at its end
+        for d in range(2):  # z(t + h, b): the last piece's terms at its end
             for e in range(E):
-                self.state[i, K + d * E + e] = (self.boundary[HELD, d, e] + self.boundary[DECAYING, d, e]
-                                                + self.boundary[INFLOW, d, e])
+                self.state[i, K + d * E + e] = (
+                    self.boundary[HELD, d, e]
+                    + self.boundary[DECAYING, d, e]
+                    + self.boundary[INFLOW, d, e]
+                )
         return total
 
     @cython.cfunc
@@ -1005,23 +1164,36 @@ class ExactKernel(LumpedKernel):
         half: cython.double
         fading: cython.double
         for d in range(2):
-            half = exp(0.5 * self.c0[i, d] * hs)                 # exp(C0 hs / 2)
+            half = exp(0.5 * self.c0[i, d] * hs)  # exp(C0 hs / 2)
             for e in range(self.ends_count):
-                fading = exp(-0.5 * self.inflow_decay[d, e]) if self.boundary[INFLOW, d, e] != 0.0 else 0.0
-                self.nodes[NODE_END, d, e] = (self.boundary[HELD, d, e] + self.boundary[DECAYING, d, e]
-                                              + self.boundary[INFLOW, d, e])
+                fading = (
+                    exp(-0.5 * self.inflow_decay[d, e])
+                    if self.boundary[INFLOW, d, e] != 0.0
+                    else 0.0
+                )
+                self.nodes[NODE_END, d, e] = (
+                    self.boundary[HELD, d, e]
+                    + self.boundary[DECAYING, d, e]
+                    + self.boundary[INFLOW, d, e]
+                )
                 self.nodes[NODE_MIDDLE, d, e] = self.boundary[HELD, d, e] + half * (
-                    self.boundary[DECAYING, d, e] - 0.5 * self.boundary[RAMP, d, e]
-                    + fading * self.boundary[INFLOW, d, e])
+                    self.boundary[DECAYING, d, e]
+                    - 0.5 * self.boundary[RAMP, d, e]
+                    + fading * self.boundary[INFLOW, d, e]
+                )
                 self.nodes[NODE_START, d, e] = self.boundary[HELD, d, e] + half * half * (
-                    self.boundary[DECAYING, d, e] - self.boundary[RAMP, d, e]
-                    + fading * fading * self.boundary[INFLOW, d, e])
+                    self.boundary[DECAYING, d, e]
+                    - self.boundary[RAMP, d, e]
+                    + fading * fading * self.boundary[INFLOW, d, e]
+                )
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
         """dM/dt of eqs. 11-12 at the moments stage[at], into stage[out], with z(t, b) at the time of that stage
         row's node (N_u at the sub-step's start, N_a and N_b at its middle, N_c at its end; _rk4)."""
-        node: cython.Py_ssize_t = NODE_START if out == RATE_START else (NODE_END if out == RATE_END else NODE_MIDDLE)
+        node: cython.Py_ssize_t = (
+            NODE_START if out == RATE_START else (NODE_END if out == RATE_END else NODE_MIDDLE)
+        )
         w: cython.double = self.w[i]
         c0: cython.double
         vr: cython.double
@@ -1032,12 +1204,18 @@ class ExactKernel(LumpedKernel):
             for sg in range(self.segment_start.shape[0]):
                 first = self.row_first[d, sg]
                 outflow = w * self.nodes[node, d, sg]
-                self.stage[out, first] = self.source[first] * vr - c0 * self.stage[at, first] - outflow
+                self.stage[out, first] = (
+                    self.source[first] * vr - c0 * self.stage[at, first] - outflow
+                )
                 if sg > 0:
                     self.stage[out, first] += w * self.nodes[node, d, sg - 1]
                 for r in range(first + 1, first + self.row_count[d, sg]):
-                    self.stage[out, r] = (self.source[r] * vr - c0 * self.stage[at, r]
-                                          + w * self.shift[r] * self.stage[at, r - 1] - outflow)
+                    self.stage[out, r] = (
+                        self.source[r] * vr
+                        - c0 * self.stage[at, r]
+                        + w * self.shift[r] * self.stage[at, r - 1]
+                        - outflow
+                    )
 
     @cython.cfunc
     def _boundary_terms(self, i: cython.Py_ssize_t, start: cython.double, span: cython.double):
@@ -1059,8 +1237,10 @@ class ExactKernel(LumpedKernel):
         now: cython.double = hist.s[i, last]
         w: cython.double = self.w[i]
         end: cython.double = start + span
-        decay_x: cython.double = exp(-self.c0[i, 0] * end)       # exp(-C0 (start + span)), x and y
-        decay_y: cython.double = decay_x if self.c0[i, 1] == self.c0[i, 0] else exp(-self.c0[i, 1] * end)
+        decay_x: cython.double = exp(-self.c0[i, 0] * end)  # exp(-C0 (start + span)), x and y
+        decay_y: cython.double = (
+            decay_x if self.c0[i, 1] == self.c0[i, 0] else exp(-self.c0[i, 1] * end)
+        )
         decay_end: cython.double
         profile_end: cython.double
         rest: cython.double
@@ -1075,7 +1255,9 @@ class ExactKernel(LumpedKernel):
                 self.inflow_decay[d, e] = 0.0
             if w * (start + 0.5 * span) >= self.ends[e]:
                 for d in range(2):
-                    self.boundary[HELD, d, e] = relax(self.vr[i, d], self.c0[i, d], self.ends[e] / w)
+                    self.boundary[HELD, d, e] = relax(
+                        self.vr[i, d], self.c0[i, d], self.ends[e] / w
+                    )
                 continue
             # the characteristic at b_e at the piece's end
             s_query = (now + w * end) - self.ends[e]
@@ -1091,8 +1273,14 @@ class ExactKernel(LumpedKernel):
                     carry = exp(hist.anchor_lam[i, d] - hist.lam[i, last, d])
                     profile_end = hist.anchor_value(i, hist.anchor_s[i] - s_query, d)
                     rest += carry * (profile_end - hist.anchor_y[i, d])
-                    self.boundary[RAMP, d, e] = decay_end * carry * (profile_end - hist.anchor_value(
-                        i, hist.anchor_s[i] - s_query + w * span, d))
+                    self.boundary[RAMP, d, e] = (
+                        decay_end
+                        * carry
+                        * (
+                            profile_end
+                            - hist.anchor_value(i, hist.anchor_s[i] - s_query + w * span, d)
+                        )
+                    )
                 else:
                     rest += hist.parts[d, 0]
                     self.boundary[INFLOW, d, e] = decay_end * hist.parts[d, 1]
@@ -1125,7 +1313,7 @@ class ExactKernel(LumpedKernel):
         gain: cython.double
         for d in range(2):
             decay_row = 0 if d == 1 and self.c0[i, 1] == self.c0[i, 0] else d
-            if decay_row == d:                           # else y decays as x: decay and E_m as x's
+            if decay_row == d:  # else y decays as x: decay and E_m as x's
                 decay = self._exponential_moments(self.c0[i, d] * span, d, False)
             for e in range(E):
                 if self.boundary[INFLOW, d, e] != 0.0 and self._inflow_row(d, e) == 2 + d * E + e:
@@ -1139,23 +1327,34 @@ class ExactKernel(LumpedKernel):
                     # the forcing: -|omega r| z(t, b) into every power, + |omega r| z(t, a) into
                     # power 0 past the first segment
                     forced = self.entry_moments[decay_row, m] * self.vr[i, d]
-                    common = -w * (self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg]
-                                   + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg]
-                                   - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg]
-                                   + self.entry_moments[outflow_row, m] * self.boundary[INFLOW, d, sg])
+                    common = -w * (
+                        self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg]
+                        + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg]
+                        - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg]
+                        + self.entry_moments[outflow_row, m] * self.boundary[INFLOW, d, sg]
+                    )
                     entering = 0.0
                     if sg > 0:
-                        entering = w * (self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg - 1]
-                                        + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg - 1]
-                                        - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg - 1]
-                                        + self.entry_moments[inflow_row, m] * self.boundary[INFLOW, d, sg - 1])
-                    kept, gain = self.inverse_factorial[m] * decay, self.inverse_factorial[m] * span
+                        entering = w * (
+                            self.entry_moments[decay_row, m] * self.boundary[HELD, d, sg - 1]
+                            + self.reciprocals[m + 1] * self.boundary[DECAYING, d, sg - 1]
+                            - self.reciprocals[m + 2] * self.boundary[RAMP, d, sg - 1]
+                            + self.entry_moments[inflow_row, m] * self.boundary[INFLOW, d, sg - 1]
+                        )
+                    kept, gain = (
+                        self.inverse_factorial[m] * decay,
+                        self.inverse_factorial[m] * span,
+                    )
                     # descending: N reads row r - 1 first
                     for r in range(first + count - 1 - m, first, -1):
-                        self.horner[r] = (kept * self.state[i, r] + gain * (forced * self.source[r] + common)
-                                          + coupling * self.shift[r] * self.horner[r - 1])
-                    self.horner[first] = kept * self.state[i, first] + gain * (forced * self.source[first] + common
-                                                                               + entering)
+                        self.horner[r] = (
+                            kept * self.state[i, r]
+                            + gain * (forced * self.source[r] + common)
+                            + coupling * self.shift[r] * self.horner[r - 1]
+                        )
+                    self.horner[first] = kept * self.state[i, first] + gain * (
+                        forced * self.source[first] + common + entering
+                    )
                 for r in range(first, first + count):
                     self.state[i, r] = self.horner[r]
 
@@ -1164,7 +1363,11 @@ class ExactKernel(LumpedKernel):
     @cython.exceptval(check=False)
     def _inflow_row(self, d: cython.Py_ssize_t, e: cython.Py_ssize_t) -> cython.Py_ssize_t:
         """The entry_moments row of E_m(beta span) of direction d's inflow at end e (_propagate; y shares x's)."""
-        if d == 1 and self.inflow_decay[1, e] == self.inflow_decay[0, e] and self.boundary[INFLOW, 0, e] != 0.0:
+        if (
+            d == 1
+            and self.inflow_decay[1, e] == self.inflow_decay[0, e]
+            and self.boundary[INFLOW, 0, e] != 0.0
+        ):
             return 2 + e
         return 2 + d * self.ends_count + e
 
@@ -1182,7 +1385,9 @@ class ExactKernel(LumpedKernel):
                 self.state[i, r] = self.decay[i, 1] * self.state[i, r] + self.source[r] * gain1
         for e in range(self.ends_count):
             self.state[i, K + e] = self.decay[i, 0] * self.state[i, K + e] + gain0
-            self.state[i, K + self.ends_count + e] = self.decay[i, 1] * self.state[i, K + self.ends_count + e] + gain1
+            self.state[i, K + self.ends_count + e] = (
+                self.decay[i, 1] * self.state[i, K + self.ends_count + e] + gain1
+            )
 
     @cython.cfunc
     def _kinks(self, i: cython.Py_ssize_t) -> cython.Py_ssize_t:
@@ -1205,7 +1410,7 @@ class ExactKernel(LumpedKernel):
         self.kinks[0] = 0.0
         if w > 0.0:
             for e in range(self.ends_count):
-                lowest = now - self.ends[e]                    # s of the characteristic at b now
+                lowest = now - self.ends[e]  # s of the characteristic at b now
                 if self.ends[e] < w * h:
                     self.kinks[found] = self.ends[e] / w
                     found += 1
@@ -1214,7 +1419,7 @@ class ExactKernel(LumpedKernel):
                     found += 1
                 # the anchor's particles met
                 if hist.anchor_count[i] > 0 and lowest < hist.anchor_s[i]:
-                    reach = hist.anchor_s[i] - lowest                          # their position at the step's start
+                    reach = hist.anchor_s[i] - lowest  # their position at the step's start
                     p = hist.particle_at(i, reach - w * h)
                     last = min(hist.anchor_count[i], p + PARTICLE_KINKS)
                     while p < last and hist.anchor_pos[i, p] < reach:
@@ -1228,7 +1433,7 @@ class ExactKernel(LumpedKernel):
                         self.kinks[found] = (hist.s[i, j] - lowest) / w
                         found += 1
                     j += 1
-        for p in range(1, found):                              # insertion sort, then drop the ends' near-duplicates
+        for p in range(1, found):  # insertion sort, then drop the ends' near-duplicates
             offset = self.kinks[p]
             j = p - 1
             while j >= 0 and self.kinks[j] > offset:
@@ -1294,12 +1499,19 @@ class ExactKernel(LumpedKernel):
             self.scratch[r] = 0.0
         for j in range(hist.lo[i], last + 1):
             young = min(max(now - hist.s[i, j], 0.0), self.length)
-            old = min(max(now - hist.s[i, j - 1], 0.0), self.length) if j > hist.lo[i] else self.length
+            old = (
+                min(max(now - hist.s[i, j - 1], 0.0), self.length)
+                if j > hist.lo[i]
+                else self.length
+            )
             if not old > young:
                 continue
             hist.closed_form(i, j, last, hist.s[i, j])
             for sg in range(self.segment_start.shape[0]):
-                start, span = self.segment_start[sg], self.segment_stop[sg] - self.segment_start[sg]
+                start, span = (
+                    self.segment_start[sg],
+                    self.segment_stop[sg] - self.segment_start[sg],
+                )
                 x0, x1 = max(young, start), min(old, self.segment_stop[sg])
                 if not x1 > x0:
                     continue
@@ -1310,16 +1522,21 @@ class ExactKernel(LumpedKernel):
                     if hist.parts[d, 1] != 0.0 and hist.alpha[i, j, d] < INF:
                         fading = hist.parts[d, 1] * exp(-hist.alpha[i, j, d] * (x0 - young))
                         self._exponential_moments(hist.alpha[i, j, d] * (x1 - x0), 0, False)
-                    power = 1.0                                  # delta^k
+                    power = 1.0  # delta^k
                     # G_k delta^k into the rows' scratch of horner
                     for k in range(self.row_count[d, sg]):
-                        self.horner[self.row_first[d, sg] + k] = (held * self.reciprocals[k + 1]
-                                                                  + fading * self.entry_moments[0, k]) * power
+                        self.horner[self.row_first[d, sg] + k] = (
+                            held * self.reciprocals[k + 1] + fading * self.entry_moments[0, k]
+                        ) * power
                         power *= (x1 - x0) / span
                     for p in range(self.row_count[d, sg]):
-                        total, power = 0.0, 1.0                  # power: u0^(p-k), k from p down
+                        total, power = 0.0, 1.0  # power: u0^(p-k), k from p down
                         for k in range(p, -1, -1):
-                            total += self.binomial[p, k] * power * self.horner[self.row_first[d, sg] + k]
+                            total += (
+                                self.binomial[p, k]
+                                * power
+                                * self.horner[self.row_first[d, sg] + k]
+                            )
                             power *= (x0 - start) / span
                         self.scratch[self.row_first[d, sg] + p] += (x1 - x0) * total
 
@@ -1347,23 +1564,41 @@ class ApproximateKernel(LumpedKernel):
     """
 
     kappa: cython.double
-    first_moment: cython.double             # G, m
-    segment_start: cython.double[::1]       # (S,) a of each load segment, m
-    segment_length: cython.double[::1]      # (S,) l, m
-    load_terms: cython.double[:, ::1]       # (S, TERMS) c_k of fn (unit load, 1/m) in u, zero-padded
-    moment_terms: cython.double[:, ::1]     # (S, TERMS) the same of xi fn (dimensionless)
-    force_rate: cython.double[:, ::1]       # (n, 2) kappa_i |omega r| / L, 1/s
-    torque_rate: cython.double[::1]         # (n,) kappa~ |omega r| / L
+    first_moment: cython.double  # G, m
+    segment_start: cython.double[::1]  # (S,) a of each load segment, m
+    segment_length: cython.double[::1]  # (S,) l, m
+    load_terms: cython.double[:, ::1]  # (S, TERMS) c_k of fn (unit load, 1/m) in u, zero-padded
+    moment_terms: cython.double[:, ::1]  # (S, TERMS) the same of xi fn (dimensionless)
+    force_rate: cython.double[:, ::1]  # (n, 2) kappa_i |omega r| / L, 1/s
+    torque_rate: cython.double[::1]  # (n,) kappa~ |omega r| / L
 
-    def __init__(self, n, period, radius, length, kappa, first_moment, segment_start, segment_length,
-                 load_terms, moment_terms):
+    def __init__(
+        self,
+        n,
+        period,
+        radius,
+        length,
+        kappa,
+        first_moment,
+        segment_start,
+        segment_length,
+        load_terms,
+        moment_terms,
+    ):
         LumpedKernel.__init__(self, n, period, radius, length)
         self.kappa, self.first_moment = kappa, first_moment
         self.segment_start, self.segment_length = segment_start, segment_length
         self.load_terms, self.moment_terms = load_terms, moment_terms
-        self.entry_moments, self.relax_moments = np.zeros((1, load_terms.shape[1])), np.zeros(load_terms.shape[1])
-        self.state, self.force_rate, self.torque_rate = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros(n)
-        self._set_rk4_states(3)                 # z_x, z_y, z~_y, their decays in linear (_held)
+        self.entry_moments, self.relax_moments = (
+            np.zeros((1, load_terms.shape[1])),
+            np.zeros(load_terms.shape[1]),
+        )
+        self.state, self.force_rate, self.torque_rate = (
+            np.zeros((n, 3)),
+            np.zeros((n, 2)),
+            np.zeros(n),
+        )
+        self._set_rk4_states(3)  # z_x, z_y, z~_y, their decays in linear (_held)
 
     def set_kappa(self, kappa: cython.double):
         """Constant kappa (> 0), or <= 0 for kappa_ss."""
@@ -1394,9 +1629,11 @@ class ApproximateKernel(LumpedKernel):
         moment_rho: cython.double
         moment_entry: cython.double
         if self.kappa > 0.0:
-            self.force_rate[i, 0] = self.force_rate[i, 1] = self.torque_rate[i] = self.kappa * w / self.length
+            self.force_rate[i, 0] = self.force_rate[i, 1] = self.torque_rate[i] = (
+                self.kappa * w / self.length
+            )
             return
-        if not w > 0.0:                     # no transport: no extra relaxation
+        if not w > 0.0:  # no transport: no extra relaxation
             self.force_rate[i, 0] = self.force_rate[i, 1] = self.torque_rate[i] = 0.0
             return
         for d in range(2):
@@ -1417,7 +1654,9 @@ class ApproximateKernel(LumpedKernel):
                     moment_rho += self.moment_terms[sg, k] * rho
             self.force_rate[i, d] = mean_entry / mean_rho if mean_rho > 0.0 else 0.0
             if d == 1:
-                self.torque_rate[i] = (w * mean_rho + moment_entry) / moment_rho if moment_rho > 0.0 else 0.0
+                self.torque_rate[i] = (
+                    (w * mean_rho + moment_entry) / moment_rho if moment_rho > 0.0 else 0.0
+                )
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
@@ -1425,14 +1664,18 @@ class ApproximateKernel(LumpedKernel):
         L: cython.double = self.length
         self.stage[out, 0] = self.vr[i, 0]
         self.stage[out, 1] = self.vr[i, 1]
-        self.stage[out, 2] = (self.first_moment / L) * self.vr[i, 1] + self.w[i] / L * self.stage[at, 1]
+        self.stage[out, 2] = (self.first_moment / L) * self.vr[i, 1] + self.w[i] / L * self.stage[
+            at, 1
+        ]
 
     @cython.cfunc
     def _initialize_tire(self, i: cython.Py_ssize_t):
         """The model's own steady state of the held inputs."""
         L: cython.double = self.length
         for d in range(2):
-            self.state[i, d] = self.vr[i, d] / self.linear[i, d] if self.linear[i, d] > 0.0 else 0.0
+            self.state[i, d] = (
+                self.vr[i, d] / self.linear[i, d] if self.linear[i, d] > 0.0 else 0.0
+            )
         total = (self.first_moment / L) * self.vr[i, 1] + self.w[i] / L * self.state[i, 1]
         self.state[i, 2] = total / self.linear[i, 2] if self.linear[i, 2] > 0.0 else 0.0
 
@@ -1455,13 +1698,22 @@ class ApproximateKernel(LumpedKernel):
         L: cython.double = self.length
         for d in range(3):
             self.stage[TRIAL, d] = self.state[i, d]
-        self._rate(i, TRIAL, RATE_START)             # dz/dt: the rate, with the decays linear takes
+        self._rate(i, TRIAL, RATE_START)  # dz/dt: the rate, with the decays linear takes
         for c in range(3):
             self.stage[RATE_START, c] -= self.linear[i, c] * self.state[i, c]
         for d in range(2):
-            self.forces[i, d] = self.fn[i] * (self.sigma0[d] * self.state[i, d]
-                                              + self.sigma1[d] * self.stage[RATE_START, d]
-                                              + self.sigma2[d] * self.vr[i, d])
-        self.forces[i, 2] = self.fn[i] * L * (self.sigma0[1] * (0.5 * self.state[i, 1] - self.state[i, 2])
-                                   + self.sigma1[1] * (0.5 * self.stage[RATE_START, 1] - self.stage[RATE_START, 2])
-                                   + self.sigma2[1] * self.vr[i, 1] * (0.5 - self.first_moment / L)) * self.roll[i]
+            self.forces[i, d] = self.fn[i] * (
+                self.sigma0[d] * self.state[i, d]
+                + self.sigma1[d] * self.stage[RATE_START, d]
+                + self.sigma2[d] * self.vr[i, d]
+            )
+        self.forces[i, 2] = (
+            self.fn[i]
+            * L
+            * (
+                self.sigma0[1] * (0.5 * self.state[i, 1] - self.state[i, 2])
+                + self.sigma1[1] * (0.5 * self.stage[RATE_START, 1] - self.stage[RATE_START, 2])
+                + self.sigma2[1] * self.vr[i, 1] * (0.5 - self.first_moment / L)
+            )
+            * self.roll[i]
+        )

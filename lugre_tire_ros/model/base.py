@@ -1,4 +1,5 @@
 """What every tire model shares: held inputs, their kinematics and the model interface."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -23,7 +24,9 @@ class TireInputs(NamedTuple):
 
     @classmethod
     def of(cls, omega, vx, vy, normal_force, n: int | None = None) -> "TireInputs":
-        arrays = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float)) for a in (omega, vx, vy, normal_force)))
+        arrays = np.broadcast_arrays(
+            *(np.atleast_1d(np.asarray(a, float)) for a in (omega, vx, vy, normal_force))
+        )
         if n is not None and arrays[0].shape != (n,):
             arrays = [np.broadcast_to(a, (n,)) for a in arrays]
         return cls(*(np.ascontiguousarray(a) for a in arrays))

@@ -18,6 +18,7 @@ comes from eq. 1, integrated by parts over each load segment:
 with W = fn for the forces and W = fn (L/2 - xi) for the aligning moment, [W]_j its drop at
 the segment end xi_j (W(L) at xi = L; nonzero inside only where the load jumps).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -34,17 +35,25 @@ class Bands:
     """Bands of one tire: entry-distance range, held inputs and affine maps (see module doc)."""
 
     def __init__(self, s, start, end, w, vr, c0, a, b):
-        self.s = float(s)          # travelled distance now, m
-        self.start = start         # (B,) S when the band began entering (-inf: initial profile)
-        self.end = end             # (B,) S when it stopped entering
-        self.w, self.vr, self.c0 = w, vr, c0          # (B,), (B, 2), (B, 2) held inputs
-        self.a, self.b = a, b                          # (B, 2) affine maps to now
+        self.s = float(s)  # travelled distance now, m
+        self.start = start  # (B,) S when the band began entering (-inf: initial profile)
+        self.end = end  # (B,) S when it stopped entering
+        self.w, self.vr, self.c0 = w, vr, c0  # (B,), (B, 2), (B, 2) held inputs
+        self.a, self.b = a, b  # (B, 2) affine maps to now
 
     @classmethod
     def steady(cls, w, vr, c0) -> "Bands":
         """The steady profile of held inputs: one band that entered over (-inf, now]."""
-        return cls(0.0, np.array([-np.inf]), np.array([0.0]), np.array([w]), vr[None, :].copy(),
-                   c0[None, :].copy(), np.ones((1, 2)), np.zeros((1, 2)))
+        return cls(
+            0.0,
+            np.array([-np.inf]),
+            np.array([0.0]),
+            np.array([w]),
+            vr[None, :].copy(),
+            c0[None, :].copy(),
+            np.ones((1, 2)),
+            np.zeros((1, 2)),
+        )
 
     def advance(self, w, vr, c0, period, length):
         decay = np.exp(-c0 * period)
@@ -73,15 +82,30 @@ class Bands:
 class DistributedModel(TireModel):
     """Reference solution of the distributed model for n tires at a fixed period."""
 
-    def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
-                 period: float, n: int = 1, resolution: int = 8):
-        self.law, self.load, self.wheel_radius, self.period, self.n = law, load, float(wheel_radius), float(period), n
+    def __init__(
+        self,
+        law: FrictionLaw,
+        load: PiecewisePolynomialLoad,
+        wheel_radius: float,
+        period: float,
+        n: int = 1,
+        resolution: int = 8,
+    ):
+        self.law, self.load, self.wheel_radius, self.period, self.n = (
+            law,
+            load,
+            float(wheel_radius),
+            float(period),
+            n,
+        )
         self.nodes, self.node_weights = np.polynomial.legendre.leggauss(int(resolution))
         half = 0.5 * load.patch_length
         self._weights = []
         for a, b, c in load.segments:
             torque = P.polymul(c, [half, -1.0])
-            self._weights.append((a, b, weight_matrix([c, P.polyder(c), torque, P.polyder(torque)])))
+            self._weights.append(
+                (a, b, weight_matrix([c, P.polyder(c), torque, P.polyder(torque)]))
+            )
         self._drops = load.end_drops()
         self._bands: list[Bands] = []
 
@@ -111,19 +135,40 @@ class DistributedModel(TireModel):
 
     def _integrals(self, i: int):
         """int z (fn, fn', W, W') dxi per direction (4, 2)."""
-        return integrate(self._bands[i], self._weights, self.load.patch_length, self.nodes, self.node_weights)
+        return integrate(
+            self._bands[i], self._weights, self.load.patch_length, self.nodes, self.node_weights
+        )
 
     def output(self, inputs: TireInputs) -> np.ndarray:
         kin = self.kinematics(inputs)
         ends = self.load.breakpoints[1:]
-        out = np.array([profile_forces(self.law, self.load, kin, i, self._integrals(i), self.profile(i, ends),
-                                       self._drops) for i in range(self.n)])
+        out = np.array(
+            [
+                profile_forces(
+                    self.law,
+                    self.load,
+                    kin,
+                    i,
+                    self._integrals(i),
+                    self.profile(i, ends),
+                    self._drops,
+                )
+                for i in range(self.n)
+            ]
+        )
         out[:, 2] *= rolling_direction(inputs)
         return inputs.normal_force[:, None] * out
 
 
-def profile_forces(law: FrictionLaw, load: PiecewisePolynomialLoad, kin: Kinematics, i: int, integrals,
-                   z_ends, drops) -> np.ndarray:
+def profile_forces(
+    law: FrictionLaw,
+    load: PiecewisePolynomialLoad,
+    kin: Kinematics,
+    i: int,
+    integrals,
+    z_ends,
+    drops,
+) -> np.ndarray:
     """Fn-normalised [fx, fy, mz] of tire i from its profile's integrals int z (fn, fn', W, W')
     (4, 2), z(t, xi_j) at the segment ends (S, 2) and the drops of fn, W there (S, 2)
     (load.end_drops), with dz/dt from eq. 1 integrated by parts."""
@@ -133,7 +178,9 @@ def profile_forces(law: FrictionLaw, load: PiecewisePolynomialLoad, kin: Kinemat
     zdot_fn = vr - c0 * z_fn - w * (drops[:, 0] @ z_ends - z_dfn)
     zdot_w = vr[1] * torque_viscous - c0[1] * z_w[1] - w * (drops[:, 1] @ z_ends[:, 1] - z_dw[1])
     forces = road_on_tire(law.sigma0, law.sigma1, law.sigma2, z_fn, zdot_fn, vr)
-    torque = road_on_tire(law.sigma0[1], law.sigma1[1], law.sigma2[1], z_w[1], zdot_w, vr[1], torque_viscous)
+    torque = road_on_tire(
+        law.sigma0[1], law.sigma1[1], law.sigma2[1], z_w[1], zdot_w, vr[1], torque_viscous
+    )
     return np.array([forces[0], forces[1], torque])
 
 
@@ -146,14 +193,19 @@ def _panels(bands: Bands, length: float):
     span = np.clip(bands.s - bands.start, 0.0, length) - young
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = np.where(bands.w > 0.0, bands.w / np.max(bands.c0, axis=-1), np.inf)
-    ratio = np.where(np.isfinite(scale) & (scale > 0.0), span / np.where(scale > 0, scale, 1.0), 1.0)
+    ratio = np.where(
+        np.isfinite(scale) & (scale > 0.0), span / np.where(scale > 0, scale, 1.0), 1.0
+    )
     count = int(min(MAX_PANELS, np.ceil(np.log(max(np.max(ratio), 1.0)) / np.log(4.0)) + 2))
     grade = np.concatenate([[0.0], 4.0 ** np.arange(count - 1)])
     with np.errstate(invalid="ignore"):
-        width = np.where(np.isfinite(scale)[:, None], np.minimum(scale[:, None] * grade[None, :], span[:, None]),
-                         span[:, None] * grade[None, :] / grade[-1])
+        width = np.where(
+            np.isfinite(scale)[:, None],
+            np.minimum(scale[:, None] * grade[None, :], span[:, None]),
+            span[:, None] * grade[None, :] / grade[-1],
+        )
     width[:, -1] = span
-    edges = young[:, None] + width                                          # (B, count)
+    edges = young[:, None] + width  # (B, count)
     lo, hi = edges[:, :-1], edges[:, 1:]
     band = np.broadcast_to(np.arange(len(young))[:, None], lo.shape)
     return band.ravel(), lo.ravel(), hi.ravel()
@@ -164,7 +216,7 @@ def weight_matrix(polynomials) -> np.ndarray:
     degree = max((len(p) for p in polynomials), default=1)
     matrix = np.zeros((max(degree, 1), len(polynomials)))
     for row, p in enumerate(polynomials):
-        matrix[:len(p), row] = p
+        matrix[: len(p), row] = p
     return matrix
 
 
@@ -179,8 +231,9 @@ def integrate(bands: Bands, segment_weights, length: float, nodes, node_weights)
         x0, x1, k = x0[used], x1[used], band[used]
         half = 0.5 * (x1 - x0)
         xi = 0.5 * (x0 + x1)[:, None] + half[:, None] * nodes[None, :]
-        z = bands.values(np.broadcast_to(k[:, None], xi.shape), xi)         # (p, G, 2)
+        z = bands.values(np.broadcast_to(k[:, None], xi.shape), xi)  # (p, G, 2)
         z *= (half[:, None] * node_weights[None, :])[..., None]
-        totals += ((xi[..., None] ** np.arange(len(weights))) @ weights).reshape(-1, weights.shape[1]).T \
-            @ z.reshape(-1, 2)
+        totals += ((xi[..., None] ** np.arange(len(weights))) @ weights).reshape(
+            -1, weights.shape[1]
+        ).T @ z.reshape(-1, 2)
     return totals

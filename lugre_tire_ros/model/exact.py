@@ -11,6 +11,7 @@ The forces need p <= deg fn in x and y (eq. 15); the aligning moment one more in
 part of the state: 5 states for the uniform load, 19 trapezoidal, 13 quartic. This module
 lays the moments out in NumPy; the compiled kernel (model/_kernel.py) steps them.
 """
+
 from __future__ import annotations
 
 import functools
@@ -27,16 +28,16 @@ from .lumped import KernelModel, _kernel
 class MomentLayout:
     """Which moments the state holds and the constant matrices of their ODEs."""
 
-    ends: np.ndarray            # (E,) segment right ends xi_1..xi_S, m
-    direction: np.ndarray       # (K,) 0 = x, 1 = y
-    segment: np.ndarray         # (K,)
-    power: np.ndarray           # (K,)
-    shift: np.ndarray           # (K, K) p/l couplings M_{p-1} -> M_p, 1/m
-    source: np.ndarray          # (K,) l/(p+1), m
-    boundary: np.ndarray        # (K, 2E) signs of z(t, b), z(t, a) in each moment equation
-    force_weights: np.ndarray   # (2, K) int z_i fn = force_weights[i] . M
+    ends: np.ndarray  # (E,) segment right ends xi_1..xi_S, m
+    direction: np.ndarray  # (K,) 0 = x, 1 = y
+    segment: np.ndarray  # (K,)
+    power: np.ndarray  # (K,)
+    shift: np.ndarray  # (K, K) p/l couplings M_{p-1} -> M_p, 1/m
+    source: np.ndarray  # (K,) l/(p+1), m
+    boundary: np.ndarray  # (K, 2E) signs of z(t, b), z(t, a) in each moment equation
+    force_weights: np.ndarray  # (2, K) int z_i fn = force_weights[i] . M
     torque_weights: np.ndarray  # (K,) int z_y fn (L/2 - xi) = torque_weights . M
-    torque_viscous: float       # int fn (L/2 - xi) dxi, m (the sigma2 term's weight; int fn = 1)
+    torque_viscous: float  # int fn (L/2 - xi) dxi, m (the sigma2 term's weight; int fn = 1)
 
     @functools.cached_property
     def output_weights(self) -> np.ndarray:
@@ -50,7 +51,9 @@ class MomentLayout:
         W = fn, fn, fn (L/2 - xi)."""
         ends = 2 * len(self.ends)
         stiffness = np.vstack([self.output_weights, np.zeros((ends, 3))])
-        transport = np.vstack([self.shift.T @ self.output_weights, self.boundary.T @ self.output_weights])
+        transport = np.vstack(
+            [self.shift.T @ self.output_weights, self.boundary.T @ self.output_weights]
+        )
         return np.hstack([stiffness, transport])
 
     @functools.cached_property
@@ -66,7 +69,12 @@ class MomentLayout:
     def of(cls, load: PiecewisePolynomialLoad) -> "MomentLayout":
         segments = load.segments
         n_seg = len(segments)
-        rows = [(d, j, p) for d in (0, 1) for j, (_, _, c) in enumerate(segments) for p in range(len(c) + d)]
+        rows = [
+            (d, j, p)
+            for d in (0, 1)
+            for j, (_, _, c) in enumerate(segments)
+            for p in range(len(c) + d)
+        ]
         size = len(rows)
         direction = np.array([r[0] for r in rows])
         segment = np.array([r[1] for r in rows])
@@ -90,10 +98,22 @@ class MomentLayout:
             if d == 1:
                 a = segments[j][0]
                 # (L/2 - xi) fn = (L/2 - a) sum c_k u^k - l sum c_k u^(k+1)
-                torque_weights[r] = (half - a) * (c[p] if p < len(c) else 0.0) - lengths[j] * (c[p - 1] if p >= 1 else 0.0)
+                torque_weights[r] = (half - a) * (c[p] if p < len(c) else 0.0) - lengths[j] * (
+                    c[p - 1] if p >= 1 else 0.0
+                )
         torque_viscous = half - load.integral_of_power(1)
-        return cls(np.array(load.breakpoints[1:]), direction, segment, power, shift, lengths[segment] / (power + 1),
-                   boundary.reshape(size, 2 * n_seg), force_weights, torque_weights, torque_viscous)
+        return cls(
+            np.array(load.breakpoints[1:]),
+            direction,
+            segment,
+            power,
+            shift,
+            lengths[segment] / (power + 1),
+            boundary.reshape(size, 2 * n_seg),
+            force_weights,
+            torque_weights,
+            torque_viscous,
+        )
 
 
 #: The exact model's integrators (params `integrator`): the closed-form step, or classical RK4.
@@ -104,22 +124,39 @@ class ExactLumpedModel(KernelModel):
     """Exact aggregate LuGre model for n tires, stepped at a fixed period (model/_kernel.py): in closed form
     (exactly), or by classical RK4 on the moment ODEs."""
 
-    def __init__(self, law: FrictionLaw, load: PiecewisePolynomialLoad, wheel_radius: float,
-                 period: float, n: int = 1, history_s: float = 2.0, integrator: str = "closed_form"):
+    def __init__(
+        self,
+        law: FrictionLaw,
+        load: PiecewisePolynomialLoad,
+        wheel_radius: float,
+        period: float,
+        n: int = 1,
+        history_s: float = 2.0,
+        integrator: str = "closed_form",
+    ):
         self.layout = layout = MomentLayout.of(load)
         shift = np.concatenate([[0.0], np.diag(layout.shift, -1)]) * (layout.power > 0)
         breakpoints = np.asarray(load.breakpoints, float)
         kernel = _kernel.ExactKernel(
-            n=n, period=float(period), radius=float(wheel_radius), length=float(load.patch_length),
-            history_steps=int(round(history_s / period)), direction=layout.direction.astype(np.intc),
-            segment=layout.segment.astype(np.intc), power=layout.power.astype(np.intc),
-            shift=np.ascontiguousarray(shift), source=np.ascontiguousarray(layout.source, float),
-            ends=layout.ends.astype(float), segment_start=breakpoints[:-1].copy(), segment_stop=breakpoints[1:].copy(),
+            n=n,
+            period=float(period),
+            radius=float(wheel_radius),
+            length=float(load.patch_length),
+            history_steps=int(round(history_s / period)),
+            direction=layout.direction.astype(np.intc),
+            segment=layout.segment.astype(np.intc),
+            power=layout.power.astype(np.intc),
+            shift=np.ascontiguousarray(shift),
+            source=np.ascontiguousarray(layout.source, float),
+            ends=layout.ends.astype(float),
+            segment_start=breakpoints[:-1].copy(),
+            segment_stop=breakpoints[1:].copy(),
             output_weights=np.ascontiguousarray(layout.state_output_weights),
             source_output=np.ascontiguousarray(layout.source_output),
-            viscous=np.array([1.0, 1.0, layout.torque_viscous]))
+            viscous=np.array([1.0, 1.0, layout.torque_viscous]),
+        )
         super().__init__(law, load, wheel_radius, period, n, kernel)
-        self.history = kernel.closure_history()     # records, size, anchored, fields_of(i)
+        self.history = kernel.closure_history()  # records, size, anchored, fields_of(i)
         self.integrator = integrator
 
     @property
@@ -147,7 +184,7 @@ class ExactLumpedModel(KernelModel):
     @property
     def z_ends(self) -> np.ndarray:
         """(n, 2, E) copy of z_x, z_y at the segment ends, m."""
-        return self.state[:, len(self.layout.direction):].reshape(self.n, 2, -1)
+        return self.state[:, len(self.layout.direction) :].reshape(self.n, 2, -1)
 
     @property
     def resyncs(self) -> int:

@@ -4,6 +4,7 @@ A TireGroups model steps n tires as the models of its groups, each over a slice 
 with its own friction law and load shape; every call is its groups' calls on their slices, and
 the outputs are put back in tire order. With one group a caller uses that group's model itself.
 """
+
 from __future__ import annotations
 
 from collections.abc import Sequence
@@ -52,7 +53,10 @@ class TireGroups(TireModel):
     def run(self, inputs: TireInputs, resume: bool = False):
         """Outputs (T, n, 3) and sub-step counts (T,) of held inputs (T, n): initialize(u_0) unless
         resume, then each group's time loop over its tires."""
-        out, counts = np.empty(inputs.omega.shape + (3,)), np.zeros(inputs.omega.shape[0], dtype=np.int64)
+        out, counts = (
+            np.empty(inputs.omega.shape + (3,)),
+            np.zeros(inputs.omega.shape[0], dtype=np.int64),
+        )
         for tires, model in self.groups:
             part = _of(inputs, tires)
             if not resume and len(part.omega):

@@ -3,6 +3,7 @@
 NumPy sets a model up once per parameter set; every call here is one call into the
 compiled kernel (model/_kernel.py), which owns the state and the loops.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -12,11 +13,13 @@ from .friction import FrictionLaw
 
 try:
     from . import _kernel
-except ImportError:                       # the source without Cython installed
+except ImportError:  # the source without Cython installed
     _kernel = None
 if _kernel is None or not _kernel.COMPILED:
-    raise ImportError("lugre_tire_ros.model._kernel is not compiled: reinstall the package with a C compiler "
-                      "(e.g. apt install gcc python3-dev, then pip install -e . or colcon build)")
+    raise ImportError(
+        "lugre_tire_ros.model._kernel is not compiled: reinstall the package with a C compiler "
+        "(e.g. apt install gcc python3-dev, then pip install -e . or colcon build)"
+    )
 
 
 class KernelModel(TireModel):
@@ -39,8 +42,16 @@ class KernelModel(TireModel):
     def law(self, law: FrictionLaw) -> None:
         """The friction law (and its friction level for every tire), from the next output or step on."""
         self._law = law
-        self.kernel.set_law(law.sigma0, law.sigma1, law.sigma2, law.mu_k, law.mu_s, law.stribeck_velocity,
-                            law.stribeck_exponent, law.standstill_speed)
+        self.kernel.set_law(
+            law.sigma0,
+            law.sigma1,
+            law.sigma2,
+            law.mu_k,
+            law.mu_s,
+            law.stribeck_velocity,
+            law.stribeck_exponent,
+            law.standstill_speed,
+        )
         self.kernel.set_friction_level(np.full(self.n, law.friction_level))
 
     @property
@@ -123,6 +134,6 @@ class KernelModel(TireModel):
             self.kernel.initialize()
         out, counts = np.empty((T, self.n, 3)), np.empty(T, dtype=np.int64)
         self.kernel.run(*columns, out, counts, theta)
-        self._held = None                                   # the kernel holds the last row now
+        self._held = None  # the kernel holds the last row now
         self.last_substeps = int(counts[-1])
         return out, counts

@@ -9,6 +9,7 @@ node's overrides (``--ros-args --params-file FILE`` / ``-p name:=value``), read 
 that set is valid (rclpy's service sets the request's parameters one at a time), and refuses it
 as a whole when it is not and sets a load-shape parameter (params.LOAD_SHAPE).
 """
+
 from __future__ import annotations
 
 import array
@@ -51,21 +52,30 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     # value (dynamic typing)
     kind = None if spec.fallback else _TYPES.get(spec.kind)
     described = ParameterDescriptor(
-        type=(kind or Parameter.Type.NOT_SET).value, dynamic_typing=kind is None,
+        type=(kind or Parameter.Type.NOT_SET).value,
+        dynamic_typing=kind is None,
         description=f"{spec.description} [{spec.unit}]" if spec.unit else spec.description,
         read_only=spec.on_change == READ_ONLY,
     )
     constraints = []
     if spec.minimum is not None or spec.maximum is not None:
         if spec.kind == "int":
-            low, high = (_INT64[0] if spec.minimum is None else int(spec.minimum),
-                         _INT64[1] if spec.maximum is None else int(spec.maximum))
+            low, high = (
+                _INT64[0] if spec.minimum is None else int(spec.minimum),
+                _INT64[1] if spec.maximum is None else int(spec.maximum),
+            )
             described.integer_range = [IntegerRange(from_value=low, to_value=high, step=0)]
         else:
-            low, high = (-math.inf if spec.minimum is None else float(spec.minimum),
-                         math.inf if spec.maximum is None else float(spec.maximum))
-            described.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-        constraints.append(f"{'each value ' if spec.kind.endswith('[]') else ''}in {spec.range_text}")
+            low, high = (
+                -math.inf if spec.minimum is None else float(spec.minimum),
+                math.inf if spec.maximum is None else float(spec.maximum),
+            )
+            described.floating_point_range = [
+                FloatingPointRange(from_value=low, to_value=high, step=0.0)
+            ]
+        constraints.append(
+            f"{'each value ' if spec.kind.endswith('[]') else ''}in {spec.range_text}"
+        )
     if spec.choices:
         constraints.append(f"one of: {', '.join(spec.choices)}")
     if spec.kind == "float or float[]":
@@ -92,7 +102,9 @@ def declare_schema(node: Node) -> None:
             node.declare_parameter(spec.name, default, descriptor(spec))
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             # Read the rejected override untyped, to report it in params.validate's words.
-            rejected = node.declare_parameter(spec.name, descriptor=ParameterDescriptor(dynamic_typing=True))
+            rejected = node.declare_parameter(
+                spec.name, descriptor=ParameterDescriptor(dynamic_typing=True)
+            )
             spec.check(_plain(rejected.value))
             raise ParameterError(spec.name, str(exc)) from None
 
@@ -147,16 +159,21 @@ def serve_set_parameters_as_sets(node: Node) -> None:
     is the set's refusal (breakpoints refused and coefficients applied would be a load nobody
     asked for). ``~/set_parameters_atomically`` is unchanged (all or nothing).
     """
-    name = f"{node.get_name()}/set_parameters"           # as rclpy's ParameterService names it
+    name = f"{node.get_name()}/set_parameters"  # as rclpy's ParameterService names it
     for service in list(node.services):
         if service.service_name == node.resolve_service_name(name):
             node.destroy_service(service)
 
-    def set_parameters(request: SetParameters.Request, response: SetParameters.Response) -> SetParameters.Response:
+    def set_parameters(
+        request: SetParameters.Request, response: SetParameters.Response
+    ) -> SetParameters.Response:
         parameters = [Parameter.from_parameter_msg(p) for p in request.parameters]
         response.results = [_set_atomically(node, parameters)] * len(parameters)
-        if len(parameters) > 1 and not response.results[0].successful and \
-                not LOAD_SHAPE.intersection(p.name for p in parameters):
+        if (
+            len(parameters) > 1
+            and not response.results[0].successful
+            and not LOAD_SHAPE.intersection(p.name for p in parameters)
+        ):
             response.results = [_set_atomically(node, [parameter]) for parameter in parameters]
         return response
 

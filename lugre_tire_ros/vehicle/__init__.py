@@ -1,4 +1,5 @@
 """Vehicle mode: turn car signals into the four tires' inputs (omega, vx, vy, Fn). Pure NumPy."""
+
 from .geometry import WHEELS, VehicleGeometry
 from .kinematics import (
     spin_from_linear,

@@ -8,6 +8,7 @@ downforce -> normal loads (static plus load transfer). The estimator itself is t
 single-tire node uses. Parameter changes (reconfigure) re-derive everything from the held raw
 signals, so e.g. steering_offset or wheel_speed_scale change at run time without a reset.
 """
+
 from __future__ import annotations
 
 import math
@@ -20,8 +21,17 @@ from .geometry import WHEELS, VehicleGeometry
 from .kinematics import steering_from_road_wheel_angle, steering_from_wheel_angle, wheel_velocities
 from .loads import aerodynamic_forces, normal_loads, static_loads
 
-GEOMETRY_KEYS = ("mass", "cg_to_front_axle", "cg_to_rear_axle", "track_front", "track_rear", "cg_height",
-                 "wheel_radius", "reference_point", "steering_ratio")
+GEOMETRY_KEYS = (
+    "mass",
+    "cg_to_front_axle",
+    "cg_to_rear_axle",
+    "track_front",
+    "track_rear",
+    "cg_height",
+    "wheel_radius",
+    "reference_point",
+    "steering_ratio",
+)
 #: A twist gap longer than this (s) restarts the derived acceleration (no derivative across it).
 DERIVATIVE_GAP = 1.0
 
@@ -97,14 +107,18 @@ class VehicleInputs:
         if kind == "joints":
             steer = np.array([raw[0] - offset, raw[1] - offset, 0.0, 0.0])
         elif kind == "steering_wheel":
-            steer = steering_from_wheel_angle(raw - offset, self.geometry.steering_ratio, self.geometry)
+            steer = steering_from_wheel_angle(
+                raw - offset, self.geometry.steering_ratio, self.geometry
+            )
         else:
             steer = steering_from_road_wheel_angle(raw - offset, self.geometry)
         self.steer = np.asarray(steer, float)
         self._update_velocities()
 
     # --- body twist and acceleration
-    def hold_body_twist(self, vx: float, vy: float, yaw_rate: float, t_ns: int | None = None) -> None:
+    def hold_body_twist(
+        self, vx: float, vy: float, yaw_rate: float, t_ns: int | None = None
+    ) -> None:
         """Body velocity at reference_point (m/s, body frame) and yaw rate (rad/s), sampled at t_ns
         (needed for acceleration_source twist)."""
         self._twist = (float(vx), float(vy), float(yaw_rate))
@@ -134,7 +148,11 @@ class VehicleInputs:
         if self._twist is None:
             return 0.0
         if self.params["kinematic_yaw_rate"]:
-            return self._twist[0] * np.tan(0.5 * (self.steer[0] + self.steer[1])) / self.geometry.wheelbase
+            return (
+                self._twist[0]
+                * np.tan(0.5 * (self.steer[0] + self.steer[1]))
+                / self.geometry.wheelbase
+            )
         return self._twist[2]
 
     @property
@@ -177,15 +195,21 @@ class VehicleInputs:
         if dt == 0.0:
             return
         mean_vx, mean_vy, mean_r = ((a + b) / 2.0 for a, b in zip(cg[1:], last[1:]))
-        raw = ((cg[1] - last[1]) / dt - mean_r * mean_vy, (cg[2] - last[2]) / dt + mean_r * mean_vx)
+        raw = (
+            (cg[1] - last[1]) / dt - mean_r * mean_vy,
+            (cg[2] - last[2]) / dt + mean_r * mean_vx,
+        )
         gain = -math.expm1(-2.0 * math.pi * self.params["accel_filter_hz"] * dt)
         self._acceleration = [a + gain * (r - a) for a, r in zip(self._acceleration, raw)]
 
     def _hold_loads(self) -> None:
         p = self.params
-        downforce, _ = aerodynamic_forces(self.airspeed, p["air_density"], p["aero_downforce_coefficient"], 0.0)
-        self.estimator.hold_normal_force(normal_loads(self.geometry, *self._acceleration, downforce,
-                                                      p["aero_balance"]))
+        downforce, _ = aerodynamic_forces(
+            self.airspeed, p["air_density"], p["aero_downforce_coefficient"], 0.0
+        )
+        self.estimator.hold_normal_force(
+            normal_loads(self.geometry, *self._acceleration, downforce, p["aero_balance"])
+        )
 
     def _update_velocities(self) -> None:
         if self._twist is None:
@@ -195,8 +219,9 @@ class VehicleInputs:
         wheel_vx, wheel_vy = wheel_velocities(self.geometry, vx, vy, self.yaw_rate, self.steer)
         self.estimator.hold_velocity(wheel_vx, wheel_vy)
 
-    def body_wrench(self, forces: np.ndarray, steer: np.ndarray | None = None,
-                    airspeed: float | None = None) -> np.ndarray:
+    def body_wrench(
+        self, forces: np.ndarray, steer: np.ndarray | None = None, airspeed: float | None = None
+    ) -> np.ndarray:
         """Summed force (N) and yaw moment (N m) on the vehicle at reference_point, body frame: the
         road's through the four tires' (fx, fy, mz) in their wheel frames, plus the aerodynamic drag
         (aero_drag_coefficient, along -x through the CG): shape (3,). steer and airspeed: the
@@ -205,8 +230,9 @@ class VehicleInputs:
         # On Python floats: four tires, a step's worth (NumPy's per-call cost would be most of it).
         ref_x, ref_y = self.geometry.reference_point
         fx_sum = fy_sum = mz_sum = 0.0
-        for (x, y), angle, (fx_wheel, fy_wheel, mz) in zip(self.geometry.wheel_positions.tolist(), steer.tolist(),
-                                                            forces.tolist()):
+        for (x, y), angle, (fx_wheel, fy_wheel, mz) in zip(
+            self.geometry.wheel_positions.tolist(), steer.tolist(), forces.tolist()
+        ):
             c, s = math.cos(angle), math.sin(angle)
             fx, fy = c * fx_wheel - s * fy_wheel, s * fx_wheel + c * fy_wheel
             fx_sum, fy_sum = fx_sum + fx, fy_sum + fy
@@ -214,8 +240,12 @@ class VehicleInputs:
         wrench = np.array([fx_sum, fy_sum, mz_sum])
         p = self.params
         if p["aero_drag_coefficient"] > 0.0:
-            _, drag = aerodynamic_forces(self.airspeed if airspeed is None else airspeed, p["air_density"], 0.0,
-                                         p["aero_drag_coefficient"])
+            _, drag = aerodynamic_forces(
+                self.airspeed if airspeed is None else airspeed,
+                p["air_density"],
+                0.0,
+                p["aero_drag_coefficient"],
+            )
             wrench[0] -= drag
             # arm from reference_point to the CG: -ref
             wrench[2] -= self.geometry.reference_point[1] * drag

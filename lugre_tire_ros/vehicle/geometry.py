@@ -4,6 +4,7 @@ Body frame (REP 103): origin at the centre of gravity (CG) projected on the grou
 x forward, y left, z up. Wheels are ordered ``WHEELS``: front-left, front-right, rear-left,
 rear-right; every (..., 4) array in this package follows that order.
 """
+
 from __future__ import annotations
 
 import math
@@ -17,7 +18,9 @@ from ..params import ParameterError
 WHEELS = ("fl", "fr", "rl", "rr")
 
 
-def check_number(name: str, value: Any, minimum: float | None = 0.0, inclusive: bool = False) -> float:
+def check_number(
+    name: str, value: Any, minimum: float | None = 0.0, inclusive: bool = False
+) -> float:
     """``value`` as a finite float above ``minimum`` (or at it, if ``inclusive``); else ParameterError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ParameterError(name, f"expected a number, got {value!r}")
@@ -25,7 +28,9 @@ def check_number(name: str, value: Any, minimum: float | None = 0.0, inclusive: 
     if not math.isfinite(value):
         raise ParameterError(name, f"must be finite, got {value!r}")
     if minimum is not None and (value < minimum if inclusive else value <= minimum):
-        raise ParameterError(name, f"must be {'>=' if inclusive else '>'} {minimum:g}, got {value!r}")
+        raise ParameterError(
+            name, f"must be {'>=' if inclusive else '>'} {minimum:g}, got {value!r}"
+        )
     return value
 
 
@@ -62,18 +67,31 @@ class VehicleGeometry:
         radius = radius.tolist() if isinstance(radius, np.ndarray) else radius
         radius = list(radius) if isinstance(radius, (list, tuple)) else [radius] * len(WHEELS)
         if len(radius) != len(WHEELS):
-            raise ParameterError("wheel_radius", f"expected one value or four, got {self.wheel_radius!r}")
-        object.__setattr__(self, "wheel_radius", tuple(check_number("wheel_radius", r) for r in radius))
-        object.__setattr__(self, "cg_height", check_number("cg_height", self.cg_height, inclusive=True))
+            raise ParameterError(
+                "wheel_radius", f"expected one value or four, got {self.wheel_radius!r}"
+            )
+        object.__setattr__(
+            self, "wheel_radius", tuple(check_number("wheel_radius", r) for r in radius)
+        )
+        object.__setattr__(
+            self, "cg_height", check_number("cg_height", self.cg_height, inclusive=True)
+        )
         point = self.reference_point
         if isinstance(point, np.ndarray):
             point = point.tolist()
         if not isinstance(point, (tuple, list)) or len(point) != 2:
-            raise ParameterError("reference_point", f"expected [x, y], got {self.reference_point!r}")
-        object.__setattr__(self, "reference_point",
-                           tuple(check_number("reference_point", v, minimum=None) for v in point))
+            raise ParameterError(
+                "reference_point", f"expected [x, y], got {self.reference_point!r}"
+            )
+        object.__setattr__(
+            self,
+            "reference_point",
+            tuple(check_number("reference_point", v, minimum=None) for v in point),
+        )
         if self.steering_ratio is not None:
-            object.__setattr__(self, "steering_ratio", check_number("steering_ratio", self.steering_ratio))
+            object.__setattr__(
+                self, "steering_ratio", check_number("steering_ratio", self.steering_ratio)
+            )
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> VehicleGeometry:
@@ -86,12 +104,20 @@ class VehicleGeometry:
         for name, value in params.items():
             if name not in known:
                 raise ParameterError(name, "unknown vehicle parameter")
-            values = value if name in ("reference_point", "wheel_radius") and isinstance(value, (list, tuple)) else [value]
+            values = (
+                value
+                if name in ("reference_point", "wheel_radius") and isinstance(value, (list, tuple))
+                else [value]
+            )
             for v in values:
                 if v is not None and not isinstance(v, float):
-                    hint = f" (write {v}.0)" if isinstance(v, int) and not isinstance(v, bool) else ""
+                    hint = (
+                        f" (write {v}.0)" if isinstance(v, int) and not isinstance(v, bool) else ""
+                    )
                     raise ParameterError(name, f"expected a float, got {v!r}{hint}")
-        missing = [name for name, f in known.items() if f.default is MISSING and name not in params]
+        missing = [
+            name for name, f in known.items() if f.default is MISSING and name not in params
+        ]
         if missing:
             raise ParameterError(missing[0], "missing vehicle parameter")
         return cls(**params)

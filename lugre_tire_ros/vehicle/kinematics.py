@@ -4,6 +4,7 @@ Angles in rad, positive counter-clockwise seen from above (to the left); yaw rat
 rad/s, positive to the left; velocities in m/s. Every function broadcasts over leading
 (time or batch) axes; per-wheel results have a last axis of 4 in ``WHEELS`` order.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,7 +12,9 @@ import numpy as np
 from .geometry import VehicleGeometry, check_number
 
 
-def wheel_velocities(geometry: VehicleGeometry, vx_ref, vy_ref, yaw_rate, steer) -> tuple[np.ndarray, np.ndarray]:
+def wheel_velocities(
+    geometry: VehicleGeometry, vx_ref, vy_ref, yaw_rate, steer
+) -> tuple[np.ndarray, np.ndarray]:
     """Velocity over ground of each wheel centre, in that wheel's own frame.
 
     vx_ref, vy_ref: velocity (m/s) of ``geometry.reference_point`` in the body frame, shape (...).
@@ -32,8 +35,9 @@ def wheel_velocities(geometry: VehicleGeometry, vx_ref, vy_ref, yaw_rate, steer)
     return c * vx + s * vy, c * vy - s * vx
 
 
-def steering_from_wheel_angle(steering_wheel_angle, ratio: float,
-                              geometry: VehicleGeometry | None = None) -> np.ndarray:
+def steering_from_wheel_angle(
+    steering_wheel_angle, ratio: float, geometry: VehicleGeometry | None = None
+) -> np.ndarray:
     """Road-wheel angles (rad), shape (..., 4), from the steering-wheel angle (rad), shape (...).
 
     delta = steering_wheel_angle / ratio is the front-axle-centre (bicycle-model) angle; the

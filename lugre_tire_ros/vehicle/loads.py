@@ -8,6 +8,7 @@ wheel of an axle changes by -/+ m_axle ay h / t_axle. ax, ay (m/s^2) are the CG'
 acceleration in the body frame, positive forward / to the left; a level IMU's x, y
 specific force is that acceleration (transport it to the CG if the IMU is far from it).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -36,7 +37,9 @@ def aerodynamic_forces(airspeed, air_density: float, downforce_area: float, drag
     return downforce_area * pressure * airspeed, drag_area * pressure * np.abs(airspeed)
 
 
-def normal_loads(geometry: VehicleGeometry, ax=0.0, ay=0.0, downforce=0.0, balance: float = 0.5) -> np.ndarray:
+def normal_loads(
+    geometry: VehicleGeometry, ax=0.0, ay=0.0, downforce=0.0, balance: float = 0.5
+) -> np.ndarray:
     """Normal load Fn (N) on each tire, shape (..., 4) for ax, ay, downforce broadcast to shape (...).
 
     Longitudinal transfer m ax h / L: the front axle loses it and the rear gains it under
@@ -45,14 +48,28 @@ def normal_loads(geometry: VehicleGeometry, ax=0.0, ay=0.0, downforce=0.0, balan
     wheels. downforce (N) adds balance of it to the front axle and the rest to the rear, half
     per wheel. Each result is then clamped to >= ``LOAD_FLOOR_FRACTION`` times its static value.
     """
-    m, a, b, h = geometry.mass, geometry.cg_to_front_axle, geometry.cg_to_rear_axle, geometry.cg_height
+    m, a, b, h = (
+        geometry.mass,
+        geometry.cg_to_front_axle,
+        geometry.cg_to_rear_axle,
+        geometry.cg_height,
+    )
     scale = m * h / geometry.wheelbase
     per_ax = scale * np.array([-0.5, -0.5, 0.5, 0.5])
-    per_ay = scale * np.array([-b / geometry.track_front, b / geometry.track_front,
-                               -a / geometry.track_rear, a / geometry.track_rear])
+    per_ay = scale * np.array(
+        [
+            -b / geometry.track_front,
+            b / geometry.track_front,
+            -a / geometry.track_rear,
+            a / geometry.track_rear,
+        ]
+    )
     static = static_loads(geometry)
-    loads = (static + np.asarray(ax, dtype=float)[..., None] * per_ax
-             + np.asarray(ay, dtype=float)[..., None] * per_ay
-             + np.asarray(downforce, dtype=float)[..., None] * (0.5 * np.array([balance, balance, 1.0 - balance,
-                                                                                1.0 - balance])))
+    loads = (
+        static
+        + np.asarray(ax, dtype=float)[..., None] * per_ax
+        + np.asarray(ay, dtype=float)[..., None] * per_ay
+        + np.asarray(downforce, dtype=float)[..., None]
+        * (0.5 * np.array([balance, balance, 1.0 - balance, 1.0 - balance]))
+    )
     return np.maximum(loads, LOAD_FLOOR_FRACTION * static)

@@ -1,4 +1,5 @@
 """The verbs of `lugre-tire` (one module each), and the output they share."""
+
 from __future__ import annotations
 
 import sys
@@ -31,6 +32,8 @@ class ProgressBar:
             timing = f"{_duration_text(elapsed)} elapsed, ETA {_duration_text(elapsed * (total - done) / done)}"
         else:
             timing = f"{_duration_text(elapsed)} elapsed"
-        self.stream.write(f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, {timing}\x1b[K"
-                          + ("\n" if done >= total else ""))
+        self.stream.write(
+            f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, {timing}\x1b[K"
+            + ("\n" if done >= total else "")
+        )
         self.stream.flush()

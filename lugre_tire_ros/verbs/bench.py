@@ -1,9 +1,12 @@
 """lugre-tire bench: a pointer to the benchmarks, which are not part of the installed package."""
+
 from __future__ import annotations
 
 import sys
 
-HELP = "where the benchmarks are: `make bench` (python -m benchmarks) in a checkout of the repository"
+HELP = (
+    "where the benchmarks are: `make bench` (python -m benchmarks) in a checkout of the repository"
+)
 
 
 def add_arguments(parser) -> None:
@@ -11,6 +14,9 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    print("lugre-tire bench: the benchmarks are not installed with the package; in a checkout of the "
-          "repository run `make bench` (or `python -m benchmarks --help`)", file=sys.stderr)
+    print(
+        "lugre-tire bench: the benchmarks are not installed with the package; in a checkout of the "
+        "repository run `make bench` (or `python -m benchmarks --help`)",
+        file=sys.stderr,
+    )
     return 2

@@ -1,4 +1,5 @@
 """lugre-tire demo --out DIR: replay the bundled braking-ramp bag and plot the forces."""
+
 from __future__ import annotations
 
 import argparse
@@ -11,10 +12,14 @@ def bundled_bag(name: str) -> Path:
     """A bag from bags/ of the source tree, or share/lugre_tire_ros/bags of an install."""
     import sys
 
-    for root in (Path(__file__).resolve().parents[2] / "bags", Path(sys.prefix) / "share" / "lugre_tire_ros" / "bags"):
+    for root in (
+        Path(__file__).resolve().parents[2] / "bags",
+        Path(sys.prefix) / "share" / "lugre_tire_ros" / "bags",
+    ):
         if (root / name).is_file():
             return root / name
     from ..errors import UserError
+
     raise UserError(f"bundled bag {name} not found (run bags/generate.py)")
 
 
@@ -38,7 +43,9 @@ def run(args) -> int:
     replay_args = replay_parser.parse_args([str(source), "--output", str(mcap), "--csv", str(csv)])
     replay_args.ros_args = []
     status = replay.run(replay_args)
-    png = plot_forces(csv, out / "tire_force.png", f"lugre_tire_ros demo: {source.name}, exact quartic model")
+    png = plot_forces(
+        csv, out / "tire_force.png", f"lugre_tire_ros demo: {source.name}, exact quartic model"
+    )
     for path in (mcap, csv, png):
         print(path)
     return status

@@ -1,4 +1,5 @@
 """lugre-tire figures --out DIR"""
+
 HELP = "regenerate the paper's Figures 4, 5 and 6 as PNG"
 
 

@@ -1,19 +1,41 @@
 """lugre-tire play INPUT [--rate R] [--clock [HZ]] [--loop] [--remap FROM_IN_BAG:=TO ...] [--ros-args ...]"""
+
 from __future__ import annotations
 
 HELP = "publish a bag's messages over ROS 2 in real time (optionally /clock in bag time)"
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("input", metavar="INPUT", help="rosbag2 MCAP bag (.mcap file or bag directory)")
-    parser.add_argument("--rate", type=float, default=1.0, metavar="R", help="playback speed factor (default 1)")
-    parser.add_argument("--clock", type=float, nargs="?", const=100.0, metavar="HZ",
-                        help="publish /clock in bag time at HZ (default 100 when given)")
+    parser.add_argument(
+        "input", metavar="INPUT", help="rosbag2 MCAP bag (.mcap file or bag directory)"
+    )
+    parser.add_argument(
+        "--rate", type=float, default=1.0, metavar="R", help="playback speed factor (default 1)"
+    )
+    parser.add_argument(
+        "--clock",
+        type=float,
+        nargs="?",
+        const=100.0,
+        metavar="HZ",
+        help="publish /clock in bag time at HZ (default 100 when given)",
+    )
     parser.add_argument("--loop", action="store_true", help="play the bag again and again")
-    parser.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                        help="before playing, wait up to S seconds for every topic to have a subscriber")
-    parser.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM_IN_BAG:=TO",
-                        help="publish a bag topic under another name, e.g. /robot/joint_states:=/joint_states")
+    parser.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="before playing, wait up to S seconds for every topic to have a subscriber",
+    )
+    parser.add_argument(
+        "--remap",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="FROM_IN_BAG:=TO",
+        help="publish a bag topic under another name, e.g. /robot/joint_states:=/joint_states",
+    )
 
 
 def run(args) -> int:
@@ -42,11 +64,18 @@ def run(args) -> int:
     try:
         node = rclpy.create_node("lugre_tire_play")
         player = Player(node, reader, remaps, args.rate, args.clock, stop)
-        if args.wait_for_subscribers > 0 and not player.wait_for_subscribers(args.wait_for_subscribers):
-            print(f"not every topic had a subscriber after {args.wait_for_subscribers:g} s; playing anyway")
+        if args.wait_for_subscribers > 0 and not player.wait_for_subscribers(
+            args.wait_for_subscribers
+        ):
+            print(
+                f"not every topic had a subscriber after {args.wait_for_subscribers:g} s; playing anyway"
+            )
         while not stop.is_set():
             stats = player.play_once()
-            print(f"published {stats.messages} messages" + (f", {stats.clock_ticks} /clock ticks" if args.clock else ""))
+            print(
+                f"published {stats.messages} messages"
+                + (f", {stats.clock_ticks} /clock ticks" if args.clock else "")
+            )
             if not args.loop:
                 break
     finally:
