@@ -1,5 +1,6 @@
 """Regenerate the bundled bags: python bags/generate.py [DIRECTORY] (default: this directory);
-python bags/generate.py car-log OUT.mcap [PEAK_G]: the synthetic car log of lugre_tire_ros.api.car_log."""
+python bags/generate.py car-log OUT.mcap [PEAK_G]: the synthetic car log of
+lugre_tire_ros.api.car_log."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""lugre_tire_ros's benchmarks, outside the installed package: `make bench` or `python -m benchmarks`.
+"""lugre_tire_ros's benchmarks, outside the installed package: `make bench` or
+`python -m benchmarks`.
 
 The harness (step cost, accuracy per cost against the Eulerian and grid reference solvers kept
 here, replay, the node in real time, memory, Dask, friction, fits) writes its tables as CSV and

@@ -104,8 +104,9 @@ class EulerianModel(TireModel):
             )
 
     def operator(self, kin: Kinematics):
-        """A of the interior nodes xi_1..xi_N: its diagonal (n, 2, N) and the coefficients
-        (n, 1, 1) of z_{j-k}, k >= 1 (uniform: the first-order node xi_1 has no z_{1-k} inside), 1/s."""
+        """A of the interior nodes xi_1..xi_N: its diagonal (n, 2, N) and the
+        coefficients (n, 1, 1) of z_{j-k}, k >= 1 (uniform: the first-order node xi_1 has
+        no z_{1-k} inside), 1/s."""
         transport = (kin.w / self.spacing)[:, None, None]
         c0 = kin.c0[..., None]
         diagonal = np.broadcast_to(

@@ -1,5 +1,6 @@
-"""The `fleet` section of the benchmarks (`python -m benchmarks`): `replay-many` on 1 and 2 local Dask workers against a
-plain loop of the single-bag replay in this process, and what that implies for a cluster."""
+"""The `fleet` section of the benchmarks (`python -m benchmarks`): `replay-many` on 1 and 2
+local Dask workers against a plain loop of the single-bag replay in this process, and what that
+implies for a cluster."""
 
 from __future__ import annotations
 

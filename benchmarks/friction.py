@@ -26,7 +26,8 @@ ROAD = 0.8  # the node benchmark's road: its torque is the steady state's on the
 
 def fit_log(path: Path, duration_s: float, rate_hz: float = 1000.0, seed: int = 0) -> None:
     """A fit CSV of duration_s at rate_hz: cycles of a braking ramp through the friction peak to
-    MAX_SLIP and a slip-angle sweep to 8 deg at 25 m/s, forces by the exact model at TRUTH plus 1 % of peak white noise."""
+    MAX_SLIP and a slip-angle sweep to 8 deg at 25 m/s, forces by the exact model at TRUTH plus 1 %
+    of peak white noise."""
     t = np.arange(int(round(duration_s * rate_hz)) + 1) / rate_hz
     phase = (t % CYCLE_S) / CYCLE_S
     slip = np.where(phase < 0.5, MAX_SLIP * phase / 0.5, 0.0)
@@ -61,8 +62,8 @@ def _cpu_with_children() -> float:
 
 
 def fit_figures(duration_s: float) -> dict:
-    """Wall and CPU time (the Jacobian's worker processes included) of `lugre-tire fit` (in process) on
-    fit_log(duration_s), its model runs and its relative errors."""
+    """Wall and CPU time (the Jacobian's worker processes included) of `lugre-tire fit`
+    (in process) on fit_log(duration_s), its model runs and its relative errors."""
     from lugre_tire_ros.api.fit import run_fit
     from lugre_tire_ros.identification.fit import free_parameters
 
@@ -92,7 +93,8 @@ def fit_figures(duration_s: float) -> dict:
 
 
 def road_torque() -> float:
-    """r fx of the node benchmark's inputs on a road of theta = ROAD (steady state): T holding omega."""
+    """r fx of the node benchmark's inputs on a road of theta = ROAD (steady state): T holding
+    omega."""
     from .node import OMEGA, VX, VY
 
     p = schema.validate({"friction_level": ROAD})
@@ -104,7 +106,8 @@ def road_torque() -> float:
 
 
 def friction_table(quick: bool = False) -> Table:
-    """The fit's time and the node's CPU with and without estimate_friction (benchmarks.node.run)."""
+    """The fit's time and the node's CPU with and without estimate_friction
+    (benchmarks.node.run)."""
     from . import node
 
     table = Table("friction", "Road-friction estimation (issue 15 targets)", ["figure", "value"])

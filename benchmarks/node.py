@@ -148,7 +148,8 @@ PROBE_QOS = ("sensor_data", "default")
 
 
 def probe_qos(name: str):
-    """qos_profile_sensor_data (best effort, keep last 5) or rclpy's default (reliable, keep last 10)."""
+    """qos_profile_sensor_data (best effort, keep last 5) or rclpy's default (reliable, keep last
+    10)."""
     from rclpy.qos import QoSProfile, qos_profile_sensor_data
 
     return qos_profile_sensor_data if name == "sensor_data" else QoSProfile(depth=10)
@@ -324,7 +325,8 @@ def missed_steps(stamps_ns: np.ndarray, rate_hz: float) -> int:
 
 
 def steps_in(window: tuple[int, int], grid_ns: int, rate_hz: float) -> int:
-    """Number of steps of the grid grid_ns + k / rate_hz (k integer) in [window[0], window[1]) (ns)."""
+    """Number of steps of the grid grid_ns + k / rate_hz (k integer) in [window[0], window[1])
+    (ns)."""
     period = NS / rate_hz
     first = math.ceil((window[0] - grid_ns) / period)
     last = math.ceil((window[1] - grid_ns) / period) - 1
@@ -449,8 +451,9 @@ def _measure(
     delivery_s: float,
     rate_hz: float,
 ) -> dict:
-    """CPU of every process over a window of duration_s with the bare timers running; then, those
-    stopped, a window of delivery_s for delivery and latency (the probes' records are read afterwards)."""
+    """CPU of every process over a window of duration_s with the bare timers running; then,
+    those stopped, a window of delivery_s for delivery and latency (the probes' records are
+    read afterwards)."""
     pids = {"feed": os.getpid(), **{name: process.pid for name, process in processes.items()}}
     node_pid = pids["node"]
 
@@ -510,9 +513,9 @@ def _measure(
 
 
 def _received(records: dict, windows: dict, rate_hz: float) -> dict:
-    """Delivery and latency per probe in the delivery window (and the sensor_data probe's in the CPU
-    window, beside the bare timers); input-to-output latency: wall time from an input's publication
-    to the sensor_data probe's receipt of the first step stamped at or after it."""
+    """Delivery and latency per probe in the delivery window (and the sensor_data probe's in the
+    CPU window, beside the bare timers); input-to-output latency: wall time from an input's
+    publication to the sensor_data probe's receipt of the first step stamped at or after it."""
     figures = {}
     for qos, record in records.items():
         for key, value in delivery(record, windows["delivery"], rate_hz).items():

@@ -1,9 +1,10 @@
 """Draws over the schema's ranges (fixed seed), for the property test of every model and the worst
 step cost row of `python -m benchmarks --only targets`: the same draws in both.
 
-Each draw is one tire's parameters, every tire parameter drawn over its schema range (log-uniform
-where the range is positive), at the default rate_hz, with inputs that change every step, each
-drawn over what the node's checks accept (|omega| <= spin_limit(wheel_radius), |vx|, |vy| <= MAX_SPEED).
+Each draw is one tire's parameters, every tire parameter drawn over its schema range
+(log-uniform where the range is positive), at the default rate_hz, with inputs that change
+every step, each drawn over what the node's checks accept (|omega| <= spin_limit(wheel_radius),
+|vx|, |vy| <= MAX_SPEED).
 """
 
 from __future__ import annotations
@@ -34,8 +35,8 @@ class RangeDraw:
 
 @dataclass(frozen=True)
 class DrawRun:
-    """A draw's run: forces (T, 3) N, N m; sub-steps (RK4) or pieces (exact) of each step (T,); and the
-    CPU µs per step of the run (set-up excluded: the run of the first step is subtracted)."""
+    """A draw's run: forces (T, 3) N, N m; sub-steps (RK4) or pieces (exact) of each step (T,); and
+    the CPU µs per step of the run (set-up excluded: the run of the first step is subtracted)."""
 
     forces: np.ndarray
     substeps: np.ndarray
@@ -53,7 +54,8 @@ def _drawn(rng: np.random.Generator, name: str) -> float:
 
 
 def schema_draws(model: str, count: int, steps: int, seed: int = SEED) -> list[RangeDraw]:
-    """count draws of the model's parameters and steps rows of inputs each (seeded: the same every run)."""
+    """count draws of the model's parameters and steps rows of inputs each (seeded: the same every
+    run)."""
     rng = np.random.default_rng([seed, LUMPED.index(model) if model in LUMPED else len(LUMPED)])
     draws = []
     for _ in range(count):
@@ -112,8 +114,9 @@ def run_draw(draw: RangeDraw) -> DrawRun:
 
 
 def friction_bound(draw: RangeDraw) -> np.ndarray:
-    """The most |(fx, fy)| may be at each step (N): theta mu_s Fn on the bristle force plus the viscous
-    sigma2 |v_r| Fn (the friction bound limits the former; v_r's x part is omega r - vx, its y part vy)."""
+    """The most |(fx, fy)| may be at each step (N): theta mu_s Fn on the bristle force plus the
+    viscous sigma2 |v_r| Fn (the friction bound limits the former; v_r's x part is omega
+    r - vx, its y part vy)."""
     p, inputs = draw.params, draw.inputs
     viscous = np.hypot(
         p["sigma2"][0] * (inputs.omega * p["wheel_radius"] - inputs.vx), p["sigma2"][1] * inputs.vy

@@ -1,4 +1,5 @@
-"""`python -m benchmarks` (`make bench`): step cost, accuracy per cost, replay, node, memory, fleet, friction and .tir fit benchmarks.
+"""`python -m benchmarks` (`make bench`): step cost, accuracy per cost, replay, node, memory,
+fleet, friction and .tir fit benchmarks.
 
 Each section returns a Table. Timings are CPU time of this process (time.process_time),
 medians over repeats, with wall time alongside; the machine is shared, so CPU time is
@@ -71,7 +72,8 @@ def model_params(name: str, load: str) -> dict:
 
 
 def make_model(name: str, load: str, n: int = 1):
-    """A model of MODELS (or S_R for a SERIES S at any resolution R) for n tires, not initialised."""
+    """A model of MODELS (or S_R for a SERIES S at any resolution R) for n tires, not
+    initialised."""
     p = model_params(name, load)
     series = series_of(name)
     if series is None:
@@ -276,8 +278,8 @@ def accuracy_table(
         return out, 1e6 * cpu / steps, substeps / steps, m.n_states
 
     def offline():
-        """Forces (steps, 3), µs per step (median of OFFLINE_REPEATS) and mean sub-steps of the exact
-        model's offline path: api.simulate.simulate of the excitation, estimator included."""
+        """Forces (steps, 3), µs per step (median of OFFLINE_REPEATS) and mean sub-steps of the
+        exact model's offline path: api.simulate.simulate of the excitation, estimator included."""
         from lugre_tire_ros.api.simulate import simulate
         from lugre_tire_ros.api.tables import InputTable
 
@@ -396,7 +398,8 @@ def loglog_at(points: list[tuple[float, float]], x: float) -> tuple[float, str]:
 
 
 def replay_once(bag: Path, output: Path):
-    """(ReplayResult, CPU s) of api.replay.replay of bag with the default (exact, quartic) model."""
+    """(ReplayResult, CPU s) of api.replay.replay of bag with the default
+    (exact, quartic) model."""
     from lugre_tire_ros.api.replay import replay
     from lugre_tire_ros.bag import open_bag
 
@@ -447,7 +450,8 @@ def replay_table(bag: Path, directory: Path) -> Table:
 
 
 def streamed_replay(bag: str, directory: str) -> dict:
-    """One replay of bag to an output bag and a CSV (as the CLI runs it); memory before and after."""
+    """One replay of bag to an output bag and a CSV (as the CLI runs it); memory before and
+    after."""
     from lugre_tire_ros.api.replay import replay
 
     start, began = memory_status(), time.perf_counter()
@@ -540,9 +544,9 @@ def node_table(quick: bool = False) -> Table:
 
 
 def replay_loop(bag: str, warm_up_s: float, seconds: float) -> dict:
-    """Replay bag repeatedly for `seconds` (at least once) after warm_up_s of replays (at least one,
-    as the node's run has its first pass of input: glibc's heap settles over the first ~100 replays,
-    +5 MB of peak RSS, then holds); memory after the warm-up and at the end."""
+    """Replay bag repeatedly for `seconds` (at least once) after warm_up_s of replays (at least
+    one, as the node's run has its first pass of input: glibc's heap settles over the first ~100
+    replays, +5 MB of peak RSS, then holds); memory after the warm-up and at the end."""
     with tempfile.TemporaryDirectory() as tmp:
 
         def replays_for(duration: float) -> tuple[int, float]:

@@ -88,9 +88,10 @@ class Table:
         (directory / f"{self.name}.md").write_text(f"{header}\n\n{self.markdown()}\n")
 
     def write_result(self, results: Path, about: dict[str, str], quick: bool = False) -> Path:
-        """The table as a dated result: results/<YYYY-MM-DD>[-quick]/name.{csv,md} plus machine.csv,
-        the machine's description (date, platform, CPU, Python, NumPy) as key,value rows. Returns the
-        run's directory. A later run of the same day and kind replaces that day's table."""
+        """The table as a dated result: results/<YYYY-MM-DD>[-quick]/name.{csv,md} plus
+        machine.csv, the machine's description (date, platform, CPU, Python, NumPy) as
+        key,value rows. Returns the run's directory. A later run of the same day and kind
+        replaces that day's table."""
         directory = result_directory(results, about, quick)
         self.write(directory, about)
         with (directory / "machine.csv").open("w", newline="") as handle:
@@ -101,5 +102,6 @@ class Table:
 
 
 def result_directory(results: Path, about: dict[str, str], quick: bool = False) -> Path:
-    """results/<the date of about>, with -quick for a --quick run (small sizes, not for the record)."""
+    """results/<the date of about>, with -quick for a --quick run (small sizes, not for the
+    record)."""
     return Path(results) / (about["date"].split()[0] + ("-quick" if quick else ""))

@@ -1,5 +1,5 @@
-"""`python -m benchmarks --only tir`: the time of `lugre-tire fit TIRE.tir` (issue 25's target: <= 10 s) and
-its RMS differences from the Magic Formula, one row per .tir file found.
+"""`python -m benchmarks --only tir`: the time of `lugre-tire fit TIRE.tir` (issue 25's
+target: <= 10 s) and its RMS differences from the Magic Formula, one row per .tir file found.
 
 The files are those of LUGRE_TIRE_TIR_DIR, else of shared/data/tir beside the checkout (where the
 tests read the Project Chrono files); none found: one row saying so.
@@ -27,9 +27,10 @@ def tir_files() -> list[Path]:
 
 
 def tir_table() -> Table:
-    """Per file: wall and CPU time (the Jacobian's worker processes included) of the fit in process at
-    FNOMIN and LONGVL with the default free set, its model runs and the RMS differences (% of peak)
-    at api.fit_tir.OPERATING_FACTORS of FNOMIN and LONGVL (--quick or not: one fit takes seconds)."""
+    """Per file: wall and CPU time (the Jacobian's worker processes included) of the fit in
+    process at FNOMIN and LONGVL with the default free set, its model runs and the RMS
+    differences (% of peak) at api.fit_tir.OPERATING_FACTORS of FNOMIN and LONGVL (--quick or
+    not: one fit takes seconds)."""
     from lugre_tire_ros.api.fit_tir import run_tir_fit
 
     table = Table(

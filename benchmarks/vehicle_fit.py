@@ -1,5 +1,6 @@
-"""The vehicle fit's time (issue 23's target: a 60 s four-wheel log at 50 Hz, four free parameters, <= 10 s
-wall): calibrate -> fit on the synthetic car log (api.car_log), in process, with the figures it finds."""
+"""The vehicle fit's time (issue 23's target: a 60 s four-wheel log at 50 Hz, four free
+parameters, <= 10 s wall): calibrate -> fit on the synthetic car log (api.car_log), in process,
+with the figures it finds."""
 
 from __future__ import annotations
 

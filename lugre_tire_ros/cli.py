@@ -1,4 +1,5 @@
-"""`lugre-tire VERB ...`: one thin module per verb in lugre_tire_ros.verbs (replay-many: replay_many).
+"""`lugre-tire VERB ...`: one thin module per verb in lugre_tire_ros.verbs
+(replay-many: replay_many).
 
 Each verb module has HELP (one line), add_arguments(parser) and run(args) -> exit status.
 User errors (UserError, ParameterError, BagError, OSError on inputs) print one line on
@@ -98,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def tire_force_node() -> int:
-    """The `tire_force_node` console script (`ros2 run lugre_tire_ros tire_force_node --ros-args ...`):
-    the node's main with this module's environment set-up."""
+    """The `tire_force_node` console script
+    (`ros2 run lugre_tire_ros tire_force_node --ros-args ...`): the node's main with this module's
+    environment set-up."""
     ensure_ament_prefix()
     from .ros.node import main as node_main
 

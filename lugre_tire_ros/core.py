@@ -31,7 +31,8 @@ MAX_STEPS = 36_000_000
 
 @dataclass(frozen=True)
 class ColumnLimit:
-    """The check of one input column: finite, |value| <= limit, and >= minimum when one is given."""
+    """The check of one input column: finite, |value| <= limit, and >= minimum when one is
+    given."""
 
     limit: float
     unit: str
@@ -70,8 +71,9 @@ class ColumnProblem(NamedTuple):
 
 
 def column_problem(name: str, values, limit: float | None = None) -> ColumnProblem | None:
-    """None if every value of the input column `name` (a key of COLUMN_LIMITS; (T,) or (T, tires))
-    passes its check (limit: a tighter bound on |value|, e.g. spin_limit for omega), else the first bad one."""
+    """None if every value of the input column `name` (a key of COLUMN_LIMITS; (T,) or
+    (T, tires)) passes its check (limit: a tighter bound on |value|, e.g. spin_limit for omega),
+    else the first bad one."""
     check = COLUMN_LIMITS[name]
     if limit is not None:
         check = ColumnLimit(min(limit, check.limit), check.unit, check.minimum)
@@ -92,7 +94,8 @@ def column_problem(name: str, values, limit: float | None = None) -> ColumnProbl
 
 
 def steps_problem(first_s: float, last_s: float, rate_hz: float) -> str | None:
-    """None if stepping at rate_hz from first_s to last_s (s) takes at most MAX_STEPS steps, else why."""
+    """None if stepping at rate_hz from first_s to last_s (s) takes at most MAX_STEPS steps, else
+    why."""
     steps = (last_s - first_s) * rate_hz
     if steps <= MAX_STEPS:
         return None
@@ -103,9 +106,9 @@ def steps_problem(first_s: float, last_s: float, rate_hz: float) -> str | None:
 
 
 def spin_limit(wheel_radius) -> float:
-    """The largest |omega| (rad/s) of a wheel of this radius (m; one or several): MAX_SPIN, and a surface
-    speed |omega r| of at most MAX_SPEED, a speed as |vx| is (above it the approximate models' transport
-    sub-steps, |omega r| / L per step, would run into the thousands)."""
+    """The largest |omega| (rad/s) of a wheel of this radius (m; one or several): MAX_SPIN, and a
+    surface speed |omega r| of at most MAX_SPEED, a speed as |vx| is (above it the approximate
+    models' transport sub-steps, |omega r| / L per step, would run into the thousands)."""
     return min(MAX_SPIN, MAX_SPEED / float(np.max(wheel_radius)))
 
 

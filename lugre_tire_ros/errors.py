@@ -9,9 +9,9 @@ class UserError(Exception):
 
 
 def output_path_problem(path) -> str | None:
-    """Why no output file can be written at path (str or PathLike), else None: an empty path, one that
-    exists and is not a regular file (a directory, or a device such as /dev/full, which a rename
-    would replace), or one whose directory does not exist."""
+    """Why no output file can be written at path (str or PathLike), else None: an empty path, one
+    that exists and is not a regular file (a directory, or a device such as /dev/full, which a
+    rename would replace), or one whose directory does not exist."""
     text = os.fspath(path)
     if not text:
         return "the output path is empty"

@@ -146,7 +146,8 @@ class TireForceEstimator:
 
     @property
     def lowpass_decay(self) -> float | None:
-        """exp(-2 pi f / rate_hz) of the input low-pass per step; None when input_lowpass_hz is 0."""
+        """exp(-2 pi f / rate_hz) of the input low-pass per step; None when
+        input_lowpass_hz is 0."""
         return self._lowpass_decay
 
     def step_inputs(self) -> models.TireInputs:
@@ -171,7 +172,8 @@ class TireForceEstimator:
         return ForceSample(self.step_time_ns(k), k, forces, substeps)
 
     def advance_to(self, t_ns: int, inclusive: bool = False) -> list[ForceSample]:
-        """All steps with t_k < t_ns (<= if inclusive): call before holding a sample taken at t_ns."""
+        """All steps with t_k < t_ns (<= if inclusive): call before holding a sample taken at
+        t_ns."""
         out = []
         while self._t0_ns is not None:
             next_ns = self.step_time_ns(self._k)
@@ -234,15 +236,16 @@ class TireForceEstimator:
         sample); running, it resumes at its next step. Steps run through end_ns (before it unless
         inclusive; default stamps_ns[-1]); the last sample stays held.
 
-        With params input_hold = linear each input is interpolated linearly in time between its
-        own samples (LinearHold; held after the latest): sampled (R, 4) bool says which rows are
+        With params input_hold = linear each input is interpolated linearly in time between its own
+        samples (LinearHold; held after the latest): sampled (R, 4) bool says which rows are
         samples of omega, vx, vy, normal_force (default: every row of every input; see
         sample_rows). Unless inclusive, the steps stop before the earliest of the inputs' latest
-        samples (LinearHold.settled_ns, the samples up to end_ns in), as the next sample of an input
-        decides the steps after its latest: a series fed in parts, the last inclusive, then gives
-        the steps of one call. With
-        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs); unless low_pass,
-        the caller does that by low_passed_steps(), the series returned being the held samples'."""
+        samples (LinearHold.settled_ns, the samples up to end_ns in), as the next sample of an
+        input decides the steps after its latest: a series fed in parts, the last inclusive, then
+        gives the steps of one call. With
+        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs);
+        unless low_pass, the caller does that by low_passed_steps(), the series returned
+        being the held samples'."""
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         if not self.running:
             if not len(stamps_ns):
@@ -307,8 +310,9 @@ class TireForceEstimator:
         return steps, rows, series
 
     def low_passed_steps(self, series: models.TireInputs) -> models.TireInputs:
-        """Held inputs (T, n) of the next steps as the model gets them: with input_lowpass_hz low-passed
-        from the last step's (continuing across calls, as tick() does), else themselves."""
+        """Held inputs (T, n) of the next steps as the model gets them: with
+        input_lowpass_hz low-passed from the last step's (continuing across calls, as tick()
+        does), else themselves."""
         decay = self.lowpass_decay
         if decay is None or not len(series.omega):
             return series
@@ -323,7 +327,8 @@ class TireForceEstimator:
 
     # --- parameters
     def reconfigure(self, changes: dict[str, Any]) -> str:
-        """Apply validated parameter changes as a set; returns "unchanged", "next step" or "re-initialise".
+        """Apply validated parameter changes as a set; returns "unchanged", "next step" or
+        "re-initialise".
 
         Raises ParameterError (state untouched) if the new set is invalid. Friction, radius
         and load amplitude take effect on the next step with no reset; model, rate, load
@@ -362,8 +367,8 @@ def _bounded(model, params: dict):
 
 
 def _retuned(model, params: dict) -> None:
-    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa,
-    the exact model's integrator."""
+    """The parameters that take effect at the next step, set on a model: friction law, radius,
+    bound, kappa, the exact model's integrator."""
     model.law = models.FrictionLaw.from_params(params)
     model.wheel_radius = model_wheel_radius(params)
     _bounded(model, params)
@@ -374,8 +379,9 @@ def _retuned(model, params: dict) -> None:
 
 
 def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None) -> np.ndarray:
-    """The estimator's input low-pass over a series (T, n): y_k = u_k + (y_(k-1) - u_k) decay from
-    y_(-1) = last (n,; default u_0); in closed form over each run of equal inputs, u + (y - u) decay^j."""
+    """The estimator's input low-pass over a series (T, n): y_k = u_k + (y_(k-1) - u_k) decay
+    from y_(-1) = last (n,; default u_0); in closed form over each run of equal inputs,
+    u + (y - u) decay^j."""
     out = np.empty_like(values)
     last = values[0] if last is None else last
     changes = np.flatnonzero(np.r_[True, np.any(values[1:] != values[:-1], axis=1)])
@@ -390,7 +396,8 @@ def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None)
 def low_passed_inputs(
     series: models.TireInputs, decay: float, last: models.TireInputs
 ) -> models.TireInputs:
-    """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the step before (n,)."""
+    """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the
+    step before (n,)."""
     return models.TireInputs(
         *(low_passed(values, decay, previous) for values, previous in zip(series, last))
     )
@@ -414,16 +421,18 @@ class LinearHold:
         return int(self.times[-1])
 
     def settled_ns(self, now_ns: int) -> int:
-        """The time before which the steps are settled once every sample up to now_ns is in: the
-        latest sample's, unless it is more than MAX_GAP_NS before now_ns (then held, whatever comes)."""
+        """The time before which the steps are settled once every sample up to now_ns is
+        in: the latest sample's, unless it is more than MAX_GAP_NS before now_ns (then
+        held, whatever comes)."""
         return int(now_ns) if now_ns - self.latest_ns >= self.MAX_GAP_NS else self.latest_ns
 
     def add(self, stamps_ns: np.ndarray, values: np.ndarray, sampled=None) -> None:
-        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples.
-        Of knots at one time only the last is kept: an input derived from several signals (vehicle mode's
-        wheel velocities from the twist and the steering) is recomputed by each of their messages, and
-        the value once all those of an instant are in is the sample there (the first, with the others
-        still held from before, would pull the interpolation towards a stale mix)."""
+        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are
+        samples. Of knots at one time only the last is kept: an input derived from several
+        signals (vehicle mode's wheel velocities from the twist and the steering) is recomputed
+        by each of their messages, and the value once all those of an instant are in is the
+        sample there (the first, with the others still held from before, would pull the
+        interpolation towards a stale mix)."""
         rows = slice(None) if sampled is None else np.asarray(sampled, dtype=bool)
         times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
         values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])

@@ -16,8 +16,8 @@ settings.load_profile("deterministic")
 
 @pytest.fixture
 def ros_env(monkeypatch, request):
-    """Environment of a test's ROS processes, also set for its own nodes: a ROS domain (1..101, whose
-    DDS ports stay below Linux's ephemeral range) of this pytest process and test module, and
+    """Environment of a test's ROS processes, also set for its own nodes: a ROS domain (1..101,
+    whose DDS ports stay below Linux's ephemeral range) of this pytest process and test module, and
     localhost-only discovery. Modules that need it for longer define their own."""
     domain = 1 + (os.getpid() * 7 + zlib.crc32(request.module.__name__.encode())) % 101
     env = {"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}

@@ -13,8 +13,8 @@ RATE_HZ = 1000.0
 
 
 def plant_forces(p: dict, t: np.ndarray, omega, vx, vy, theta_changes=()) -> np.ndarray:
-    """Forces (T, 3) of the distributed model over inputs sampled at the steps t (s, 1/rate_hz apart),
-    the friction level set to theta at each (time, theta) of theta_changes (no reset)."""
+    """Forces (T, 3) of the distributed model over inputs sampled at the steps t (s, 1/rate_hz
+    apart), the friction level set to theta at each (time, theta) of theta_changes (no reset)."""
     plant = TireForceEstimator(dict(p, model="distributed"))
     stamps = np.round(t * NS).astype(np.int64)
     _, _, series = plant.held_series(stamps, omega, vx, vy)
@@ -40,7 +40,8 @@ def braking(
     rise: float = 0.3,
     p: dict | None = None,
 ):
-    """(t, omega, vx): a wheel braked to `slip` over `rise` s while the car slows at `deceleration`."""
+    """(t, omega, vx): a wheel braked to `slip` over `rise` s while the car slows at
+    `deceleration`."""
     p = p or schema.defaults()
     t = np.arange(int(round(duration * RATE_HZ)) + 1) / RATE_HZ
     vx = speed - deceleration * t
@@ -49,7 +50,8 @@ def braking(
 
 
 def wheel_torque(p: dict, t: np.ndarray, omega: np.ndarray, fx: np.ndarray) -> np.ndarray:
-    """T = J d(omega)/dt + r fx: the torque that makes the wheel follow omega (central differences)."""
+    """T = J d(omega)/dt + r fx: the torque that makes the wheel follow omega (central
+    differences)."""
     return p["wheel_inertia"] * np.gradient(omega, t) + p["wheel_radius"] * fx
 
 
@@ -64,8 +66,8 @@ def brake_then_roll(
     slip: float = 0.08,
     p: dict | None = None,
 ):
-    """(t, omega, vx): braked at `slip` (reached in 0.2 s), then released to free rolling (omega r = vx)
-    at constant speed."""
+    """(t, omega, vx): braked at `slip` (reached in 0.2 s), then released to free rolling (omega
+    r = vx) at constant speed."""
     p = p or schema.defaults()
     t = np.arange(int(round((braking_s + rolling_s) * RATE_HZ)) + 1) / RATE_HZ
     s = slip * np.clip(t / 0.2, 0.0, 1.0) * np.clip((braking_s + 0.05 - t) / 0.05, 0.0, 1.0)
@@ -83,8 +85,8 @@ def wheel_log(
     torque_std: float = 5.0,
     spin_std: float = 0.01,
 ):
-    """An InputTable of the plant's measured spin (noisy), velocity and wheel torque (noisy), and the
-    plant's forces (T, 3)."""
+    """An InputTable of the plant's measured spin (noisy), velocity and wheel torque (noisy), and
+    the plant's forces (T, 3)."""
     from lugre_tire_ros.api.tables import InputTable
 
     forces = plant_forces(p, t, omega, vx, np.zeros_like(t), theta_changes)
@@ -120,8 +122,8 @@ def ramp_and_sweep(
 def write_force_log(
     path, p: dict, t, omega, vx, vy, seed: int = 0, noise: float = 0.01, floor=(10.0, 10.0, 0.1)
 ) -> np.ndarray:
-    """A fit CSV: the inputs and the plant's fx, fy, mz plus white noise of `noise` of each one's peak
-    (at least floor: N, N, N m)."""
+    """A fit CSV: the inputs and the plant's fx, fy, mz plus white noise of `noise` of each one's
+    peak (at least floor: N, N, N m)."""
     forces = plant_forces(p, t, omega, vx, vy)
     rng = np.random.default_rng(seed)
     std = np.maximum(noise * np.abs(forces).max(axis=0), floor)

@@ -1,5 +1,6 @@
-"""Per-axle tire parameters (front.NAME, rear.NAME): validated as sets, loaded from nested parameter
-files, stepped as one model per axle that equals a model of that axle's parameters, changed at run time."""
+"""Per-axle tire parameters (front.NAME, rear.NAME): validated as sets, loaded from nested
+parameter files, stepped as one model per axle that equals a model of that axle's parameters,
+changed at run time."""
 
 from __future__ import annotations
 
@@ -117,7 +118,8 @@ def test_the_generated_config_lists_the_overrides_commented_out():
 
 
 def test_calibrate_keeps_a_files_axle_sections(tmp_path):
-    """calibrate writes its estimates into the user's file: the front and rear sections stay as they were."""
+    """calibrate writes its estimates into the user's file: the front and rear sections
+    stay as they were."""
     from lugre_tire_ros.api.calibrate import calibrated_file_text
 
     path = tmp_path / "car.yaml"

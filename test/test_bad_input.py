@@ -1,5 +1,6 @@
-"""Bad input (issue 26): values the schema refuses, input columns the node's checks refuse in every
-verb, files and output paths; each a ValueError (API) or one line and exit status 2 (CLI), no output."""
+"""Bad input (issue 26): values the schema refuses, input columns the node's checks refuse in
+every verb, files and output paths; each a ValueError (API) or one line and exit status 2
+(CLI), no output."""
 
 import os
 import re
@@ -246,8 +247,9 @@ def test_the_bag_writer_refuses_the_same_paths(tmp_path):
 
 
 def chunk_bag(path, records: bytes, stated_size: int | None = None) -> None:
-    """An MCAP bag of one Float64 channel (id 1) whose one zstd chunk holds `records` (bytes of MCAP
-    records), its chunk record and index stating stated_size (default the true size) uncompressed."""
+    """An MCAP bag of one Float64 channel (id 1) whose one zstd chunk holds `records`
+    (bytes of MCAP records), its chunk record and index stating stated_size (default the
+    true size) uncompressed."""
     import zstandard
     from mcap.records import Chunk, ChunkIndex
     from mcap.writer import Writer
@@ -290,7 +292,8 @@ def chunk_bag(path, records: bytes, stated_size: int | None = None) -> None:
 
 
 def message_record(length: int | None = None) -> bytes:
-    """One Message record on channel 1 holding a Float64 of 1.0; length: the record length it states."""
+    """One Message record on channel 1 holding a Float64 of 1.0; length: the record
+    length it states."""
     from mcap.data_stream import RecordBuilder
     from mcap.records import Message
 

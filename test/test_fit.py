@@ -27,8 +27,8 @@ def cli(*args):
 
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory):
-    """CSV logs: ramp to lock + slip-angle sweep at the TRUE_FIT parameters; a braking ramp at theta 0.7;
-    free rolling at constant speed."""
+    """CSV logs: ramp to lock + slip-angle sweep at the TRUE_FIT parameters; a braking ramp at
+    theta 0.7; free rolling at constant speed."""
     folder = tmp_path_factory.mktemp("fit")
     truth = schema.validate(plant.TRUE_FIT)
     plant.write_force_log(
@@ -116,9 +116,9 @@ def test_friction_level_recovered_within_2_percent(logs, tmp_path):
 
 
 def test_a_start_fitted_on_windows_of_the_log_gives_the_fit_of_the_whole_log(logs):
-    """The long-log path (api.fit.COARSE_MIN_DURATION), here on the short ramp-and-sweep log: fitted first on
-    windows of it (one model run, a tire per window), then one step on the whole log: the whole log's fit,
-    to a fraction of its standard errors, and the truth within 3 %."""
+    """The long-log path (api.fit.COARSE_MIN_DURATION), here on the short ramp-and-sweep log:
+    fitted first on windows of it (one model run, a tire per window), then one step on the whole
+    log: the whole log's fit, to a fraction of its standard errors, and the truth within 3 %."""
     from lugre_tire_ros.api.fit import CHANNELS, csv_log, windows_problem
     from lugre_tire_ros.api.tables import read_inputs
     from lugre_tire_ros.identification.fit import fit, free_parameters
@@ -284,8 +284,8 @@ def test_a_wheel_bag_with_a_measured_wrench_topic_is_fitted(logs, tmp_path):
 
 
 def test_vehicle_mode_fits_the_summed_forces_to_mass_times_the_imu(tmp_path):
-    """Four wheels braking at a slip that ramps 0 -> 10 %, the IMU reading the summed forces / mass of a
-    road at theta 0.8 (the exact model in vehicle mode as the plant): fit finds theta."""
+    """Four wheels braking at a slip that ramps 0 -> 10 %, the IMU reading the summed forces / mass
+    of a road at theta 0.8 (the exact model in vehicle mode as the plant): fit finds theta."""
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu
 

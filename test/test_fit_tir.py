@@ -1,7 +1,7 @@
-"""`lugre-tire fit TIRE.tir`: the slip-to-input mapping's signs, the model's steady state, the fit's
-acceptance on the shared files (Fx and Fy within 3 % of the MF peak in RMS at FNOMIN), the
-differences it reports, the fitted file as a node parameter file, and bad input -> one line, exit 2,
-no file."""
+"""`lugre-tire fit TIRE.tir`: the slip-to-input mapping's signs, the model's steady state, the
+fit's acceptance on the shared files (Fx and Fy within 3 % of the MF peak in RMS at FNOMIN),
+the differences it reports, the fitted file as a node parameter file, and bad input -> one
+line, exit 2, no file."""
 
 from __future__ import annotations
 
@@ -38,7 +38,8 @@ def cli(*args):
 
 
 def test_slip_maps_to_inputs_with_the_signs_of_both_conventions(tmp_path):
-    """kappa > 0 (traction): omega r > vx and fx > 0 in both; alpha > 0: vy > 0 and fy < 0, mz > 0 in both."""
+    """kappa > 0 (traction): omega r > vx and fx > 0 in both; alpha > 0: vy > 0 and
+    fy < 0, mz > 0 in both."""
     mf = MagicFormula(read_tir(write_tir(tmp_path)))
     params = schema.validate(
         {"normal_force": 4000.0, "wheel_radius": 0.3, "sigma0": [200.0, 150.0]}
@@ -72,7 +73,8 @@ def test_steady_forces_are_the_model_s_steady_state(tmp_path):
 
 
 def rms_lines(stdout: str) -> dict[tuple[float, float], list[float]]:
-    """The printed differences: (load factor, speed factor) -> [Fx, Fy, Mz, (combined Fx, Fy, Mz)] %."""
+    """The printed differences: (load factor, speed factor) -> [Fx, Fy, Mz, (combined Fx, Fy, Mz)]
+    %."""
     rows = {}
     for line in stdout.splitlines():
         match = re.match(
@@ -171,8 +173,8 @@ def test_bad_tir_input_is_one_line_exit_2_and_no_file(tmp_path, case, monkeypatc
 
 
 def test_bench_tir_section_has_a_row_per_file_and_load(tmp_path):
-    """`python -m benchmarks --only tir` on a folder of one synthetic file: a row per operating point, figures finite
-    (the time is printed, not judged here)."""
+    """`python -m benchmarks --only tir` on a folder of one synthetic file: a row per operating
+    point, figures finite (the time is printed, not judged here)."""
     folder = tmp_path / "tires"
     folder.mkdir()
     write_tir(folder)

@@ -1,8 +1,8 @@
-"""`calibrate` -> `fit` on synthetic car logs made by the distributed reference per tire (api.car_log: front
-tires 30 % softer than the rear, 50 Hz CAN wheel speeds quantised to 0.05 km/h, a 0.2 rad steering offset,
-an a_y-only IMU with 0.05 m/s^2 bias and noise, 0.3 deg sideslip noise), and fit's answers on them:
-what the log determines, what it cannot (front against rear from a_y alone, friction at 0.25 g), the
-holdout's scores and one-line errors."""
+"""`calibrate` -> `fit` on synthetic car logs made by the distributed reference per tire
+(api.car_log: front tires 30 % softer than the rear, 50 Hz CAN wheel speeds quantised to 0.05 km/h,
+a 0.2 rad steering offset, an a_y-only IMU with 0.05 m/s^2 bias and noise, 0.3 deg sideslip noise),
+and fit's answers on them: what the log determines, what it cannot (front against rear from a_y
+alone, friction at 0.25 g), the holdout's scores and one-line errors."""
 
 from __future__ import annotations
 
@@ -104,10 +104,10 @@ def test_calibrate_finds_the_steering_offset_and_unit_wheel_speed_scales(car):
 
 
 def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_matters(car):
-    """The defects' sizes come back from the log alone: sideslip noise as lateral velocity (20 m/s tan 0.3 deg,
-    less while braking), the gyro's, the IMU's, the wheel speeds' quantisation (0.05 km/h / sqrt(12)); the
-    sideslip noise is worth a remedy (fusing the lateral velocity: the car has an a_y accelerometer and a
-    gyro), the quiet log's is not."""
+    """The defects' sizes come back from the log alone: sideslip noise as lateral velocity (20 m/s
+    tan 0.3 deg, less while braking), the gyro's, the IMU's, the wheel speeds' quantisation (0.05
+    km/h / sqrt(12)); the sideslip noise is worth a remedy (fusing the lateral velocity: the car
+    has an a_y accelerometer and a gyro), the quiet log's is not."""
     _, _, summaries = car
     defects = LogDefects()
 
@@ -130,9 +130,10 @@ def test_calibrate_reports_each_signals_noise_and_suggests_smoothing_where_it_ma
 def test_front_and_rear_stiffness_within_5_percent_through_quantised_biased_noisy_signals(
     car, tmp_path
 ):
-    """Wheel speeds quantised, the steering offset calibrated away, the a_y-only IMU biased and noisy: the
-    yaw balance tells the axles apart, front and rear sigma0 within 5 %; the friction law seen in a
-    slalom at 0.6 g has no Stribeck peak: mu_s at mu_k, their value between the truth's mu_k and mu_s."""
+    """Wheel speeds quantised, the steering offset calibrated away, the a_y-only IMU biased and
+    noisy: the yaw balance tells the axles apart, front and rear sigma0 within 5 %; the friction
+    law seen in a slalom at 0.6 g has no Stribeck peak: mu_s at mu_k, their value between the
+    truth's mu_k and mu_s."""
     _, logs, _ = car
     log, calibrated = logs["quiet"]
     out = tmp_path / "FITTED.yaml"
@@ -165,11 +166,12 @@ def test_front_and_rear_stiffness_within_5_percent_through_quantised_biased_nois
 
 
 def test_sideslip_noise_biases_the_fit_and_the_fused_lateral_velocity_removes_it(car, tmp_path):
-    """0.3 deg of sideslip noise is slip noise, answered by the bristle damping at every sample (errors in
-    variables): fitted on the raw inputs the stiffness is off by more than 5 %, and smoothing the inputs
-    (zero phase, 3 Hz) trades it for a bias of its own; on the lateral velocity fused from the
-    accelerometer and gyro (--fuse-sideslip 0.2), as calibrate suggests, front and rear sigma0 are
-    within 5 % (the acceptance) and the held-out error is below half the default tire's."""
+    """0.3 deg of sideslip noise is slip noise, answered by the bristle damping at every sample
+    (errors in variables): fitted on the raw inputs the stiffness is off by more than 5 %, and
+    smoothing the inputs (zero phase, 3 Hz) trades it for a bias of its own; on the lateral
+    velocity fused from the accelerometer and gyro (--fuse-sideslip 0.2), as calibrate suggests,
+    front and rear sigma0 are within 5 % (the acceptance) and the held-out error is below half
+    the default tire's."""
     _, logs, _ = car
     log, calibrated = logs["hard"]
     truth = np.array([log.truth["front.sigma0"][1], log.truth["rear.sigma0"][1]])
@@ -211,8 +213,8 @@ def test_sideslip_noise_biases_the_fit_and_the_fused_lateral_velocity_removes_it
 def test_friction_at_a_quarter_g_is_not_determined_and_nothing_is_written_without_force(
     car, tmp_path
 ):
-    """Driven only to 0.25 g the tires stay far from their limit: mu_k and mu_s are not determined (exit 1,
-    nothing written), the stiffness still is, within 10 %."""
+    """Driven only to 0.25 g the tires stay far from their limit: mu_k and mu_s are not determined
+    (exit 1, nothing written), the stiffness still is, within 10 %."""
     _, logs, _ = car
     log, calibrated = logs["gentle"]
     out = tmp_path / "FITTED.yaml"
@@ -307,7 +309,8 @@ def test_the_fit_log_runs_on_time_from_the_log_start_over_the_window(car):
 
 @pytest.mark.skipif(not RAV4.exists(), reason="../shared/data/comma2k19 is absent")
 def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp_path):
-    """The real RAV4 log: topics remapped, the window, the phone IMU's x axis as the longitudinal measurement."""
+    """The real RAV4 log: topics remapped, the window, the phone IMU's x axis as the
+    longitudinal measurement."""
     config = Path(__file__).resolve().parents[1] / "config" / "rav4_2018.yaml"
     params = tmp_path / "rav4.yaml"
     params.write_text(

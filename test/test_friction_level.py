@@ -1,4 +1,5 @@
-"""Road friction level theta: in every model, and estimated online (the distributed solver as the plant)."""
+"""Road friction level theta: in every model, and estimated online (the distributed
+solver as the plant)."""
 
 from __future__ import annotations
 
@@ -16,8 +17,9 @@ from lugre_tire_ros.model import TireInputs
 
 @pytest.mark.parametrize("model", ["exact", "kappa", "kappa_ss", "distributed"])
 def test_friction_level_scales_the_sliding_force_of_every_model_at_run_time(model):
-    """At high slip the force is theta g Fn + sigma2 v_r Fn (saturated bristles); a change of
-    friction_level takes effect at the next step, without a reset (a transient, then the new level)."""
+    """At high slip the force is theta g Fn + sigma2 v_r Fn (saturated bristles); a
+    change of friction_level takes effect at the next step, without a reset (a transient,
+    then the new level)."""
     p = schema.validate({"model": model})
     estimator = TireForceEstimator(p)
     estimator.hold_spin(10.0 / p["wheel_radius"])
@@ -69,9 +71,9 @@ def test_free_rolling_holds_the_estimate_and_its_standard_deviation_grows():
 
 
 def node_feed_estimates(p: dict, t: np.ndarray, omega, vx, torque, seed: int):
-    """The estimates (stamps, LevelEstimate) of the node's FrictionLevelFeed over held samples at the
-    steps t (s), the steps handed over in groups of 1 to 7 as late timer ticks and input callbacks
-    make them, the main estimator stepped with them and given each new estimate."""
+    """The estimates (stamps, LevelEstimate) of the node's FrictionLevelFeed over held samples at
+    the steps t (s), the steps handed over in groups of 1 to 7 as late timer ticks and input
+    callbacks make them, the main estimator stepped with them and given each new estimate."""
     from lugre_tire_ros.identification.level import FrictionLevelFeed, apply_estimate
 
     estimator = TireForceEstimator(p)
@@ -97,9 +99,10 @@ def node_feed_estimates(p: dict, t: np.ndarray, omega, vx, torque, seed: int):
 
 @pytest.mark.parametrize("lowpass_hz", [0.0, 50.0])
 def test_the_node_feed_gives_the_offline_estimate_however_the_steps_are_grouped(lowpass_hz):
-    """The estimate depends on the held inputs and signals of the steps only, not on when the node
-    computes them: the feed, given the dry->wet log's steps in groups, gives run_tracked's estimates
-    (with input_lowpass_hz to rounding: the node low-passes step by step, replay per series)."""
+    """The estimate depends on the held inputs and signals of the steps only, not on when the
+    node computes them: the feed, given the dry->wet log's steps in groups, gives
+    run_tracked's estimates (with input_lowpass_hz to rounding: the node low-passes step by
+    step, replay per series)."""
     from lugre_tire_ros.identification.level import (
         FrictionLevelTracker,
         run_tracked,
@@ -133,8 +136,9 @@ def test_the_node_feed_gives_the_offline_estimate_however_the_steps_are_grouped(
 
 
 def test_at_200_hz_the_estimate_settles_at_the_road_level_instead_of_cycling():
-    """Braking at 10 % slip at 200 Hz (the node test's conditions: 2-step blocks): with the model's own
-    theta steps in the linearisation, the estimate cycled between 0.865 and 0.933 here (road 0.7)."""
+    """Braking at 10 % slip at 200 Hz (the node test's conditions: 2-step blocks): with the
+    model's own theta steps in the linearisation, the estimate cycled between 0.865 and
+    0.933 here (road 0.7)."""
     p = schema.validate({"rate_hz": 200.0, "estimate_friction": True})
     road = TireForceEstimator(dict(p, friction_level=0.7))
     road.hold_spin(60.0)
@@ -156,7 +160,8 @@ def test_at_200_hz_the_estimate_settles_at_the_road_level_instead_of_cycling():
 
 
 def write_wheel_bag(path, table) -> None:
-    """A wheel-mode bag of the table: joint_states, wheel_velocity and wheel_torque at every row."""
+    """A wheel-mode bag of the table: joint_states, wheel_velocity and wheel_torque at every
+    row."""
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64
 
@@ -191,8 +196,8 @@ def write_wheel_bag(path, table) -> None:
 def test_replay_and_simulate_give_the_same_estimate_and_replay_writes_friction_level(
     tmp_path, lowpass_hz
 ):
-    """Also with input_lowpass_hz: the model's inputs are low-passed, the wheel's momentum J omega / r is
-    the measured spin's in both (as in the node's feed)."""
+    """Also with input_lowpass_hz: the model's inputs are low-passed, the wheel's momentum J
+    omega / r is the measured spin's in both (as in the node's feed)."""
     from lugre_tire_ros import cli
     from lugre_tire_ros.bag import open_bag
 
@@ -242,8 +247,8 @@ WHEEL_JOINTS = ["wheel_fl", "wheel_fr", "wheel_rl", "wheel_rr"]
 def braking_deceleration(
     p: dict, theta: float = 0.8, slip: float = 0.08, speed: float = 20.0
 ) -> float:
-    """a_x (m/s^2) of a car braked at `slip` on all four wheels on a road at theta: the summed tire forces
-    over the mass, with the load transfer that deceleration gives (to a fixed point)."""
+    """a_x (m/s^2) of a car braked at `slip` on all four wheels on a road at theta: the summed tire
+    forces over the mass, with the load transfer that deceleration gives (to a fixed point)."""
     from lugre_tire_ros.inputs import make_estimator, output_values
 
     ax = 0.0
@@ -261,8 +266,8 @@ def braking_car_messages(
     p: dict, ax: float, slip: float = 0.08, duration: float = 1.0, rate_hz: float = 500.0
 ):
     """[(log ns, topic, message)] of a car braked at `slip`, its acceleration ax on the topic of
-    p's acceleration_source: imu (sensor_msgs/Imu) or topics (acceleration_x, Float64) at a constant
-    20 m/s, or twist: the body twist itself decelerating at ax."""
+    p's acceleration_source: imu (sensor_msgs/Imu) or topics (acceleration_x, Float64) at a
+    constant 20 m/s, or twist: the body twist itself decelerating at ax."""
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import Imu, JointState
 
@@ -294,9 +299,9 @@ def braking_car_messages(
 
 
 def node_routes_estimate(p: dict, messages):
-    """theta (the last estimate) of the node's wiring over the messages: each read and held by its route
-    after the steps due before its receipt (as TireForceNode._accept), the steps handed to the
-    FrictionLevelFeed, which reads the vehicle adapter's held acceleration."""
+    """theta (the last estimate) of the node's wiring over the messages: each read and held by its
+    route after the steps due before its receipt (as TireForceNode._accept), the steps handed to
+    the FrictionLevelFeed, which reads the vehicle adapter's held acceleration."""
     from lugre_tire_ros.identification.level import FrictionLevelFeed, apply_estimate
     from lugre_tire_ros.inputs import friction_routes, make_estimator
 
@@ -328,11 +333,11 @@ def node_routes_estimate(p: dict, messages):
 def test_vehicle_mode_estimates_theta_from_every_acceleration_source_in_replay_and_in_the_node(
     tmp_path, source, tolerance
 ):
-    """Four wheels braked at 8 % slip on a road at theta 0.8, the body acceleration the summed tire forces /
-    mass (with the load transfer it gives) from the IMU, from a Float64 topic, or as the twist's own
-    deceleration: replay's estimate and the node's wiring (routes, feed) both find 0.8. (twist: the
-    speed falls 20 -> 13 m/s while the acceleration stays that of 20 m/s, and the derivative is
-    low-passed: 3 %.)"""
+    """Four wheels braked at 8 % slip on a road at theta 0.8, the body acceleration the summed tire
+    forces / mass (with the load transfer it gives) from the IMU, from a Float64 topic, or as the
+    twist's own deceleration: replay's estimate and the node's wiring (routes, feed) both find 0.8.
+    (twist: the speed falls 20 -> 13 m/s while the acceleration stays that of 20 m/s, and the
+    derivative is low-passed: 3 %.)"""
     from rclpy.serialization import serialize_message
 
     from lugre_tire_ros.api.replay import replay
@@ -371,7 +376,8 @@ def test_vehicle_mode_estimates_theta_from_every_acceleration_source_in_replay_a
 
 
 def test_a_series_tracked_in_parts_gives_what_the_whole_gives():
-    """run_tracked continues across calls (a streaming replay's blocks): pieces end at the update blocks."""
+    """run_tracked continues across calls (a streaming replay's blocks): pieces end at
+    the update blocks."""
     from lugre_tire_ros.identification.level import (
         FrictionLevelTracker,
         run_tracked,

@@ -1,5 +1,5 @@
-"""launch/lugre_tire.launch.py: it compiles, starts tire_force_node as lugre_tire with the params file
-and use_sim_time arguments, and setup.py installs it with the parameter file it defaults to.
+"""launch/lugre_tire.launch.py: it compiles, starts tire_force_node as lugre_tire with the params
+file and use_sim_time arguments, and setup.py installs it with the parameter file it defaults to.
 (launch_ros is not on PyPI, so the file is not run here.)"""
 
 import ast

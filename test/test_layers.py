@@ -1,8 +1,8 @@
 """The package's layers, from the bottom: model (physics); params and the ROS-free core; the
-estimator; vehicle, the input routes and the friction-level identification; the codec (bag + CDR); ros/ and api/ (which never import
-each other's modules); the verbs and the CLI (the benchmarks are outside the package). Every import of every module
-(function-level ones too) goes down or stays in its layer, and no modules import each other in a
-cycle."""
+estimator; vehicle, the input routes and the friction-level identification; the codec (bag + CDR);
+ros/ and api/ (which never import each other's modules); the verbs and the CLI (the benchmarks are
+outside the package). Every import of every module (function-level ones too) goes down or stays in
+its layer, and no modules import each other in a cycle."""
 
 from __future__ import annotations
 

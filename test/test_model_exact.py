@@ -40,10 +40,11 @@ def test_exact_matches_distributed(name, distribution, sigma0):
 
 @pytest.mark.parametrize("distribution", ["uniform", "quartic"])
 def test_inputs_new_every_step_stay_exact(distribution):
-    """A drive whose inputs change every step (20 m/s, slip ratio +-3 %, slip angle +-2 deg): the inflow
-    z(t, L) has a kink once per step, where its characteristic changes record. Integrated exactly piece
-    by piece, the model is the reference to rounding (measured 3e-14 of peak F, 4e-12 Mz; RK4 sub-steps
-    aligned with the kinks were 8e-5 of peak Mz from it, straddling them 6e-3)."""
+    """A drive whose inputs change every step (20 m/s, slip ratio +-3 %, slip angle +-2 deg):
+    the inflow z(t, L) has a kink once per step, where its characteristic changes record.
+    Integrated exactly piece by piece, the model is the reference to rounding (measured 3e-14 of
+    peak F, 4e-12 Mz; RK4 sub-steps aligned with the kinks were 8e-5 of peak Mz from it,
+    straddling them 6e-3)."""
     p = params.validate({"distribution": distribution})
     t = np.arange(1500) / 1000.0
     vx = np.full_like(t, 20.0)
@@ -61,9 +62,9 @@ def test_inputs_new_every_step_stay_exact(distribution):
 
 @pytest.mark.parametrize("distribution", ["trapezoidal", "quartic"])
 def test_a_jump_from_nearly_locked_to_free_rolling_stays_exact(distribution):
-    """0.4 s nearly locked (|omega r| = 0.02 m/s at 10 m/s: records a few um long), then free rolling
-    at 20 m/s: each step's characteristic at a segment end crosses tens of records, every one a piece
-    (a cap of 32 pieces left 7.6e-4 of peak F)."""
+    """0.4 s nearly locked (|omega r| = 0.02 m/s at 10 m/s: records a few um long), then free
+    rolling at 20 m/s: each step's characteristic at a segment end crosses tens of records, every
+    one a piece (a cap of 32 pieces left 7.6e-4 of peak F)."""
     p = params.validate({"distribution": distribution})
     t = np.arange(500) / 1000.0
     locked = t < 0.4
@@ -108,8 +109,8 @@ def test_reference_is_converged():
     [("oscillating_5hz", "quartic", 500.0), ("braking_ramp_15deg", "uniform", 1000.0)],
 )
 def test_exact_equals_a_finer_reference_to_rounding(name, distribution, sigma0):
-    """The two acceptance cases farthest from the reference (1e-7 of peak Mz) are the reference's own
-    error: against 16-point panels the exact model is within 1e-12 (measured 8e-13)."""
+    """The two acceptance cases farthest from the reference (1e-7 of peak Mz) are the reference's
+    own error: against 16-point panels the exact model is within 1e-12 (measured 8e-13)."""
     p = params.validate({"distribution": distribution, "sigma0": [sigma0, sigma0]})
     excitation = scenarios.ACCEPTANCE[name](p["wheel_radius"])
     exact, _ = run(p, excitation)

@@ -1,4 +1,5 @@
-"""Approximate models as the paper reports them; property tests over the input and parameter ranges."""
+"""Approximate models as the paper reports them; property tests over the input and
+parameter ranges."""
 
 import numpy as np
 import pytest
@@ -111,9 +112,9 @@ def step_by_step(m, inputs: TireInputs, resume: bool = False):
 
 @pytest.mark.parametrize("distribution", ["uniform", "trapezoidal", "quartic"])
 def test_series_run_equals_stepping(distribution):
-    """model.run (the time loop in the kernel: simulate, replay) and output/step per step (the node)
-    are one computation: bit-equal, pieces (the release after the lock crosses many records a step)
-    and re-derivations (0.3 s of free rolling at slip 1e-7 after it) included."""
+    """model.run (the time loop in the kernel: simulate, replay) and output/step per step
+    (the node) are one computation: bit-equal, pieces (the release after the lock crosses many
+    records a step) and re-derivations (0.3 s of free rolling at slip 1e-7 after it) included."""
     p = params.validate({"distribution": distribution})
     lock = scenarios.lock_and_release(wheel_radius=0.3)
     rolling = np.full(300, lock.vx[-1])
@@ -181,8 +182,9 @@ def test_four_tire_series_equals_stepping():
 
 @pytest.mark.parametrize("model_name", ["exact", "kappa", "kappa_ss"])
 def test_friction_level_per_step_in_a_series(model_name):
-    """theta changed per step inside run() equals setting model.friction_level before each step, and
-    scales the friction: theta = 0.5 halves the sliding force of a locked wheel at steady state."""
+    """theta changed per step inside run() equals setting model.friction_level before
+    each step, and scales the friction: theta = 0.5 halves the sliding force of a locked
+    wheel at steady state."""
     p = params.validate({"model": model_name})
     inputs = stacked([scenarios.lock_and_release(wheel_radius=0.3)], None)
     T = inputs.omega.shape[0]

@@ -37,14 +37,16 @@ def series(p: dict, excitation) -> tuple[np.ndarray, np.ndarray]:
 
 
 def benchmark_drive(rate_hz: float, duration: float = 1.5) -> scenarios.Excitation:
-    """The benchmarks' drive (targets.drive): 20 m/s, slip ratio +-3 % at 0.5 Hz, slip angle +-2 deg at 0.3 Hz."""
+    """The benchmarks' drive (targets.drive): 20 m/s, slip ratio +-3 % at 0.5 Hz, slip angle
+    +-2 deg at 0.3 Hz."""
     return scenarios.Excitation(*drive(duration, rate_hz))
 
 
 def kink_aligned_drive(p: dict, rate_hz: float, duration: float = 1.5) -> scenarios.Excitation:
-    """The drive's slip ratio and slip angle with the wheel's speed |omega r| held at L / 12 ms (20.8 m/s)
-    and the vehicle's speed moving instead (20.2-21.5 m/s): the characteristic at the patch's end then
-    changes record at the steps' ends at every rate from 1 to 8 kHz, so no kink splits a step."""
+    """The drive's slip ratio and slip angle with the wheel's speed |omega r| held at L / 12 ms
+    (20.8 m/s) and the vehicle's speed moving instead (20.2-21.5 m/s): the characteristic at
+    the patch's end then changes record at the steps' ends at every rate from 1 to 8 kHz, so no
+    kink splits a step."""
     t = np.arange(int(round(duration * rate_hz))) / rate_hz
     spin = p["patch_length"] / 0.012
     vx = spin / (1.0 + 0.03 * np.sin(np.pi * t))
@@ -58,11 +60,11 @@ def kink_aligned_drive(p: dict, rate_hz: float, duration: float = 1.5) -> scenar
 
 @pytest.mark.parametrize("distribution", ["uniform", "quartic"])
 def test_rk4_is_fourth_order(distribution):
-    """Inputs new every step: RK4's error against the closed-form step falls 17-25-fold per halving of the
-    step from 1 to 8 kHz (measured; 16 for fourth order). The drive keeps the kinks of z(t, L) at the steps'
-    ends: on the benchmarks' drive a kink splits each step where the wheel's speed puts it, a piece's error
-    goes as its length^5, and so the error at a rate depends on where the kinks fall by up to 16x (measured
-    ratios 3.7-42 there)."""
+    """Inputs new every step: RK4's error against the closed-form step falls 17-25-fold per halving
+    of the step from 1 to 8 kHz (measured; 16 for fourth order). The drive keeps the kinks of
+    z(t, L) at the steps' ends: on the benchmarks' drive a kink splits each step where the wheel's
+    speed puts it, a piece's error goes as its length^5, and so the error at a rate depends on
+    where the kinks fall by up to 16x (measured ratios 3.7-42 there)."""
     errors = []
     for rate in RATES_HZ:
         p = params.validate({"distribution": distribution, "rate_hz": rate})
@@ -81,9 +83,10 @@ def test_rk4_is_fourth_order(distribution):
     "distribution, torque_bar", [("uniform", 1e-4), ("trapezoidal", 1e-4), ("quartic", 3e-4)]
 )
 def test_rk4_on_the_drive_at_1khz_is_near_the_reference(distribution, torque_bar):
-    """The benchmarks' drive at 1 kHz, one RK4 sub-step per piece: measured 4.3e-6 of peak F at most
-    (all loads) and of peak Mz 2.2e-5 (uniform), 6.3e-6 (trapezoidal), 2.5e-4 (quartic: its torque needs
-    the moments up to xi^5, whose transport RK4 truncates; 1e-4 would take sub-steps of 0.7 ms)."""
+    """The benchmarks' drive at 1 kHz, one RK4 sub-step per piece: measured 4.3e-6 of peak F at
+    most (all loads) and of peak Mz 2.2e-5 (uniform), 6.3e-6 (trapezoidal), 2.5e-4 (quartic: its
+    torque needs the moments up to xi^5, whose transport RK4 truncates; 1e-4 would take
+    sub-steps of 0.7 ms)."""
     p = params.validate({"distribution": distribution})
     excitation = benchmark_drive(p["rate_hz"])
     rk4, counts = series({**p, **RK4}, excitation)
@@ -103,9 +106,10 @@ LOCK_CASES = [
 
 @pytest.mark.parametrize("name, distribution, sigma0", LOCK_CASES)
 def test_rk4_to_lock_and_back_is_near_the_reference(name, distribution, sigma0):
-    """Braking ramps to lock and lock-and-release at 1 kHz (the exact model's cases): measured worst 2.0e-4 of
-    peak F; of peak Mz 4.4e-4 at sigma0 = 500 (quartic), 8.4e-4 at 150 and 1000 but 1.2e-3 at
-    lock-and-release, quartic, sigma0 = 1000 (the bristles relaxing at C0 h ~ 0.45 after the release)."""
+    """Braking ramps to lock and lock-and-release at 1 kHz (the exact model's cases): measured
+    worst 2.0e-4 of peak F; of peak Mz 4.4e-4 at sigma0 = 500 (quartic), 8.4e-4 at 150 and 1000
+    but 1.2e-3 at lock-and-release, quartic, sigma0 = 1000 (the bristles relaxing at C0 h ~ 0.45
+    after the release)."""
     _, reference = acceptance_pair(name, distribution, sigma0)
     p = params.validate({"distribution": distribution, "sigma0": [sigma0, sigma0], **RK4})
     rk4, _ = series(p, scenarios.ACCEPTANCE[name](p["wheel_radius"]))
@@ -116,9 +120,9 @@ def test_rk4_to_lock_and_back_is_near_the_reference(name, distribution, sigma0):
 
 
 def test_rk4_at_lock_is_sub_stepped_bounded_and_near_the_closed_form():
-    """Locked (C0 1.6e4 1/s, C0 h = 16, outside RK4's stability interval [-2.785, 0]): ceil(C0 h / 0.5) = 33
-    sub-steps per step, counted as the step's sub-steps; the outputs stay within 1e-3 of peak of the
-    closed form's over the whole lock-and-release (measured 4.4e-4)."""
+    """Locked (C0 1.6e4 1/s, C0 h = 16, outside RK4's stability interval [-2.785, 0]): ceil(C0
+    h / 0.5) = 33 sub-steps per step, counted as the step's sub-steps; the outputs stay within 1e-3
+    of peak of the closed form's over the whole lock-and-release (measured 4.4e-4)."""
     p = params.validate({})
     excitation = scenarios.lock_and_release(wheel_radius=p["wheel_radius"])
     kinematics = Kinematics.of(
@@ -141,9 +145,9 @@ def test_rk4_at_lock_is_sub_stepped_bounded_and_near_the_closed_form():
 
 
 def test_a_switch_at_run_time_keeps_the_state():
-    """closed_form to rk4 while locked, back after the release: the step of each switch emits exactly the
-    closed form's forces (the same state), the sub-step counts follow the integrator, and the run stays
-    within 1e-3 of peak of the closed form's."""
+    """closed_form to rk4 while locked, back after the release: the step of each switch emits
+    exactly the closed form's forces (the same state), the sub-step counts follow the integrator,
+    and the run stays within 1e-3 of peak of the closed form's."""
     p = params.validate({})
     excitation = scenarios.lock_and_release(wheel_radius=p["wheel_radius"])
     closed, switched = TireForceEstimator(p), TireForceEstimator(p)
@@ -172,9 +176,10 @@ def test_a_switch_at_run_time_keeps_the_state():
 
 
 def test_simulate_replay_and_the_verb_take_the_integrator(tmp_path):
-    """lugre_tire_ros.simulate(..., integrator="rk4"), replay and the simulate verb with integrator: rk4 in
-    the parameter file give the same forces (the bundled lock-and-release bag at 500 Hz), other than the
-    closed form's (measured 1.3e-3 of peak Mz at this rate); a name that is no integrator is refused by name."""
+    """lugre_tire_ros.simulate(..., integrator="rk4"), replay and the simulate verb with
+    integrator: rk4 in the parameter file give the same forces (the bundled lock-and-release bag at
+    500 Hz), other than the closed form's (measured 1.3e-3 of peak Mz at this rate); a name that is
+    no integrator is refused by name."""
     rate = {"rate_hz": 500.0}
     replayed = replay(BAG, params.validate({**rate, **RK4}))
     _, rows = held_inputs(BAG)

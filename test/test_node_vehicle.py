@@ -1,4 +1,5 @@
-"""The node in vehicle mode: four wheel speeds, body twist and steering in; four tires and the body out."""
+"""The node in vehicle mode: four wheel speeds, body twist and steering in; four tires
+and the body out."""
 
 from __future__ import annotations
 
@@ -44,8 +45,9 @@ def expected(params: dict = PARAMS) -> np.ndarray:
 def published(
     ros_env, params_file: str, node_name: str, changes: dict | None = None
 ) -> dict[str, list]:
-    """The node on params_file fed the car's signals every 10 ms: its messages on each output, 20 or more
-    (with changes: 20 or more after one set_parameters request of them, which must succeed)."""
+    """The node on params_file fed the car's signals every 10 ms: its messages on each
+    output, 20 or more (with changes: 20 or more after one set_parameters request of them,
+    which must succeed)."""
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node(node_name, context=context)
@@ -112,8 +114,8 @@ def test_vehicle_mode_publishes_four_tires_and_the_body(ros_env, tmp_path):
 
 
 def test_per_axle_tires_from_a_nested_parameter_file(ros_env, tmp_path):
-    """front: {sigma0: ..} in the parameter file (ROS's nested names) is front.sigma0: the front tires
-    publish the front tire's forces, the rear ones their own friction's."""
+    """front: {sigma0: ..} in the parameter file (ROS's nested names) is front.sigma0: the front
+    tires publish the front tire's forces, the rear ones their own friction's."""
     want = expected(dict(PARAMS, **{"front.sigma0": [250.0, 250.0], "rear.mu_k": 0.4}))
     assert not np.allclose(want[0], expected()[0])  # the front tires differ from the shared tire
     path = write_params(
@@ -128,8 +130,8 @@ def test_per_axle_tires_from_a_nested_parameter_file(ros_env, tmp_path):
 
 
 def test_per_axle_tires_change_at_run_time_through_set_parameters(ros_env, tmp_path):
-    """rear.sigma0, unset at start (the shared tire's), set through the node's set_parameters service: the
-    rear tires publish the new tire's forces, the front ones keep theirs."""
+    """rear.sigma0, unset at start (the shared tire's), set through the node's set_parameters
+    service: the rear tires publish the new tire's forces, the front ones keep theirs."""
     changed = dict(PARAMS, **{"rear.sigma0": [300.0, 300.0]})
     want = expected(changed)
     received = published(

@@ -1,5 +1,6 @@
-"""distribution: piecewise, a user's load shape: checked as one set, then every model on it, the exact
-lumped model against the distributed reference (errors <= 1e-3 of the peak in F, 2e-3 in Mz)."""
+"""distribution: piecewise, a user's load shape: checked as one set, then every model on
+it, the exact lumped model against the distributed reference (errors <= 1e-3 of the peak
+in F, 2e-3 in Mz)."""
 
 from pathlib import Path
 

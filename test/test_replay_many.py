@@ -1,5 +1,6 @@
-"""`lugre-tire replay-many` on Dask: outputs byte-identical to `replay`, a damaged and a foreign bag
-failing alone, a killed worker's bags replayed elsewhere, the re-run skip, one-line user errors."""
+"""`lugre-tire replay-many` on Dask: outputs byte-identical to `replay`, a damaged and a
+foreign bag failing alone, a killed worker's bags replayed elsewhere, the re-run skip,
+one-line user errors."""
 
 from __future__ import annotations
 
@@ -273,9 +274,10 @@ def run_killing_a_worker(client, command: list[str]) -> tuple[list[str], int, st
 
 
 def test_a_killed_workers_bags_are_replayed_by_another(tmp_path):
-    """The scheduler hands a killed worker's bags to the other worker (or the one its nanny
-    restarts): every bag is written once, whole, as `replay` writes it. With no failures allowed
-    (distributed.scheduler.allowed-failures 0) those bags fail as `worker lost` and the rest go on."""
+    """The scheduler hands a killed worker's bags to the other worker (or the one its
+    nanny restarts): every bag is written once, whole, as `replay` writes it. With no
+    failures allowed (distributed.scheduler.allowed-failures 0) those bags fail as
+    `worker lost` and the rest go on."""
     bags = make_bags(tmp_path / "bags")
     good = [name for name in bags if name not in ("damaged", "foreign", "cut")]
     params = tmp_path / "p.yaml"

@@ -1,5 +1,5 @@
-"""Magic Formula property files for the tests: the shared Project Chrono files (read where they are,
-never copied) and small synthetic ones (made-up coefficients) written from text."""
+"""Magic Formula property files for the tests: the shared Project Chrono files (read where they
+are, never copied) and small synthetic ones (made-up coefficients) written from text."""
 
 from __future__ import annotations
 

@@ -12,15 +12,15 @@ Each estimate is the median of its samples, with the half interquartile range as
 needs MIN_SAMPLES samples spanning MIN_SECONDS (a 5 Hz steering signal gives 48 samples in 9.6 s).
 Accelerations are the log's (acceleration_source) or, without one, derived from the body twist.
 
-It also reports each signal's white noise, sigma = 1.4826 MAD(second differences) / sqrt(6) over its
-own samples (a smooth signal's second differences are its noise's, whose variance is 6 sigma^2), and
-the slip-velocity noise they make, sqrt(sigma_vy^2 + sigma_wheel^2). Answered by the bristle damping
-at every sample, that noise is sigma1 sigma_v per unit load in the force: above NOISY_DAMPING the
-report suggests a remedy for fit: where the lateral velocity's noise is most of it and an accelerometer
-measures a_y and the yaw rate is measured, fusing the lateral velocity from them (--fuse-sideslip
-FUSION_HZ, a complementary filter that is exact for the signal); else smoothing the inputs
-(--smooth-inputs) at SMOOTHING_FACTOR times the frequency below which 95 % of the sideslip's and the
-steering's variance lies, within SMOOTHING_RANGE.
+It also reports each signal's white noise, sigma = 1.4826 MAD(second differences) / sqrt(6) over
+its own samples (a smooth signal's second differences are its noise's, whose variance is 6
+sigma^2), and the slip-velocity noise they make, sqrt(sigma_vy^2 + sigma_wheel^2). Answered by the
+bristle damping at every sample, that noise is sigma1 sigma_v per unit load in the force: above
+NOISY_DAMPING the report suggests a remedy for fit: where the lateral velocity's noise is most of
+it and an accelerometer measures a_y and the yaw rate is measured, fusing the lateral velocity from
+them (--fuse-sideslip FUSION_HZ, a complementary filter that is exact for the signal); else
+smoothing the inputs (--smooth-inputs) at SMOOTHING_FACTOR times the frequency below which 95 % of
+the sideslip's and the steering's variance lies, within SMOOTHING_RANGE.
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ SMOOTHING_RANGE = (1.0, 10.0)  # Hz
 
 @dataclass(frozen=True)
 class Estimate:
-    """Median of the selected samples (shape () or (4,)), half interquartile range, sample count and the
-    log time they span (s); value None when there were fewer than MIN_SAMPLES."""
+    """Median of the selected samples (shape () or (4,)), half interquartile range, sample count
+    and the log time they span (s); value None when there were fewer than MIN_SAMPLES."""
 
     value: np.ndarray | None
     spread: np.ndarray | None
@@ -69,9 +69,9 @@ class Estimate:
 
 @dataclass(frozen=True)
 class Noise:
-    """The log's signals' white-noise standard deviations {signal: (sigma, unit)}, the slip-velocity noise
-    (m/s), what the bristle damping makes of it per unit load (sigma1 sigma_v), and the suggested
-    smoothing of the inputs for fit (Hz; None: not needed or not known)."""
+    """The log's signals' white-noise standard deviations {signal: (sigma, unit)}, the
+    slip-velocity noise (m/s), what the bristle damping makes of it per unit load (sigma1 sigma_v),
+    and the suggested smoothing of the inputs for fit (Hz; None: not needed or not known)."""
 
     signals: dict[str, tuple[float, str]]
     slip_velocity: float
@@ -242,9 +242,9 @@ def calibrate(
 
 
 def white_noise(values: np.ndarray) -> float:
-    """The white-noise standard deviation of samples (S,): 1.4826 MAD of the second differences / sqrt(6),
-    and for a quantised signal at least its step q's q / sqrt(12) (the MAD of a signal that mostly stays on
-    one step is 0)."""
+    """The white-noise standard deviation of samples (S,): 1.4826 MAD of the second
+    differences / sqrt(6), and for a quantised signal at least its step q's q / sqrt(12) (the MAD
+    of a signal that mostly stays on one step is 0)."""
     if len(values) < 5:
         return float("nan")
     second = np.diff(values, 2)
@@ -257,8 +257,9 @@ def white_noise(values: np.ndarray) -> float:
 
 
 def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | None:
-    """The frequency (Hz) below which 95 % of a signal's variance above its white-noise floor lies (its
-    periodogram over the mean sample interval); None when the signal is no more than its noise."""
+    """The frequency (Hz) below which 95 % of a signal's variance above its white-noise
+    floor lies (its periodogram over the mean sample interval); None when the signal is no
+    more than its noise."""
     if len(values) < 16:
         return None
     step = float(np.mean(np.diff(stamps_ns))) / 1e9
@@ -273,7 +274,8 @@ def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | 
 
 
 def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noise | None:
-    """The Noise of the log's signals (raw: {route topic: [(log ns, value)]}, values as the routes read them)."""
+    """The Noise of the log's signals (raw: {route topic: [(log ns, value)]}, values as the
+    routes read them)."""
 
     def series(topic: str, pick) -> tuple[np.ndarray, np.ndarray] | None:
         samples = raw.get(topic)

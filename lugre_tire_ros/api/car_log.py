@@ -1,4 +1,5 @@
-"""A synthetic car log with a real car's defects, for `calibrate` -> `fit` -> `replay` (tests, the guide).
+"""A synthetic car log with a real car's defects, for `calibrate` -> `fit` -> `replay` (tests, the
+guide).
 
 The car (CAR_PARAMETERS, a small front-engined car whose front tires are 30 % softer than its
 rear ones: TRUE_TIRES) drives a manoeuvre, logged at 50 Hz: straight at 20 m/s, a slalom whose
@@ -78,7 +79,8 @@ class LogDefects:
 
 @dataclass(frozen=True)
 class Manoeuvre:
-    """Segment durations (s): straight, slalom (two periods), straight, braking ramp and hold, straight."""
+    """Segment durations (s): straight, slalom (two periods), straight, braking ramp
+    and hold, straight."""
 
     peak_g: float = 0.6
     phases: tuple[float, float, float, float, float] = (3.0, 8.0, 2.0, 2.0, 3.0)
@@ -89,8 +91,8 @@ class Manoeuvre:
         return float(sum(self.phases))
 
     def targets(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(lateral, longitudinal) acceleration targets (m/s^2) at t (s): the slalom's sine, the braking's
-        ramp over its first 40 % and hold."""
+        """(lateral, longitudinal) acceleration targets (m/s^2) at t (s): the slalom's sine, the
+        braking's ramp over its first 40 % and hold."""
         straight, slalom, between, braking, _ = self.phases
         inside = (t >= straight) & (t < straight + slalom)
         lateral = np.where(
@@ -105,7 +107,8 @@ class Manoeuvre:
 
 @dataclass(frozen=True)
 class CarLog:
-    """What was written: the path, the truth (the full parameter set of the plant) and the messages."""
+    """What was written: the path, the truth (the full parameter set of the plant) and the
+    messages."""
 
     path: Path
     truth: dict = field(repr=False)
@@ -119,9 +122,9 @@ def car_parameters(**changes) -> dict:
 
 @dataclass(frozen=True)
 class Drive:
-    """A simulated drive at PLANT_HZ: times t (T,) s; the axle-centre steering angle (T,) rad and the road-wheel
-    angles (T, 4); the CG's body velocity vx, vy (T,) m/s, yaw rate (T,) rad/s and acceleration ax, ay (T,)
-    m/s^2 (x forward, y left); the wheels' spin (T, 4) rad/s."""
+    """A simulated drive at PLANT_HZ: times t (T,) s; the axle-centre steering angle (T,) rad and
+    the road-wheel angles (T, 4); the CG's body velocity vx, vy (T,) m/s, yaw rate (T,) rad/s and
+    acceleration ax, ay (T,) m/s^2 (x forward, y left); the wheels' spin (T, 4) rad/s."""
 
     t: np.ndarray
     delta: np.ndarray
@@ -137,12 +140,13 @@ class Drive:
 def simulate_drive(
     truth: dict, manoeuvre: Manoeuvre, steering_gain: float, braking_slip: float
 ) -> Drive:
-    """The car driven by its tires (truth's model, stepped as the node steps it, inputs held over each
-    step): a planar rigid body, m (dvx/dt - r vy) = sum Fx, m (dvy/dt + r vx) = sum Fy and yaw_inertia
-    dr/dt = Mz about the CG, stepped at PLANT_HZ with the forces of the step's start (explicit Euler;
-    the body's time constants are 0.1 s and more), the loads from the last step's accelerations. The
-    driver steers the axle-centre angle steering_gain times the lateral target (rad per m/s^2) and
-    brakes every wheel to a slip that follows the longitudinal target, braking_slip at braking_g."""
+    """The car driven by its tires (truth's model, stepped as the node steps it, inputs held over
+    each step): a planar rigid body, m (dvx/dt - r vy) = sum Fx, m (dvy/dt + r vx) = sum Fy and
+    yaw_inertia dr/dt = Mz about the CG, stepped at PLANT_HZ with the forces of the step's start
+    (explicit Euler; the body's time constants are 0.1 s and more), the loads from the last step's
+    accelerations. The driver steers the axle-centre angle steering_gain times the lateral target
+    (rad per m/s^2) and brakes every wheel to a slip that follows the longitudinal target,
+    braking_slip at braking_g."""
     geometry = geometry_from_params(truth)
     radii = np.asarray(geometry.wheel_radii)
     t = np.arange(int(round(manoeuvre.duration * PLANT_HZ)) + 1) / PLANT_HZ
@@ -173,9 +177,10 @@ def simulate_drive(
 
 
 def tuned_drive(truth: dict, manoeuvre: Manoeuvre) -> Drive:
-    """simulate_drive of the truth with the steering gain and braking slip that reach the manoeuvre's
-    peak lateral and braking accelerations, found by TUNING_ROUNDS of scaling on the exact model (the
-    lumped model of the same tires: fast, and equal to the distributed one to rounding)."""
+    """simulate_drive of the truth with the steering gain and braking slip that reach the
+    manoeuvre's peak lateral and braking accelerations, found by TUNING_ROUNDS of scaling on
+    the exact model (the lumped model of the same tires: fast, and equal to the distributed
+    one to rounding)."""
     exact = dict(truth, model="exact")
     wheelbase = truth["cg_to_front_axle"] + truth["cg_to_rear_axle"]
     gain, slip = wheelbase / SPEED**2, 0.05  # kinematic steering, a braking slip to start from
@@ -193,9 +198,9 @@ def write_car_log(
     seed: int = SEED,
     plant: str = "distributed",
 ) -> CarLog:
-    """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters. plant:
-    the tires' model (the distributed reference; "exact", equal to it to rounding and a hundred times
-    faster, for timing runs)."""
+    """Write the car's log (rosbag2 MCAP) of the manoeuvre; returns it with the plant's parameters.
+    plant: the tires' model (the distributed reference; "exact", equal to it to rounding and a
+    hundred times faster, for timing runs)."""
     from geometry_msgs.msg import TwistStamped
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Imu, JointState

@@ -87,8 +87,9 @@ FRICTION = ("mu_k", "mu_s", "friction_level")
 
 @dataclass(frozen=True)
 class ModelRun:
-    """A parameter set's model at a log's measured samples: values (R, C) in the log's channels, and
-    per sample the highest utilisation of a tire's friction limit, |(fx, fy)| / (theta mu_s Fn)."""
+    """A parameter set's model at a log's measured samples: values (R, C) in the log's channels,
+    and per sample the highest utilisation of a tire's friction limit,
+    |(fx, fy)| / (theta mu_s Fn)."""
 
     values: np.ndarray
     utilisation: np.ndarray
@@ -96,10 +97,10 @@ class ModelRun:
 
 @dataclass(frozen=True)
 class FitLog:
-    """Measured samples: times t (R,) s from the log's start, values (R, C) in channels (NaN: no sample
-    of that channel at the row), what the measured values are per unit of friction limit's scale
-    (limit_scale (R,): theta mu_k times it is the friction limit of the measured force's magnitude),
-    and run(params) -> ModelRun at the samples."""
+    """Measured samples: times t (R,) s from the log's start, values (R, C) in channels (NaN: no
+    sample of that channel at the row), what the measured values are per unit of friction limit's
+    scale (limit_scale (R,): theta mu_k times it is the friction limit of the measured force's
+    magnitude), and run(params) -> ModelRun at the samples."""
 
     t: np.ndarray
     measured: np.ndarray
@@ -119,7 +120,8 @@ def step_of(steps: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _utilisation(params: dict, forces: np.ndarray, normal_force: np.ndarray) -> np.ndarray:
-    """(R,) the highest |(fx, fy)| / (theta mu_s Fn) over the tires (R, n, 3), each with its own mu_s."""
+    """(R,) the highest |(fx, fy)| / (theta mu_s Fn) over the tires (R, n, 3), each
+    with its own mu_s."""
     limit = np.empty(forces.shape[1])
     for group in tire_groups(params, forces.shape[1]):
         limit[group.tires] = group.params["friction_level"] * group.params["mu_s"]
@@ -127,7 +129,8 @@ def _utilisation(params: dict, forces: np.ndarray, normal_force: np.ndarray) -> 
 
 
 def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
-    """A CSV's FitLog (the file's normal_force column, else params' normal_force: its friction limit)."""
+    """A CSV's FitLog (the file's normal_force column, else params' normal_force: its friction
+    limit)."""
     from .simulate import simulate
 
     table = read_inputs(path, extra=CHANNELS)
@@ -184,10 +187,10 @@ def windows_problem(
     windows: int = COARSE_WINDOWS,
     window_s: float = COARSE_WINDOW_S,
 ) -> Problem:
-    """The fit's problem on `windows` windows of window_s (s) of a one-tire table: the model over every
-    window at once (a tire per window, from the steady state at its start), against the measured
-    samples (R, C) (channels `columns` of the model's) that fall in the windows after their first
-    COARSE_SETTLE_S."""
+    """The fit's problem on `windows` windows of window_s (s) of a one-tire table: the model over
+    every window at once (a tire per window, from the steady state at its start), against the
+    measured samples (R, C) (channels `columns` of the model's) that fall in the windows after
+    their first COARSE_SETTLE_S."""
     steps, series = held_steps(params, table)
     length = min(len(steps), int(round(window_s * params["rate_hz"])))
     settle = int(round(COARSE_SETTLE_S * params["rate_hz"]))
@@ -214,8 +217,8 @@ def windows_problem(
 
 
 def _run_held(params: dict, log) -> np.ndarray:
-    """The forces (T, n, 3) of params' model over a HeldLog's held inputs, from the steady state of the
-    first (as the replay starts)."""
+    """The forces (T, n, 3) of params' model over a HeldLog's held inputs, from the steady state of
+    the first (as the replay starts)."""
     estimator = TireForceEstimator(params, n=log.inputs.omega.shape[1])
     first = TireInputs(*(values[0] for values in log.inputs))
     estimator.hold_spin(first.omega)
@@ -227,9 +230,9 @@ def _run_held(params: dict, log) -> np.ndarray:
 
 
 def smoothed(held, cutoff_hz: float, rate_hz: float):
-    """The HeldLog with its held inputs low-passed forward and backward (first order at cutoff_hz, at
-    rate_hz): zero phase, so the signal is not delayed while the noise of the inputs is cut, for fitting
-    (errors in variables: noise in the inputs biases a least-squares fit of the tire)."""
+    """The HeldLog with its held inputs low-passed forward and backward (first order at cutoff_hz,
+    at rate_hz): zero phase, so the signal is not delayed while the noise of the inputs is cut, for
+    fitting (errors in variables: noise in the inputs biases a least-squares fit of the tire)."""
     import dataclasses
 
     decay = math.exp(-2.0 * math.pi * cutoff_hz / rate_hz)
@@ -242,17 +245,17 @@ def smoothed(held, cutoff_hz: float, rate_hz: float):
 
 
 def fused_sideslip(held, params: dict, cutoff_hz: float):
-    """The HeldLog with its wheels' velocities from a lateral velocity fused from the accelerometer and
-    the gyro above cutoff_hz and the twist's below it: a complementary filter, exact for the signal
-    (its two paths carry the same signal and their gains add to one) and cutting the sideslip sensor's
-    noise to what passes a first-order low-pass at cutoff_hz.
+    """The HeldLog with its wheels' velocities from a lateral velocity fused from the accelerometer
+    and the gyro above cutoff_hz and the twist's below it: a complementary filter, exact for the
+    signal (its two paths carry the same signal and their gains add to one) and cutting the
+    sideslip sensor's noise to what passes a first-order low-pass at cutoff_hz.
 
-    At the twist samples, at the CG: dvy/dt = a_y - r vx - b, with b the accelerometer's bias over the
-    log, (integral of (a_y - r vx) dt - (vy_end - vy_start)) / duration; the estimate runs
-    y_k = alpha (y_(k-1) + dt dvy/dt) + (1 - alpha) vy_k, alpha = exp(-2 pi f dt), forward and backward in
-    time, averaged (each end's start-up transient halved). Its difference from the twist's vy, held as
-    the twist is (linearly with input_hold linear), moves each wheel's velocity by its steering angle
-    delta: vx_w += sin(delta) d, vy_w += cos(delta) d."""
+    At the twist samples, at the CG: dvy/dt = a_y - r vx - b, with b the accelerometer's bias over
+    the log, (integral of (a_y - r vx) dt - (vy_end - vy_start)) / duration; the estimate runs
+    y_k = alpha (y_(k-1) + dt dvy/dt) + (1 - alpha) vy_k, alpha = exp(-2 pi f dt), forward and
+    backward in time, averaged (each end's start-up transient halved). Its difference from the
+    twist's vy, held as the twist is (linearly with input_hold linear), moves each wheel's velocity
+    by its steering angle delta: vx_w += sin(delta) d, vy_w += cos(delta) d."""
     import dataclasses
 
     from ..vehicle import WHEELS
@@ -309,8 +312,8 @@ def bag_log(
     sideslip_hz: float = 0.0,
 ) -> FitLog:
     """A bag's FitLog: wheel mode against a measured WrenchStamped topic, vehicle mode against mass
-    times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs smoothed();
-    sideslip_hz > 0: the lateral velocity fused_sideslip() (before smoothing)."""
+    times the body acceleration of the acceleration_source; smoothing_hz > 0: the inputs
+    smoothed(); sideslip_hz > 0: the lateral velocity fused_sideslip() (before smoothing)."""
     from ..bag import BagError, open_bag
     from .replay import held_log
 
@@ -377,9 +380,9 @@ def _wheel_bag_log(path, params: dict, held, measured_topic: str | None) -> FitL
 
 @dataclass(frozen=True)
 class _Stream:
-    """One measured channel of a vehicle log: its samples' stamps (S,) ns and values (S,), the steps
-    (S,) the model is read at, and the first-order filter gains (S,) of the model's values over the
-    samples (a signal derived from the twist, low-passed at accel_filter_hz), or None."""
+    """One measured channel of a vehicle log: its samples' stamps (S,) ns and values (S,), the
+    steps (S,) the model is read at, and the first-order filter gains (S,) of the model's values
+    over the samples (a signal derived from the twist, low-passed at accel_filter_hz), or None."""
 
     channel: int
     stamps_ns: np.ndarray
@@ -391,8 +394,9 @@ class _Stream:
 def _derived(
     stamps_ns: np.ndarray, steps_s: np.ndarray, cutoff_hz: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A signal derived over sample intervals (a difference quotient: the interval's mean) is compared
-    with the model mid-interval: (the steps at the midpoints (S,), the low-pass gains (S,) at cutoff_hz)."""
+    """A signal derived over sample intervals (a difference quotient: the interval's mean) is
+    compared with the model mid-interval: (the steps at the midpoints (S,), the low-pass gains
+    (S,) at cutoff_hz)."""
     times = np.r_[stamps_ns[:1], 0.5 * (stamps_ns[1:] + stamps_ns[:-1])] / NS
     return step_of(steps_s, times), -np.expm1(
         -2.0 * math.pi * cutoff_hz * np.diff(stamps_ns, prepend=stamps_ns[0]) / NS
@@ -400,12 +404,12 @@ def _derived(
 
 
 def _vehicle_log(path, params: dict, held) -> FitLog:
-    """Vehicle mode: mass times the acceleration samples on the measured axes against the tires' summed
-    body force, and (yaw_inertia given, the yaw rate measured) yaw_inertia times the yaw acceleration against their yaw
-    moment about the CG, the yaw balance that tells the front tires from the rear ones. Signals derived
-    from the twist (the acceleration with acceleration_source twist, the yaw acceleration) are
-    low-passed as the adapter does, the model's values alike; with input_lowpass_hz the measured
-    signals are low-passed as the model's inputs are."""
+    """Vehicle mode: mass times the acceleration samples on the measured axes against the tires'
+    summed body force, and (yaw_inertia given, the yaw rate measured) yaw_inertia times the yaw
+    acceleration against their yaw moment about the CG, the yaw balance that tells the front tires
+    from the rear ones. Signals derived from the twist (the acceleration with acceleration_source
+    twist, the yaw acceleration) are low-passed as the adapter does, the model's values alike; with
+    input_lowpass_hz the measured signals are low-passed as the model's inputs are."""
     source = params["acceleration_source"]
     if source == "none":
         raise UserError(
@@ -489,9 +493,10 @@ def _vehicle_run(
     yaw: int | None,
     decimation: int = 1,
 ) -> ModelRun:
-    """A vehicle log's ModelRun of params: the tires over the held inputs (every decimation-th step, at
-    rate_hz / decimation: the coarse problem's cheaper model), their body wrench at the streams' steps,
-    each stream's values (low-passed where it is derived), rows in the log's order."""
+    """A vehicle log's ModelRun of params: the tires over the held inputs (every
+    decimation-th step, at rate_hz / decimation: the coarse problem's cheaper model), their
+    body wrench at the streams' steps, each stream's values (low-passed where it is derived),
+    rows in the log's order."""
     import dataclasses
 
     from ..vehicle.adapter import VehicleInputs
@@ -541,8 +546,9 @@ def _vehicle_run(
 
 
 def _low_passed_columns(values: np.ndarray, stamps_ns: np.ndarray, cutoff_hz: float) -> np.ndarray:
-    """Each column of values (R, C) (NaN: no sample) low-passed first-order at cutoff_hz over its own
-    samples (stamps (R,) ns): the input low-pass (input_lowpass_hz) of the model, on the measured signal."""
+    """Each column of values (R, C) (NaN: no sample) low-passed first-order at cutoff_hz over
+    its own samples (stamps (R,) ns): the input low-pass (input_lowpass_hz) of the model, on
+    the measured signal."""
     out = np.full_like(values, np.nan)
     for column in range(values.shape[1]):
         rows = np.flatnonzero(np.isfinite(values[:, column]))
@@ -586,8 +592,9 @@ def check_log(
 
 
 def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
-    """(R,) bool: the samples (times t, s from the log's start) in the held-out blocks, every
-    HOLDOUT_BLOCK_S block b with floor((b + 1) f) > floor(b f), i.e. a share f of the blocks, evenly spread."""
+    """(R,) bool: the samples (times t, s from the log's start) in the held-out blocks,
+    every HOLDOUT_BLOCK_S block b with floor((b + 1) f) > floor(b f), i.e. a share f of the
+    blocks, evenly spread."""
     block = np.floor(t / HOLDOUT_BLOCK_S)
     return np.floor((block + 1.0) * fraction) > np.floor(block * fraction)
 
@@ -595,10 +602,10 @@ def holdout_rows(t: np.ndarray, fraction: float) -> np.ndarray:
 def clamped(
     log: FitLog, params: dict, free: list[FreeParameter], verdicts: list[Verdict]
 ) -> dict[str, str]:
-    """{free friction parameter: reason} when friction acts as a clamp on the log: on more than CLAMP_SHARE
-    of the samples a tire sits at its friction limit while the measured force is far below it; or a
-    free stiffness is not determined while the tires sit at the limit on more than CLAMP_SHARE_STIFF of
-    the samples (the limit, not the tire, shapes the modelled forces)."""
+    """{free friction parameter: reason} when friction acts as a clamp on the log: on more than
+    CLAMP_SHARE of the samples a tire sits at its friction limit while the measured force is far
+    below it; or a free stiffness is not determined while the tires sit at the limit on more than
+    CLAMP_SHARE_STIFF of the samples (the limit, not the tire, shapes the modelled forces)."""
     names = [p.name for p in free if (SPECS[p.parameter].fallback or p.parameter) in FRICTION]
     if not names:
         return {}
@@ -663,7 +670,8 @@ class Score:
 
 @dataclass(frozen=True)
 class Holdout:
-    """The held-out samples' scores of the start, the fitted parameters and the zero-force predictor."""
+    """The held-out samples' scores of the start, the fitted parameters and the
+    zero-force predictor."""
 
     samples: int
     fraction: float
@@ -674,7 +682,8 @@ class Holdout:
 
 @dataclass(frozen=True)
 class FitOutcome:
-    """A fit: the log, the result, each free parameter's verdict and, with a holdout, its scores."""
+    """A fit: the log, the result, each free parameter's verdict and, with a holdout, its
+    scores."""
 
     log: FitLog
     result: FitResult
@@ -857,8 +866,8 @@ def run_fit(
 
 
 def plot_fit(path: str, log: FitLog, initial: dict, result: FitResult) -> None:
-    """Measured against the start's and the fitted model's forces, one panel per channel, on time from
-    the log's start."""
+    """Measured against the start's and the fitted model's forces, one panel per channel, on time
+    from the log's start."""
     try:
         import matplotlib
     except ImportError:

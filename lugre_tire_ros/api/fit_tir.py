@@ -59,7 +59,8 @@ SMALL_SLIP = 2e-3
 
 
 class Curves(NamedTuple):
-    """Pure-slip curves: fx (R,) N along the kappa sweep, fy (R,) N and mz (R,) N m along the alpha sweep."""
+    """Pure-slip curves: fx (R,) N along the kappa sweep, fy (R,) N and mz (R,) N m
+    along the alpha sweep."""
 
     fx: np.ndarray
     fy: np.ndarray
@@ -67,7 +68,8 @@ class Curves(NamedTuple):
 
 
 class ChannelRms(NamedTuple):
-    """RMS difference of the model from the Magic Formula, % of the MF's peak |value| on its pure sweep."""
+    """RMS difference of the model from the Magic Formula, % of the MF's peak |value|
+    on its pure sweep."""
 
     fx: float
     fy: float
@@ -180,10 +182,10 @@ def deviations(mf: MagicFormula, params: dict, load: float, speed: float) -> lis
 
 def start_values(params: dict, free, mf: MagicFormula, load: float, speed: float) -> dict:
     """params with the free sigma0, mu_s, mu_k and stribeck_velocity started from the MF's curves:
-    sigma0 per axis scaled so that the model's slope at the origin is the MF's Kx and Ky (it is about
-    proportional to sigma0); mu_s START_MU_S x the larger MF peak mu = D / Fz, mu_k START_MU_K x the
-    MF's mean |F| / Fz at the ends of the ranges (within the fixed one of them, if one is), v_s the
-    slip speed kappa V at the MF's Fx peak."""
+    sigma0 per axis scaled so that the model's slope at the origin is the MF's Kx and Ky (it is
+    about proportional to sigma0); mu_s START_MU_S x the larger MF peak mu = D / Fz, mu_k
+    START_MU_K x the MF's mean |F| / Fz at the ends of the ranges (within the fixed one of them, if
+    one is), v_s the slip speed kappa V at the MF's Fx peak."""
     longitudinal, lateral = mf.longitudinal(load), mf.lateral(load)
     small = np.array([-SMALL_SLIP, SMALL_SLIP])
     slopes = steady_forces(
@@ -293,8 +295,8 @@ def run_tir_fit(
 
 
 def fitted_text(fitted: TirFit) -> str:
-    """FITTED.yaml: the parameters with the fitted values as a node parameter file, under a header of
-    the tire, operating point, radius, free parameters' verdicts and differences from the MF."""
+    """FITTED.yaml: the parameters with the fitted values as a node parameter file, under a header
+    of the tire, operating point, radius, free parameters' verdicts and differences from the MF."""
     import yaml
 
     result = fitted.result
@@ -356,8 +358,8 @@ def report_text(fitted: TirFit) -> str:
 
 
 def plot_tir_fit(path: str, fitted: TirFit, mf: MagicFormula, start: dict) -> None:
-    """Fx(kappa), Fy(alpha), Mz(alpha): the MF and the fitted model at the OPERATING_FACTORS loads at the
-    fitting speed, the start at the fitting load."""
+    """Fx(kappa), Fy(alpha), Mz(alpha): the MF and the fitted model at the OPERATING_FACTORS loads
+    at the fitting speed, the start at the fitting load."""
     try:
         import matplotlib
     except ImportError:

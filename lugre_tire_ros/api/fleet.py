@@ -316,7 +316,8 @@ def previous_outcomes(out_dir: str | os.PathLike) -> dict[str, dict[str, str]]:
 
 
 def kept(job: BagJob, previous: dict[str, dict[str, str]]) -> BagOutcome:
-    """The outcome of an up-to-date bag, with the figures (and warnings) of its row in the earlier index."""
+    """The outcome of an up-to-date bag, with the figures (and warnings) of its row in
+    the earlier index."""
     row = previous.get(job.name, {})
     if row.get("status") not in (OK, UP_TO_DATE) or row.get("input") != str(job.source):
         return BagOutcome(job.name, job.source, UP_TO_DATE)
@@ -354,8 +355,8 @@ def summary_table(outcomes: list[BagOutcome]) -> str:
 
 
 def write_index(out_dir: str | os.PathLike, outcomes: list[BagOutcome]) -> Path:
-    """DIR/index.csv: the summary table's rows (COLUMNS), written by tables.atomic_text (a temporary
-    name, then renamed into place); returns its path."""
+    """DIR/index.csv: the summary table's rows (COLUMNS), written by tables.atomic_text (a
+    temporary name, then renamed into place); returns its path."""
     from .tables import atomic_text
 
     path = Path(out_dir) / INDEX

@@ -1,10 +1,11 @@
 """The friction-level estimate offline (replay): the node's estimate over a bag's held series.
 
 The measured signal (wheel mode: wheel_torque, N m; vehicle mode: the body acceleration x, y,
-m/s^2, the vehicle adapter holds after each message, from its acceleration_source) is held at
-each step like the other inputs (the latest message at or before the step's time; 0 before the
-first); then identification.level.run_tracked steps the estimator in the node's update blocks. The estimates go to the output bag as /friction_level
-(geometry_msgs/msg/Vector3Stamped, fields as the node's) and to the CSV as columns.
+m/s^2, the vehicle adapter holds after each message, from its acceleration_source) is held at each
+step like the other inputs (the latest message at or before the step's time; 0 before the first);
+then identification.level.run_tracked steps the estimator in the node's update blocks. The
+estimates go to the output bag as /friction_level (geometry_msgs/msg/Vector3Stamped, fields as the
+node's) and to the CSV as columns.
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ TYPE = "geometry_msgs/msg/Vector3Stamped"
 def held_signal(
     log_ns: np.ndarray, values: np.ndarray, steps_ns: np.ndarray, width: int
 ) -> np.ndarray:
-    """(T, width): the latest of the messages (log_ns (E,), values (E, width)) at or before each step."""
+    """(T, width): the latest of the messages (log_ns (E,), values (E, width)) at or
+    before each step."""
     values = np.asarray(values, float).reshape(-1, width)
     latest = np.searchsorted(np.asarray(log_ns, np.int64), steps_ns, side="right") - 1
     return np.where(
@@ -38,9 +40,10 @@ def held_signal(
 
 
 class OfflineLevel:
-    """The estimate over a replay's held series in parts (the replay streams): the measured signal's
-    messages as they are read (hold_signal), then run() per part of steps with the estimator
-    started. The tracker continues across parts, so the parts give what the whole gives."""
+    """The estimate over a replay's held series in parts (the replay streams): the
+    measured signal's messages as they are read (hold_signal), then run() per part of
+    steps with the estimator started. The tracker continues across parts, so the parts
+    give what the whole gives."""
 
     def __init__(self, estimator, vehicle):
         self.estimator, self.vehicle = estimator, vehicle
@@ -57,9 +60,9 @@ class OfflineLevel:
 
     def run(self, steps_ns: np.ndarray, held_inputs: TireInputs, steer: np.ndarray | None = None):
         """Forces (T, n, 3), theta and its standard deviation applied at each step ((T,) each) and
-        the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation), of the steps' held
-        inputs (held_series(.., low_pass=False)): the wheel's momentum from the held spin, the model's
-        inputs low-passed (input_lowpass_hz), as the node's feed does."""
+        the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation), of the steps'
+        held inputs (held_series(.., low_pass=False)): the wheel's momentum from the held spin, the
+        model's inputs low-passed (input_lowpass_hz), as the node's feed does."""
         p = self.estimator.params
         log_ns, values = zip(*self._signal) if self._signal else ((), ())
         held = held_signal(log_ns, values, steps_ns, self.width)
@@ -85,7 +88,8 @@ class OfflineLevel:
 
 
 def level_block(stamps_ns: np.ndarray, frame_id: str, values: np.ndarray) -> MessageBlock:
-    """/friction_level messages (Vector3Stamped: x theta, y its standard deviation, z the excitation)."""
+    """/friction_level messages (Vector3Stamped: x theta, y its standard deviation, z the
+    excitation)."""
     from geometry_msgs.msg import Vector3, Vector3Stamped
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Header

@@ -1,4 +1,5 @@
-"""`simulate`: step the estimator through a time-ordered input table (the verb and the Python API)."""
+"""`simulate`: step the estimator through a time-ordered input table (the verb and the Python
+API)."""
 
 from __future__ import annotations
 
@@ -14,8 +15,8 @@ from .tables import InputTable
 
 
 def simulate(params: dict, table: InputTable):
-    """Forces at every step from the first row's t to the last, inputs zero-order held. UserError for a
-    spin whose surface speed exceeds core.MAX_SPEED (core.spin_limit).
+    """Forces at every step from the first row's t to the last, inputs zero-order held. UserError
+    for a spin whose surface speed exceeds core.MAX_SPEED (core.spin_limit).
 
     Returns (t (T,), forces (T, 3) or (T, 4, 3) for a four-tire table, substeps (T,)). The
     initial state is the steady state at the first row; the row at t_k is the state at t_k
@@ -74,7 +75,8 @@ def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.
 
 
 def _parameters(params, overrides: dict) -> dict:
-    """Defaults, then params (a parameters YAML path or a dict of names), then overrides, validated."""
+    """Defaults, then params (a parameters YAML path or a dict of names), then
+    overrides, validated."""
     try:
         if params is None or isinstance(params, dict):
             return schema.validate({**(params or {}), **overrides})
@@ -96,8 +98,9 @@ TORQUE = "torque"
 
 def simulate_friction_level(params: dict, table: InputTable):
     """simulate() with the friction-level estimate on (estimate_friction), as the node runs it:
-    wheel mode, from the table's torque column. Returns (t (T,), forces (T, 3), {"friction_level":
-    theta (T,), "friction_level_std": its standard deviation (T,)}), theta as applied at each step."""
+    wheel mode, from the table's torque column. Returns (t (T,), forces (T, 3),
+    {"friction_level": theta (T,), "friction_level_std": its standard deviation (T,)}), theta as
+    applied at each step."""
     from ..identification.level import (
         FrictionLevelTracker,
         run_tracked,

@@ -53,8 +53,8 @@ class InputTable:
         return np.round(self.t * NS).astype(np.int64)
 
     def problem(self) -> ColumnProblem | None:
-        """The first value of an input column that fails the node's checks (core.COLUMN_LIMITS), named
-        by its column, else None."""
+        """The first value of an input column that fails the node's checks (core.COLUMN_LIMITS),
+        named by its column, else None."""
         for name in COLUMN_LIMITS:
             values = getattr(self, name)
             found = None if values is None else column_problem(name, values)
@@ -243,7 +243,8 @@ class ForcesCsv:
         self._handle.write(",".join(["t", *columns, *extra]) + "\n")
 
     def write(self, t: np.ndarray, forces: np.ndarray, *extra: np.ndarray) -> None:
-        """Rows of t (T,) s and forces (T, 3), or (T, m, 3) for the m names, and the extra columns (T,)."""
+        """Rows of t (T,) s and forces (T, 3), or (T, m, 3) for the m names, and the
+        extra columns (T,)."""
         table = np.column_stack(
             [t, forces.reshape(len(forces), int(np.prod(forces.shape[1:]))), *extra]
         )

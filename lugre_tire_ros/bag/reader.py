@@ -124,8 +124,9 @@ class BagReader:
         start_ns: int | None = None,
         end_ns: int | None = None,
     ) -> Iterator[BagMessage]:
-        """Messages with start_ns <= log time < end_ns, of the given topics (default all). Topics
-        are checked at once: an unknown one, or one not CDR with a ROS 2 schema, raises BagError."""
+        """Messages with start_ns <= log time < end_ns, of the given topics
+        (default all). Topics are checked at once: an unknown one, or one not CDR with a
+        ROS 2 schema, raises BagError."""
         return (
             message
             for block in self.blocks(topics, start_ns, end_ns)
@@ -387,9 +388,10 @@ class _McapFile:
         return self.chunk_records(self.inflated(chunk, where), where)
 
     def inflated(self, chunk: Chunk, where: str) -> bytes:
-        """A chunk's records, inflated to at most MAX_CHUNK_BYTES (BagError beyond) and refused at once
-        if their first record's opcode is 0 (no MCAP record has it; zeros are what a bomb inflates to);
-        a warning where the chunk's stated uncompressed size disagrees with its bytes."""
+        """A chunk's records, inflated to at most MAX_CHUNK_BYTES (BagError beyond) and
+        refused at once if their first record's opcode is 0 (no MCAP record has it; zeros are
+        what a bomb inflates to); a warning where the chunk's stated uncompressed size
+        disagrees with its bytes."""
         if chunk.compression == "zstd":
             import zstandard
 

@@ -250,7 +250,8 @@ class BagWriter:
         self._temporary.unlink(missing_ok=True)
 
     def _finish_chunk(self) -> None:
-        """Write the open chunk (if it has messages), then its message indexes; keep its chunk index."""
+        """Write the open chunk (if it has messages), then its message indexes; keep its chunk
+        index."""
         if not self._parts:
             return
         records, *columns = zip(*self._parts)
@@ -300,8 +301,9 @@ class BagWriter:
         )
 
     def _finish(self) -> None:
-        """The rosbag2 metadata record, then the summary section and footer (as mcap's writer lays
-        them out: schemas, channels, statistics, chunk indexes, metadata index, summary offsets)."""
+        """The rosbag2 metadata record, then the summary section and footer (as mcap's
+        writer lays them out: schemas, channels, statistics, chunk indexes, metadata index,
+        summary offsets)."""
         metadata = _serialised(
             Metadata(name="rosbag2", metadata={"serialized_metadata": self._rosbag2_metadata()})
         )

@@ -92,7 +92,8 @@ class FreeParameter:
 
 
 def current(params: dict, name: str):
-    """params[name], or for an unset axle override (front.NAME) the shared NAME it falls back to."""
+    """params[name], or for an unset axle override (front.NAME) the shared NAME it falls back
+    to."""
     value = params[name]
     return params[SPECS[name].fallback] if value is None and SPECS[name].fallback else value
 
@@ -144,7 +145,8 @@ def with_values(params: dict, free: list[FreeParameter], x) -> dict:
 
 
 class Verdict(NamedTuple):
-    """What a log says of one free parameter: status (DETERMINED, AT_A_BOUND or NOT_DETERMINED) and why."""
+    """What a log says of one free parameter: status (DETERMINED, AT_A_BOUND or
+    NOT_DETERMINED) and why."""
 
     status: str
     reason: str = ""
@@ -184,12 +186,12 @@ class FitResult:
         ]
 
     def verdicts(self, clamped: dict[str, str] | None = None) -> list[Verdict]:
-        """Each free parameter's verdict: not determined, all of them, when the fitted forces explain less
-        than EXPLAINED_MIN of every channel; else the first that applies of: at a bound of the schema; an
-        unbounded interval; an interval of zero width (a bound or a kink of the model reached); an
-        interval wider than the value; clamped[name] (a reason the caller found, e.g. friction acting
-        as a clamp); a correlation above CORRELATION_WARNING with another free parameter and an
-        interval wider than CORRELATED_HALF_WIDTH of the value."""
+        """Each free parameter's verdict: not determined, all of them, when the fitted forces
+        explain less than EXPLAINED_MIN of every channel; else the first that applies of: at a
+        bound of the schema; an unbounded interval; an interval of zero width (a bound or a kink of
+        the model reached); an interval wider than the value; clamped[name] (a reason the caller
+        found, e.g. friction acting as a clamp); a correlation above CORRELATION_WARNING with
+        another free parameter and an interval wider than CORRELATED_HALF_WIDTH of the value."""
         clamped = clamped or {}
         # no noise: a zero width is the truth's
         exact = bool(np.all(self.explained_after >= 1.0 - EXACT_FIT))
@@ -255,7 +257,8 @@ class FitResult:
 
 @dataclass(frozen=True)
 class Problem:
-    """Model forces of a parameter set at the measured samples: model_forces(params) -> (R, C), measured (R, C)."""
+    """Model forces of a parameter set at the measured samples:
+    model_forces(params) -> (R, C), measured (R, C)."""
 
     model_forces: Callable[[dict], np.ndarray]
     measured: np.ndarray
@@ -305,8 +308,8 @@ def fit(
     runs = [0]
 
     def solve(problem: Problem, x0: np.ndarray, known: list[tuple[np.ndarray, np.ndarray]] = ()):
-        """least_squares on problem from x0: (x, residual, Jacobian) at the solution; known: residuals
-        already computed, [(x, f)]."""
+        """least_squares on problem from x0: (x, residual, Jacobian) at the solution; known:
+        residuals already computed, [(x, f)]."""
         residuals = _residuals(params, free, problem, to_values)
         cache = {tuple(x): f for x, f in known}
         last: dict = {}
@@ -393,9 +396,10 @@ def fit(
 
 
 def _excess_map(free: list[FreeParameter]) -> np.ndarray:
-    """(p, p) M with values = M x: identity, but a free mu_s whose mu_k (of the same axle or the shared
-    one) is free too is fitted as x = mu_s - mu_k >= 0, so that the solver never steps across the
-    schema's mu_s >= mu_k (a wall of rejected parameter sets that spoils the Jacobian)."""
+    """(p, p) M with values = M x: identity, but a free mu_s whose mu_k (of the same axle
+    or the shared one) is free too is fitted as x = mu_s - mu_k >= 0, so that the solver
+    never steps across the schema's mu_s >= mu_k (a wall of rejected parameter sets that
+    spoils the Jacobian)."""
     names = [p.name for p in free]
     to_values = np.eye(len(free))
     for row, parameter in enumerate(free):
@@ -410,8 +414,8 @@ def _excess_map(free: list[FreeParameter]) -> np.ndarray:
 def _gauss_newton_step(
     jacobian: np.ndarray, residual: np.ndarray, x: np.ndarray, lower: np.ndarray, upper: np.ndarray
 ) -> np.ndarray:
-    """The Gauss-Newton step from x, min |J d + f|, with a parameter that sits on a bound its step would
-    cross held there (the others' steps solved without it), clipped into the bounds."""
+    """The Gauss-Newton step from x, min |J d + f|, with a parameter that sits on a bound its step
+    would cross held there (the others' steps solved without it), clipped into the bounds."""
     moving = np.ones(len(x), bool)
     pinned_low, pinned_high = (
         x <= lower + AT_BOUND * np.maximum(np.abs(lower), 1.0),
@@ -459,8 +463,8 @@ def _channel_scale(measured: np.ndarray) -> np.ndarray:
 def _residuals(
     params: dict, free: list[FreeParameter], problem: Problem, to_values: np.ndarray
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """x -> the problem's residual vector at the values to_values @ x, each channel divided by its measured
-    peak, 0 where a row has no sample of a channel (NaN)."""
+    """x -> the problem's residual vector at the values to_values @ x, each channel divided by its
+    measured peak, 0 where a row has no sample of a channel (NaN)."""
     measured = np.asarray(problem.measured, float)
     scale, sampled = _channel_scale(measured), np.isfinite(measured)
 
@@ -490,7 +494,8 @@ def _forked(x):
 
 
 class _Columns:
-    """map(points) -> residuals at each, on forked worker processes (in this one if workers <= 1)."""
+    """map(points) -> residuals at each, on forked worker processes (in this one if
+    workers <= 1)."""
 
     def __init__(self, residuals: Callable, workers: int):
         self.residuals, self.workers, self.pool = residuals, workers, None
@@ -520,9 +525,9 @@ class _Columns:
 def _covariance(
     jacobian: np.ndarray, residual: np.ndarray, p: int, m: int
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(standard errors (p,), correlation (p, p)) from the Jacobian at the optimum (m residuals that
-    are samples), by its SVD: directions it does not see (singular values below 1e-10 of the largest,
-    or all zero) get an infinite variance."""
+    """(standard errors (p,), correlation (p, p)) from the Jacobian at the optimum (m residuals
+    that are samples), by its SVD: directions it does not see (singular values below 1e-10 of the
+    largest, or all zero) get an infinite variance."""
     variance = float(residual @ residual) / max(m - p, 1)
     _, singular, vt = np.linalg.svd(jacobian, full_matrices=False)
     seen = (

@@ -74,7 +74,8 @@ class LevelEstimate:
 
 
 class FrictionLevelFilter:
-    """Scalar extended Kalman filter on theta, a random walk of spectral density rate_std^2 (1/s)."""
+    """Scalar extended Kalman filter on theta, a random walk of spectral density
+    rate_std^2 (1/s)."""
 
     def __init__(self, theta: float, std: float, rate_std: float, maximum: float):
         self.theta, self.variance = float(theta), float(std) ** 2
@@ -108,8 +109,8 @@ class FrictionLevelFilter:
 class Measurement:
     """How the measured impulse is formed from the per-step signals, and its noise.
 
-    project(forces (B, n, 3), extras (B, ...)) -> (B, m) model forces in the measured components (N);
-    the measured signals per step: applied (B, m) (N) and momentum (B, m) (N s), so that the
+    project(forces (B, n, 3), extras (B, ...)) -> (B, m) model forces in the measured components
+    (N); the measured signals per step: applied (B, m) (N) and momentum (B, m) (N s), so that the
     impulse is int applied dt - (momentum_end - momentum_start). Noise: applied_std (m,) N per
     sample (white, held over a step), momentum_std (m,) N s per sample.
     """
@@ -132,7 +133,8 @@ def wheel_measurement(params: dict) -> Measurement:
 def wheel_signals(
     params: dict, torque: np.ndarray, omega: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(applied (B, 1), momentum (B, 1)) of wheel mode from the held torque (B,) N m and spin (B,) rad/s."""
+    """(applied (B, 1), momentum (B, 1)) of wheel mode from the held torque (B,) N m
+    and spin (B,) rad/s."""
     radius = params["wheel_radius"]
     applied = np.asarray(torque, float) / radius
     momentum = params["wheel_inertia"] * np.asarray(omega, float) / radius
@@ -148,8 +150,8 @@ def measured_axes(params: dict) -> list[int]:
 
 
 def vehicle_measurement(body_wrench: Callable[[np.ndarray, np.ndarray], np.ndarray]):
-    """Vehicle mode, for a tracker: params -> Measurement with applied = m a on the measured axes (N),
-    no momentum term, measured: the tires' summed force in the body frame on those axes,
+    """Vehicle mode, for a tracker: params -> Measurement with applied = m a on the measured axes
+    (N), no momentum term, measured: the tires' summed force in the body frame on those axes,
     body_wrench(forces (4, 3), steer (4,)) -> (fx, fy, mz) per step (the vehicle adapter's)."""
     return functools.partial(_vehicle_measurement, body_wrench=body_wrench)
 
@@ -167,7 +169,8 @@ def _vehicle_measurement(params: dict, body_wrench) -> Measurement:
 
 
 def vehicle_signals(params: dict, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(applied (B, m), momentum (B, m)) of vehicle mode from the held body acceleration (B, 2) m/s^2."""
+    """(applied (B, m), momentum (B, m)) of vehicle mode from the held body
+    acceleration (B, 2) m/s^2."""
     applied = (
         params["mass"] * np.asarray(acceleration, float).reshape(-1, 2)[:, measured_axes(params)]
     )
@@ -175,7 +178,8 @@ def vehicle_signals(params: dict, acceleration: np.ndarray) -> tuple[np.ndarray,
 
 
 def perturbed_level(theta: float, maximum: float) -> float:
-    """theta + delta for the second linearisation model (theta - delta near the schema's maximum)."""
+    """theta + delta for the second linearisation model (theta - delta near the
+    schema's maximum)."""
     delta = RELATIVE_DELTA * theta
     return theta + delta if theta + delta <= maximum else theta - delta
 
@@ -246,8 +250,8 @@ class FrictionLevelTracker:
         return len(self._block.applied)
 
     def start(self, inputs: TireInputs, t_ns: int = 0) -> None:
-        """(Re)start the linearisation models at the estimate, at the steady state of the held inputs
-        (the main estimator's start); the filter keeps its estimate, the block restarts."""
+        """(Re)start the linearisation models at the estimate, at the steady state of the held
+        inputs (the main estimator's start); the filter keeps its estimate, the block restarts."""
         self.reference = self.filter.theta
         self._models = tuple(
             TireForceEstimator(dict(self.params, friction_level=level), self.n)
@@ -261,9 +265,9 @@ class FrictionLevelTracker:
         self._previous, self._block, self._settling = None, _Block(), (np.inf, np.inf)
 
     def reconfigure(self, changes: dict) -> None:
-        """Parameter changes as the user set them (validated as a set): the linearisation models follow
-        them (and settle again); friction_level or a filter setting among them restarts the filter
-        from friction_level."""
+        """Parameter changes as the user set them (validated as a set): the linearisation models
+        follow them (and settle again); friction_level or a filter setting among them restarts the
+        filter from friction_level."""
         self.params = validate(changes, base=self.params)
         self.measurement = self.measurement_of(self.params)
         self.block_steps = max(
@@ -277,7 +281,8 @@ class FrictionLevelTracker:
             self._move(dict(changes))
 
     def _move(self, changes: dict) -> None:
-        """Apply changes (and the estimate as theta_r) to the linearisation models, which then settle."""
+        """Apply changes (and the estimate as theta_r) to the linearisation models,
+        which then settle."""
         self.reference = self.filter.theta
         for estimator, level in zip(
             self._models, (self.reference, perturbed_level(self.reference, self.maximum))
@@ -318,8 +323,8 @@ class FrictionLevelTracker:
         return out
 
     def _update(self, step: int) -> LevelEstimate | None:
-        """The EKF update with the completed block (None, and no update, if a value is not finite), then
-        the linearisation models' move if the estimate left them."""
+        """The EKF update with the completed block (None, and no update, if a value is not finite),
+        then the linearisation models' move if the estimate left them."""
         applied, momentum, reference, perturbed, patch_speed = (
             np.array(values) for values in self._block.lists()
         )
@@ -372,7 +377,8 @@ class FrictionLevelTracker:
         return LevelEstimate(step, self.filter.theta, self.filter.std, excitation)
 
     def _settled(self) -> bool:
-        """Whether the linearisation models have settled since they last moved (their transient is over)."""
+        """Whether the linearisation models have settled since they last moved (their
+        transient is over)."""
         rolled, elapsed = self._settling
         return rolled >= TRANSITS * self.params["patch_length"] and elapsed >= MIN_TIME_CONSTANT
 
@@ -461,7 +467,8 @@ class FrictionLevelFeed:
         self._steps.extend((stamp, inputs, signal, steer) for stamp in stamps_ns)
 
     def update(self) -> list[tuple[int, LevelEstimate]]:
-        """Feed the tracker once the steps complete its block (its models then run them in one call)."""
+        """Feed the tracker once the steps complete its block (its models then run them in one
+        call)."""
         if len(self._steps) < self.tracker.block_steps - self.tracker.block_fill:
             return []
         stamps, inputs, signal, steer = zip(*self._steps)

@@ -1,5 +1,6 @@
-"""Steady-state Magic Formula forces of a .tir file, at camber 0 (Pacejka, "Tire and Vehicle Dynamics",
-3rd ed., 2012, sec. 4.3.2, eqs. 4.E1-4.E78, with gamma = 0, no turn slip: every zeta_i = 1).
+"""Steady-state Magic Formula forces of a .tir file, at camber 0 (Pacejka, "Tire and
+Vehicle Dynamics", 3rd ed., 2012, sec. 4.3.2, eqs. 4.E1-4.E78, with gamma = 0, no turn
+slip: every zeta_i = 1).
 
 ISO / TYDEX W axes, as the files: x forward, y left, z up; longitudinal slip kappa = -V_sx / V_cx
 (positive: traction, Fx > 0), slip angle alpha with tan alpha = V_cy / V_cx (positive: the wheel
@@ -63,9 +64,10 @@ class Curve(NamedTuple):
 
 
 class AligningTerms(NamedTuple):
-    """The aligning moment's pneumatic trail t(alpha_t) = Dt cos(Ct arctan(Bt a - Et (Bt a - arctan Bt a)))
-    cos'alpha at a = alpha_t (4.E43), Et = min(Et0 (1 + Et1 (2/pi) arctan(Bt Ct a)), 1), and residual
-    moment Mzr = Dr cos(arctan(Br alpha_r)) (4.E44, Cr = 1), Dr without its cos'alpha."""
+    """The aligning moment's pneumatic trail t(alpha_t) = Dt cos(Ct arctan(Bt a - Et (Bt
+    a - arctan Bt a))) cos'alpha at a = alpha_t (4.E43), Et = min(Et0 (1 + Et1 (2/pi)
+    arctan(Bt Ct a)), 1), and residual moment Mzr = Dr cos(arctan(Br alpha_r)) (4.E44, Cr = 1), Dr
+    without its cos'alpha."""
 
     trail_stiffness: float  # Bt
     trail_shape: float  # Ct
@@ -150,8 +152,8 @@ class MagicFormula:
     def _curve(
         self, axis: str, load: float, slip_speed, stiffness, curvature, curvature_sign_factor
     ) -> Curve:
-        """A pure-slip curve of the given slope and curvature, its shape, peak and shifts those whose names
-        have `axis` X or Y (4.E11-4.E13, 4.E17, 4.E18; 4.E21-4.E23, 4.E27, 4.E29)."""
+        """A pure-slip curve of the given slope and curvature, its shape, peak and shifts those
+        whose names have `axis` X or Y (4.E11-4.E13, 4.E17, 4.E18; 4.E21-4.E23, 4.E27, 4.E29)."""
         v, p = self.tire.value, self.load_point(load)
         star, prime = self._friction_scales(f"LMU{axis}", slip_speed)
         shape = v(f"PC{axis}1") * v(f"LC{axis}")
@@ -189,8 +191,8 @@ class MagicFormula:
         )
 
     def cornering_stiffness(self, load: float) -> float:
-        """K_y alpha = PKY1 Fz0' (1 + PPY1 dpi) sin(PKY4 arctan(Fz / (PKY2 (1 + PPY2 dpi) Fz0'))) LKY
-        (4.E25 at camber 0), N/rad; negative in ISO signs."""
+        """K_y alpha = PKY1 Fz0' (1 + PPY1 dpi) sin(PKY4 arctan(Fz / (PKY2 (1 + PPY2 dpi) Fz0')))
+        LKY (4.E25 at camber 0), N/rad; negative in ISO signs."""
         v, p = self.tire.value, self.load_point(load)
         return float(
             v("PKY1")
@@ -248,9 +250,9 @@ class MagicFormula:
         return Forces(self.longitudinal(load, slip_speed)(kappa), fy, mz)
 
     def combined(self, load: float, kappa, alpha, speed: float) -> Forces:
-        """Combined slip (4.E50-4.E78): Fx = G_xa Fx0, Fy = G_yk Fy0 + S_Vyk, Mz = -t(alpha_t,eq) (Fy -
-        S_Vyk) + Mzr(alpha_r,eq) + s Fx (the PAC2002 / MF 5.2 form; MF 6.x's Fy' is the same at
-        camber 0). ValueError without the combined coefficients (tire.has_combined_slip)."""
+        """Combined slip (4.E50-4.E78): Fx = G_xa Fx0, Fy = G_yk Fy0 + S_Vyk, Mz = -t(alpha_t,eq)
+        (Fy - S_Vyk) + Mzr(alpha_r,eq) + s Fx (the PAC2002 / MF 5.2 form; MF 6.x's Fy' is the same
+        at camber 0). ValueError without the combined coefficients (tire.has_combined_slip)."""
         if not self.tire.has_combined_slip:
             raise ValueError(f"{self.tire.source}: no combined-slip coefficients")
         v, p = self.tire.value, self.load_point(load)
@@ -300,7 +302,8 @@ class MagicFormula:
 
     @staticmethod
     def _slips(kappa, alpha, speed: float):
-        """(kappa, tan alpha, slip speed V_s = V_cx sqrt(kappa^2 + tan^2 alpha), cos'alpha = V_cx / |V_c|)."""
+        """(kappa, tan alpha, slip speed V_s = V_cx sqrt(kappa^2 + tan^2 alpha),
+        cos'alpha = V_cx / |V_c|)."""
         kappa, alpha = np.broadcast_arrays(np.asarray(kappa, float), np.asarray(alpha, float))
         tan_alpha = np.tan(alpha)
         return kappa, tan_alpha, speed * np.hypot(kappa, tan_alpha), np.cos(alpha)

@@ -10,14 +10,15 @@ and the kappa / kappa_ss models (eqs. 29-33).
 
 The moment ODEs are linear with C0 and |omega r| held over a step, and the closure gives their
 boundary values z(t, b) in closed form: a sum of exponentials in t between the kinks where the
-characteristic reaching b changes record. So the exact model's step is, by default, the variation
-of constants on each piece, exact to rounding (ExactKernel._integrate, _propagate); its other
-integrator (integrator rk4) is the design's classical RK4 on the same pieces, z(t, b) from the
-same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l exceed STEP_RATE_LIMIT
-(ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by z_y, take the
-exponential RK4 (ETDRK4, Cox & Matthews 2002), each state's decay exactly, sub-stepped for the
-coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one stage code for both
-(LumpedKernel._rk4). A step from Python is one method call; `run` holds the whole time loop of a series.
+characteristic reaching b changes record. So the exact model's step is, by default, the
+variation of constants on each piece, exact to rounding (ExactKernel._integrate, _propagate);
+its other integrator (integrator rk4) is the design's classical RK4 on the same pieces, z(t, b)
+from the same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l exceed
+STEP_RATE_LIMIT (ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by
+z_y, take the exponential RK4 (ETDRK4, Cox & Matthews 2002), each state's decay exactly,
+sub-stepped for the coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one
+stage code for both (LumpedKernel._rk4). A step from Python is one method call; `run` holds the
+whole time loop of a series.
 
 Sign conventions (model/friction.py): v_r = [omega r - vx, -vy]; outputs are the force and
 moment of the road on the tire, REP 103 (-F, -M_z of the paper).
@@ -209,8 +210,9 @@ class LumpedKernel:
         stribeck_exponent: cython.double,
         standstill_speed: cython.double = 0.0,
     ):
-        """The LuGre law (eqs. 5-6; sigma* per direction [x, y]) and the standstill speed v_0 of the
-        low-speed regularisation (_hold_tire); takes effect on the next output or step, the state kept."""
+        """The LuGre law (eqs. 5-6; sigma* per direction [x, y]) and the standstill speed v_0
+        of the low-speed regularisation (_hold_tire); takes effect on the next output or
+        step, the state kept."""
         d: cython.Py_ssize_t
         for d in range(2):
             self.sigma0[d], self.sigma1[d], self.sigma2[d] = sigma0[d], sigma1[d], sigma2[d]
@@ -234,7 +236,8 @@ class LumpedKernel:
         self._hold_all()
 
     def hold(self, omega: Inputs, vx: Inputs, vy: Inputs, fn: Inputs):
-        """Hold inputs (n,) each: spin rad/s, wheel-centre velocity in the wheel frame m/s, Fn N."""
+        """Hold inputs (n,) each: spin rad/s, wheel-centre velocity in the wheel frame m/s, Fn
+        N."""
         for i in range(self.n):
             self.omega[i], self.vx[i], self.vy[i], self.fn[i] = omega[i], vx[i], vy[i], fn[i]
         self._hold_all()
@@ -327,13 +330,13 @@ class LumpedKernel:
     def _hold_tire(self, i: cython.Py_ssize_t):
         """Kinematics of tire i's held inputs (eqs. 5-8), then the model's own held quantities.
 
-        Low-speed regularisation (standstill_speed v_0 > 0): with epsilon = exp(-(V / v_0)^2) of the
-        travel speed V = max(|omega r|, |v|), v_r is scaled by 1 - epsilon and |v_r| in C0's
+        Low-speed regularisation (standstill_speed v_0 > 0): with epsilon = exp(-(V / v_0)^2) of
+        the travel speed V = max(|omega r|, |v|), v_r is scaled by 1 - epsilon and |v_r| in C0's
         numerator is sqrt(|v_r|^2 + (v_0 epsilon)^2) (g keeps |v_r|). At rest, where no transport
-        flushes the bristles, the steady state of eqs. 1, 5 is then g v_r (V / v_0)^2 / (sigma0 v_0)
-        instead of the friction limit for any v_r however small: velocity noise gives a force of
-        its own order (the regularised Coulomb law g v / sqrt(v^2 + v_0^2)). Both vanish to
-        rounding from V = 6 v_0."""
+        flushes the bristles, the steady state of eqs. 1, 5 is then g v_r
+        (V / v_0)^2 / (sigma0 v_0) instead of the friction limit for any v_r however small:
+        velocity noise gives a force of its own order (the regularised Coulomb law g
+        v / sqrt(v^2 + v_0^2)). Both vanish to rounding from V = 6 v_0."""
         spin: cython.double = self.omega[i] * self.radius
         speed: cython.double
         numerator: cython.double
@@ -368,14 +371,16 @@ class LumpedKernel:
 
     @cython.cfunc
     def _bound_tire(self, i: cython.Py_ssize_t):
-        """Tire i's forces [fx, fy, mz] (in forces[i]) with the bristle force limited to the friction bound.
+        """Tire i's forces [fx, fy, mz] (in forces[i]) with the bristle force limited
+        to the friction bound.
 
-        The bristle force is F - sigma2 v_r Fn = Fn (sigma0 z + sigma1 dz/dt) (eq. 2). Its sigma0 z
-        part never exceeds theta mu_s Fn (|sigma0i z_i| <= theta g is invariant under eqs. 1, 5),
-        but the damping sigma1 dz/dt is unbounded: when v_r reverses, dz/dt ~ 2 v_r and the force
-        reaches Fn (2 sigma1 |v_r| - g), and a jump of a held input gives sigma1 |dv_r| Fn for a step
-        (weight-sized forces at rest, the spikes of 25 Hz logs). Where the bristle force exceeds
-        theta mu_s Fn it and the aligning moment are scaled back onto the bound; elsewhere unchanged."""
+        The bristle force is F - sigma2 v_r Fn = Fn (sigma0 z + sigma1 dz/dt) (eq. 2). Its sigma0
+        z part never exceeds theta mu_s Fn (|sigma0i z_i| <= theta g is invariant under eqs. 1,
+        5), but the damping sigma1 dz/dt is unbounded: when v_r reverses, dz/dt ~ 2 v_r and the
+        force reaches Fn (2 sigma1 |v_r| - g), and a jump of a held input gives sigma1 |dv_r| Fn
+        for a step (weight-sized forces at rest, the spikes of 25 Hz logs). Where the bristle
+        force exceeds theta mu_s Fn it and the aligning moment are scaled back onto the bound;
+        elsewhere unchanged."""
         viscous0: cython.double = self.sigma2[0] * self.vr[i, 0] * self.fn[i]
         viscous1: cython.double = self.sigma2[1] * self.vr[i, 1] * self.fn[i]
         limit: cython.double = self.theta[i] * self.mu_s * self.fn[i]
@@ -403,13 +408,14 @@ class LumpedKernel:
     def _exponential_moments(
         self, x: cython.double, row: cython.Py_ssize_t, with_f: cython.bint
     ) -> cython.double:
-        """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[row, k] and (with_f) F_k(x) = int_0^1 u^k
-        (1 - exp(-x u)) / x du = (1 / (k + 1) - E_k) / x into relax_moments[k], x >= 0. To x = 2: E_top by
-        its series sum_n (-x)^n / n! / (n + top + 1) (terms at most 2, sums at least 0.02: rounding of a
-        few ulp), then E_(k-1) = (x E_k + exp(-x)) / k, which damps errors by x / k, and F_k by its series
-        sum_n (-x)^n / (n + 1)! / (n + k + 2) (its closed form cancels); beyond, E_0 = -expm1(-x) / x and
-        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term). Divisions by RECIPROCALS.
-        Returns exp(-x)."""
+        """E_k(x) = int_0^1 u^k exp(-x u) du into entry_moments[row, k] and (with_f)
+        F_k(x) = int_0^1 u^k (1 - exp(-x u)) / x du = (1 / (k + 1) - E_k) / x into
+        relax_moments[k], x >= 0. To x = 2: E_top by its series sum_n (-x)^n / n! / (n + top + 1)
+        (terms at most 2, sums at least 0.02: rounding of a few ulp), then E_(k-1) = (x
+        E_k + exp(-x)) / k, which damps errors by x / k, and F_k by its series sum_n
+        (-x)^n / (n + 1)! / (n + k + 2) (its closed form cancels); beyond, E_0 = -expm1(-x) / x and
+        E_k = (k E_(k-1) - exp(-x)) / x (errors grow by k / x < 2.5 a term). Divisions by
+        RECIPROCALS. Returns exp(-x)."""
         count: cython.Py_ssize_t = self.entry_moments.shape[1]
         top: cython.Py_ssize_t = count - 1
         term: cython.double = 1.0  # (-x)^n / n!
@@ -454,7 +460,8 @@ class LumpedKernel:
 
     @cython.cfunc
     def _set_rk4_states(self, count: cython.Py_ssize_t):
-        """Room for the count states _rk4 steps: their stage rows, decay rates (linear, 0 until set) and weights."""
+        """Room for the count states _rk4 steps: their stage rows, decay rates (linear, 0 until
+        set) and weights."""
         self.stage = np.zeros((7, count))
         self.linear = np.zeros((self.n, count))
         self.weights, self.weights_of = np.zeros((count, 6)), np.full((count, 2), -1.0)
@@ -466,12 +473,12 @@ class LumpedKernel:
     def _set_weights(
         self, c: cython.Py_ssize_t, rate: cython.double, hs: cython.double
     ) -> cython.void:
-        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176, 2002)
-        of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2), (hs/2) phi1(-x/2),
-        exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4 phi3 - phi2) at -x, with
-        phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by their series (PHI_SERIES, Horner)
-        below x = 1 (the last term < 1e-17), else by phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the
-        step is classical RK4."""
+        """Weights of one exponential RK4 sub-step (ETDRK4, Cox & Matthews, J. Comput. Phys. 176,
+        2002) of dx/dt = -rate x + N(x, t) over hs, x = rate hs >= 0, into weights[c]: exp(-x/2),
+        (hs/2) phi1(-x/2), exp(-x), hs (phi1 - 3 phi2 + 4 phi3), hs (phi2 - 2 phi3), hs (4
+        phi3 - phi2) at -x, with phi_k(z) = sum_n z^n / (n + k)!: phi1 by expm1; phi2, phi3 by
+        their series (PHI_SERIES, Horner) below x = 1 (the last term < 1e-17), else by
+        phi_(k+1) = (phi_k - 1 / k!) / z. At x = 0 the step is classical RK4."""
         x: cython.double = rate * hs
         half: cython.double
         phi1: cython.double
@@ -506,10 +513,10 @@ class LumpedKernel:
     @cython.final
     @cython.cfunc
     def _rk4(self, i: cython.Py_ssize_t, hs: cython.double):
-        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's states stage[5]: state c
-        decays at linear[i, c], taken exactly, and the rest N of its rate (_rate) is sampled at the
-        sub-step's start (N_u), middle (N_a, N_b) and end (N_c), as in classical RK4, which it is where
-        linear is 0."""
+        """One exponential RK4 sub-step (_set_weights) of length hs of tire i's states stage[5]:
+        state c decays at linear[i, c], taken exactly, and the rest N of its rate (_rate) is
+        sampled at the sub-step's start (N_u), middle (N_a, N_b) and end (N_c), as in classical
+        RK4, which it is where linear is 0."""
         self._prepare_weights(i, hs)
         self._rate(i, STATE, RATE_START)
         self._stage(STAGE_A, STATE, RATE_START)  # a = E2 u + P N_u
@@ -525,7 +532,8 @@ class LumpedKernel:
     @cython.final
     @cython.cfunc
     def _prepare_weights(self, i: cython.Py_ssize_t, hs: cython.double):
-        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are unchanged)."""
+        """weights[c] for tire i's linear rates and a sub-step hs (kept while both are
+        unchanged)."""
         for c in range(self.weights.shape[0]):
             if self.linear[i, c] == self.weights_of[c, 0] and hs == self.weights_of[c, 1]:
                 continue
@@ -540,8 +548,8 @@ class LumpedKernel:
     @cython.final
     @cython.cfunc
     def _stage(self, out: cython.Py_ssize_t, base: cython.Py_ssize_t, rate: cython.Py_ssize_t):
-        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights[c]), or (rate < 0) the
-        sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
+        """stage[out] = E2 stage[base] + P stage[rate] state by state (weights[c]), or (rate < 0)
+        the sub-step's end E u + f1 N_u + 2 f2 (N_a + N_b) + f3 N_c."""
         for c in range(self.stage.shape[1]):
             if rate < 0:
                 self.stage[out, c] = (
@@ -560,7 +568,8 @@ class LumpedKernel:
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
-        """The rate of the states at stage[at] but for the decays linear takes exactly, into stage[out]."""
+        """The rate of the states at stage[at] but for the decays linear takes exactly, into
+        stage[out]."""
         pass
 
     @cython.cfunc
@@ -662,7 +671,8 @@ class History:
         return max([self.anchor_count[i] for i in range(self.n)]) > 0
 
     def fields_of(self, i: cython.Py_ssize_t):
-        """Tire i's records, oldest first, by field name: {field: array (R,) or (R, 2)} (RECORD_FIELDS)."""
+        """Tire i's records, oldest first, by field name: {field: array (R,) or (R, 2)}
+        (RECORD_FIELDS)."""
         lo, hi = self.lo[i], self.hi[i]
         return {
             name: field[i, lo:hi].copy() for (name, _), field in zip(RECORD_FIELDS, self.fields())
@@ -690,7 +700,8 @@ class History:
         vr: cython.double[:, ::1],
         c0: cython.double[:, ::1],
     ):
-        """Tire i from the steady state of held inputs (row i of vr, c0): one virtual record ending now."""
+        """Tire i from the steady state of held inputs (row i of vr, c0): one virtual
+        record ending now."""
         self.lo[i], self.hi[i] = 0, 1
         self.s[i, 0] = 0.0
         self.lam[i, 0, 0] = self.lam[i, 0, 1] = 0.0
@@ -725,7 +736,8 @@ class History:
         c0: cython.double[:, ::1],
         decay: cython.double[:, ::1],
     ):
-        """Record one completed step of tire i with held inputs (row i of vr, c0 and decay = exp(-C0 period))."""
+        """Record one completed step of tire i with held inputs (row i of vr, c0 and
+        decay = exp(-C0 period))."""
         if self.hi[i] == self.slots:
             self._compact(i)
         last: cython.Py_ssize_t = self.hi[i] - 1
@@ -788,8 +800,8 @@ class History:
         now: cython.Py_ssize_t,
         s_query: cython.double,
     ):
-        """zeta_j - y_j of the characteristic at s_query (entered in record j), carried to the end of record
-        now, in two parts into parts[d]: exp(lam_j - lam_now) (q_j - y_j), and the inflow
+        """zeta_j - y_j of the characteristic at s_query (entered in record j), carried to the end
+        of record now, in two parts into parts[d]: exp(lam_j - lam_now) (q_j - y_j), and the inflow
         -exp(lam_j - lam_now) q_j exp(alpha_j reach), reach = min(s_query - s_j, 0)."""
         reach: cython.double = min(s_query - self.s[i, j], 0.0)
         inflow: cython.double = 1.0
@@ -809,7 +821,8 @@ class History:
     @cython.cfunc
     @cython.exceptval(check=False)
     def particle_at(self, i: cython.Py_ssize_t, position: cython.double) -> cython.Py_ssize_t:
-        """The first of tire i's anchor particles at or past a position (m from the entry); the count if none."""
+        """The first of tire i's anchor particles at or past a position (m from the entry);
+        the count if none."""
         first: cython.Py_ssize_t = 0
         last: cython.Py_ssize_t = self.anchor_count[i]
         while first < last:
@@ -857,7 +870,8 @@ class History:
 
     @cython.cfunc
     def _anchor_from_record(self, i: cython.Py_ssize_t, k: cython.Py_ssize_t):
-        """Particles sampling z(t_k, .) of tire i at the end of record k, clustered toward xi = 0."""
+        """Particles sampling z(t_k, .) of tire i at the end of record k, clustered toward
+        xi = 0."""
         for p in range(ANCHOR_POINTS):
             u = (p + 1.0) / ANCHOR_POINTS
             position = self.length * (u * u * u)
@@ -1049,8 +1063,8 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _initialize_tire(self, i: cython.Py_ssize_t):
-        """Steady profile z_ss of the held inputs (eq. 28): one virtual record since ever, its moments in
-        closed form (_moments_from_profile)."""
+        """Steady profile z_ss of the held inputs (eq. 28): one virtual record since ever, its
+        moments in closed form (_moments_from_profile)."""
         w: cython.double = self.w[i]
         self.history.reset(i, w, self.vr, self.c0)
         self._moments_from_profile(i)
@@ -1093,8 +1107,8 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     @cython.exceptval(-1)
     def _step_tire(self, i: cython.Py_ssize_t) -> cython.int:
-        """Advance tire i one period (_integrate), record the step, and re-derive the moments when due.
-        Returns the pieces the step was integrated in."""
+        """Advance tire i one period (_integrate), record the step, and re-derive the moments when
+        due. Returns the pieces the step was integrated in."""
         pieces: cython.int = self._integrate(i)
         self.history.append(i, self.w[i], self.vr, self.c0, self.decay)
         self.since[i] += 1.0
@@ -1104,14 +1118,14 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     @cython.exceptval(-1)
     def _integrate(self, i: cython.Py_ssize_t) -> cython.int:
-        """Tire i's moments and z at the ends over one step. Per direction eqs. 11-12 are M' = A M + f(t),
-        A = -C0 + |omega r| S held over the step (S the p / l couplings), and the forcing f holds the
-        boundary values z(t, b), which the closure gives in closed form between the step's kinks (_kinks).
-        Closed form: each piece is propagated exactly (to rounding) by the variation of constants
-        (_propagate); without transport (a locked wheel) the state relaxes in place. rk4: each piece in
-        equal sub-steps (_rk4_substeps), each by classical RK4 (_rk4) with z(t, b) from the closure at its
-        stages' times (_node_values). z at the ends is the closure's either way. Returns the pieces, or
-        the RK4 sub-steps."""
+        """Tire i's moments and z at the ends over one step. Per direction eqs. 11-12 are M' = A
+        M + f(t), A = -C0 + |omega r| S held over the step (S the p / l couplings), and the forcing
+        f holds the boundary values z(t, b), which the closure gives in closed form between the
+        step's kinks (_kinks). Closed form: each piece is propagated exactly (to rounding) by the
+        variation of constants (_propagate); without transport (a locked wheel) the state relaxes
+        in place. rk4: each piece in equal sub-steps (_rk4_substeps), each by classical RK4 (_rk4)
+        with z(t, b) from the closure at its stages' times (_node_values). z at the ends is the
+        closure's either way. Returns the pieces, or the RK4 sub-steps."""
         K: cython.Py_ssize_t = self.moments
         E: cython.Py_ssize_t = self.ends_count
         pieces: cython.Py_ssize_t
@@ -1153,14 +1167,16 @@ class ExactKernel(LumpedKernel):
     @cython.cfunc
     @cython.exceptval(check=False)
     def _rk4_substeps(self, i: cython.Py_ssize_t, span: cython.double) -> cython.int:
-        """Equal RK4 sub-steps of a piece of span s: hs rate <= STEP_RATE_LIMIT, hs = span / count, for the rates
-        RK4 samples, the decay C0 and the transport |omega r| / l (l the shortest load segment)."""
+        """Equal RK4 sub-steps of a piece of span s: hs rate <= STEP_RATE_LIMIT,
+        hs = span / count, for the rates RK4 samples, the decay C0 and the transport |omega r| / l
+        (l the shortest load segment)."""
         return substeps(span, max(self.c0[i, 0], self.c0[i, 1], self.w[i] * self.transport_scale))
 
     @cython.cfunc
     def _node_values(self, i: cython.Py_ssize_t, hs: cython.double):
-        """z_d(t, b_e) at an RK4 sub-step's start, middle and end into nodes[NODE_START .. NODE_END, d, e], from
-        the closure's terms of the sub-step as a piece (_boundary_terms: u = hs, hs / 2, 0 before its end)."""
+        """z_d(t, b_e) at an RK4 sub-step's start, middle and end into nodes[NODE_START ..
+        NODE_END, d, e], from the closure's terms of the sub-step as a piece (_boundary_terms:
+        u = hs, hs / 2, 0 before its end)."""
         half: cython.double
         fading: cython.double
         for d in range(2):
@@ -1189,8 +1205,9 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _rate(self, i: cython.Py_ssize_t, at: cython.Py_ssize_t, out: cython.Py_ssize_t):
-        """dM/dt of eqs. 11-12 at the moments stage[at], into stage[out], with z(t, b) at the time of that stage
-        row's node (N_u at the sub-step's start, N_a and N_b at its middle, N_c at its end; _rk4)."""
+        """dM/dt of eqs. 11-12 at the moments stage[at], into stage[out], with z(t, b) at the
+        time of that stage row's node (N_u at the sub-step's start, N_a and N_b at its middle,
+        N_c at its end; _rk4)."""
         node: cython.Py_ssize_t = (
             NODE_START if out == RATE_START else (NODE_END if out == RATE_END else NODE_MIDDLE)
         )
@@ -1219,8 +1236,8 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _boundary_terms(self, i: cython.Py_ssize_t, start: cython.double, span: cython.double):
-        """z_d(t_n + start + sigma, b_e), 0 <= sigma <= span, t_n the step's start, on a piece within which
-        each characteristic reaching b_e keeps its origin, as
+        """z_d(t_n + start + sigma, b_e), 0 <= sigma <= span, t_n the step's start, on a piece
+        within which each characteristic reaching b_e keeps its origin, as
 
             held + exp(C0 u) (decaying - ramp u / span + exp(-beta u) inflow),   u = span - sigma,
 
@@ -1289,14 +1306,15 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _propagate(self, i: cython.Py_ssize_t, span: cython.double):
-        """The moments over a piece of length span, exactly, with the boundary values of _boundary_terms:
+        """The moments over a piece of length span, exactly, with the boundary values of
+        _boundary_terms:
 
             M(span) = exp(span A) M + int_0^span exp(u A) f(span - u) du,  exp(u A) = exp(-C0 u) sum_m (u |omega r| S)^m / m!
 
-        and, with N = span |omega r| S (nilpotent) and x = C0 span, the integral is span sum_m N^m / m! times
-        E_m(x) f_held + f_decaying / (m + 1) - f_ramp / (m + 2) + E_m(beta span) f_inflow (E_m of
-        _exponential_moments, f_k the forcing of term k), summed by Horner in N; a row of power p needs
-        the terms m <= P - p only."""
+        and, with N = span |omega r| S (nilpotent) and x = C0 span, the integral is span sum_m
+        N^m / m! times E_m(x) f_held + f_decaying / (m + 1) - f_ramp / (m + 2) + E_m(beta span)
+        f_inflow (E_m of _exponential_moments, f_k the forcing of term k), summed by Horner in N; a
+        row of power p needs the terms m <= P - p only."""
         E: cython.Py_ssize_t = self.ends_count
         w: cython.double = self.w[i]
         coupling: cython.double = span * w
@@ -1362,7 +1380,8 @@ class ExactKernel(LumpedKernel):
     @cython.inline
     @cython.exceptval(check=False)
     def _inflow_row(self, d: cython.Py_ssize_t, e: cython.Py_ssize_t) -> cython.Py_ssize_t:
-        """The entry_moments row of E_m(beta span) of direction d's inflow at end e (_propagate; y shares x's)."""
+        """The entry_moments row of E_m(beta span) of direction d's inflow at end e
+        (_propagate; y shares x's)."""
         if (
             d == 1
             and self.inflow_decay[1, e] == self.inflow_decay[0, e]
@@ -1373,8 +1392,9 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _relax_in_place(self, i: cython.Py_ssize_t):
-        """One step of tire i without transport (|omega r| = 0), exactly: each moment and each z at the
-        ends relaxes as dz/dt = v_r - C0 z, M_r <- exp(-C0 h) M_r + l / (p + 1) relax(v_r, C0, h)."""
+        """One step of tire i without transport (|omega r| = 0), exactly: each moment and each z at
+        the ends relaxes as dz/dt = v_r - C0 z, M_r <- exp(-C0 h) M_r + l / (p + 1)
+        relax(v_r, C0, h)."""
         K: cython.Py_ssize_t = self.moments
         gain0: cython.double = relax(self.vr[i, 0], self.c0[i, 0], self.period)
         gain1: cython.double = relax(self.vr[i, 1], self.c0[i, 1], self.period)
@@ -1391,10 +1411,10 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _kinks(self, i: cython.Py_ssize_t) -> cython.Py_ssize_t:
-        """The step's pieces: kinks[0] = 0 < ... < kinks[count] = period, the times (s from the step's
-        start) at which a characteristic reaching a segment end b changes record (the input history's
-        steps, the anchor's end, up to PARTICLE_KINKS of its particles) or starts entering in this step;
-        returns count."""
+        """The step's pieces: kinks[0] = 0 < ... < kinks[count] = period, the times (s from the
+        step's start) at which a characteristic reaching a segment end b changes record (the input
+        history's steps, the anchor's end, up to PARTICLE_KINKS of its particles) or starts
+        entering in this step; returns count."""
         hist: History = self.history
         stop: cython.Py_ssize_t = hist.hi[i]
         now: cython.double = hist.s[i, stop - 1]
@@ -1450,8 +1470,9 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _maybe_resync(self, i: cython.Py_ssize_t):
-        """Re-derive tire i's moments from the closure's closed-form profile every RESYNC_PER_TRANSIT
-        transits while the patch is weakly damped (C0 L / |omega r| <= resync_damping).
+        """Re-derive tire i's moments from the closure's closed-form profile every
+        RESYNC_PER_TRANSIT transits while the patch is weakly damped (C0 L / |omega
+        r| <= resync_damping).
 
         Near free rolling the moment ODEs are a Jordan chain M_(p-1) -> M_p with almost no
         damping: round-off errors, which the exact z(t, b) inflow never removes, grow like
@@ -1557,9 +1578,10 @@ class ApproximateKernel(LumpedKernel):
         kappa_ss |omega r| / L = int fn exp(-C0 xi/|omega r|) / int fn rho,
         kappa~_ss |omega r| / L = (|omega r| int fn rho + int fn xi exp(-C0 xi/|omega r|)) / int fn xi rho,
 
-    in closed form on each segment [a, a + l] of the load, fn = sum_k c_k u^k with u = (xi - a) / l:
-    int fn exp(-beta xi) = exp(-beta a) l sum c_k E_k(beta l) and int fn (1 - exp(-beta xi)) / C0 =
-    l sum c_k (rho(a) / (k + 1) + exp(-beta a) (l / |omega r|) F_k(beta l)), beta = C0 / |omega r|
+    in closed form on each segment [a, a + l] of the load, fn = sum_k c_k u^k with
+    u = (xi - a) / l: int fn exp(-beta xi) = exp(-beta a) l sum c_k E_k(beta l) and int
+    fn (1 - exp(-beta xi)) / C0 = l sum c_k (rho(a) / (k + 1) + exp(-beta a)
+    (l / |omega r|) F_k(beta l)), beta = C0 / |omega r|
     (LumpedKernel._exponential_moments), and likewise for xi fn.
     """
 
@@ -1608,7 +1630,8 @@ class ApproximateKernel(LumpedKernel):
 
     @cython.cfunc
     def _held(self, i: cython.Py_ssize_t):
-        """kappa or kappa_ss of the held inputs, then the decay rates of eqs. 29 and 32 (linear)."""
+        """kappa or kappa_ss of the held inputs, then the decay rates of eqs. 29 and 32
+        (linear)."""
         self._transport_rates(i)
         self.linear[i, 0] = self.c0[i, 0] + self.force_rate[i, 0]
         self.linear[i, 1] = self.c0[i, 1] + self.force_rate[i, 1]

@@ -33,8 +33,9 @@ class TireInputs(NamedTuple):
 
 
 class TireModel:
-    """What the estimator steps: initialize(inputs), output(inputs) -> (n, 3) [fx, fy, mz],
-    step(inputs) -> sub-steps, and advance(inputs), the live step (the lumped models' in one call)."""
+    """What the estimator steps: initialize(inputs), output(inputs) -> (n, 3)
+    [fx, fy, mz], step(inputs) -> sub-steps, and advance(inputs), the live step (the
+    lumped models' in one call)."""
 
     def advance(self, inputs: TireInputs) -> tuple[np.ndarray, int]:
         """output(inputs), then step(inputs): (forces (n, 3), sub-steps)."""
@@ -53,12 +54,13 @@ class Kinematics:
 
     @classmethod
     def of(cls, law: FrictionLaw, inputs: TireInputs, wheel_radius: float) -> "Kinematics":
-        """Low-speed regularisation (law.standstill_speed v_0 > 0): with epsilon = exp(-(V / v_0)^2) of
-        the travel speed V = max(|omega r|, |v|), v_r is scaled by 1 - epsilon and C0 takes the noise
-        floor v_0 epsilon (FrictionLaw.c0). At rest, where no transport flushes the bristles, the
-        steady state of eqs. 1, 5 is then g v_r (V / v_0)^2 / (sigma0 v_0), not the friction limit
-        for any v_r however small: velocity noise gives a force of its own order, viscous-like
-        (the regularised Coulomb law g v / sqrt(v^2 + v_0^2)). Both vanish to rounding from V = 6 v_0."""
+        """Low-speed regularisation (law.standstill_speed v_0 > 0): with
+        epsilon = exp(-(V / v_0)^2) of the travel speed V = max(|omega r|, |v|), v_r is scaled by
+        1 - epsilon and C0 takes the noise floor v_0 epsilon (FrictionLaw.c0). At rest, where no
+        transport flushes the bristles, the steady state of eqs. 1, 5 is then g v_r
+        (V / v_0)^2 / (sigma0 v_0), not the friction limit for any v_r however small: velocity
+        noise gives a force of its own order, viscous-like (the regularised Coulomb law g
+        v / sqrt(v^2 + v_0^2)). Both vanish to rounding from V = 6 v_0."""
         spin = inputs.omega * wheel_radius
         vr = np.empty((len(spin), 2))
         np.subtract(spin, inputs.vx, out=vr[:, 0])
@@ -71,8 +73,9 @@ class Kinematics:
 
 
 def run_series(model, inputs: TireInputs):
-    """Outputs (T, n, 3) and sub-step counts (T,) of any model over held inputs (T, n), from its
-    current state: the lumped models' time loop in their kernel, the reference solvers' step by step."""
+    """Outputs (T, n, 3) and sub-step counts (T,) of any model over held inputs (T, n),
+    from its current state: the lumped models' time loop in their kernel, the reference
+    solvers' step by step."""
     if hasattr(model, "run"):
         return model.run(inputs, resume=True)
     return run_stepwise(model, inputs, resume=True)

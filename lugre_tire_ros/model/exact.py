@@ -46,8 +46,8 @@ class MomentLayout:
 
     @functools.cached_property
     def state_output_weights(self) -> np.ndarray:
-        """(K + 2E, 6): weights of the state [M, z_ends] in int z W (first three columns) and in the
-        transport part of int dz/dt W per |omega r| (the shift and the boundary inflow), for
+        """(K + 2E, 6): weights of the state [M, z_ends] in int z W (first three columns) and in
+        the transport part of int dz/dt W per |omega r| (the shift and the boundary inflow), for
         W = fn, fn, fn (L/2 - xi)."""
         ends = 2 * len(self.ends)
         stiffness = np.vstack([self.output_weights, np.zeros((ends, 3))])
@@ -121,8 +121,8 @@ INTEGRATORS = ("closed_form", "rk4")
 
 
 class ExactLumpedModel(KernelModel):
-    """Exact aggregate LuGre model for n tires, stepped at a fixed period (model/_kernel.py): in closed form
-    (exactly), or by classical RK4 on the moment ODEs."""
+    """Exact aggregate LuGre model for n tires, stepped at a fixed period (model/_kernel.py): in
+    closed form (exactly), or by classical RK4 on the moment ODEs."""
 
     def __init__(
         self,
@@ -161,8 +161,8 @@ class ExactLumpedModel(KernelModel):
 
     @property
     def integrator(self) -> str:
-        """closed_form or rk4 (INTEGRATORS); a change takes effect from the next step on, the state kept (both
-        step the same moments, z at the ends and closure history)."""
+        """closed_form or rk4 (INTEGRATORS); a change takes effect from the next step on, the state
+        kept (both step the same moments, z at the ends and closure history)."""
         return self._integrator
 
     @integrator.setter

@@ -42,16 +42,17 @@ class FrictionLaw:
         )
 
     def g(self, speed: np.ndarray) -> np.ndarray:
-        """Stribeck curve theta g(|v_r|), g = mu_k + (mu_s - mu_k) exp(-(|v_r|/v_s)^gamma) (eq. 6), scaled
-        by the road's friction level theta."""
+        """Stribeck curve theta g(|v_r|), g = mu_k + (mu_s - mu_k) exp(-(|v_r|/v_s)^gamma) (eq. 6),
+        scaled by the road's friction level theta."""
         ratio = np.abs(speed) / self.stribeck_velocity
         return self.friction_level * (
             self.mu_k + (self.mu_s - self.mu_k) * np.exp(-(ratio**self.stribeck_exponent))
         )
 
     def standstill_weight(self, travel_speed: np.ndarray) -> np.ndarray:
-        """epsilon = exp(-(V / v_0)^2) of the wheel's travel speed V = max(|omega r|, |v|) (m/s): 1 at
-        standstill, 0 to rounding from V = 6 v_0 (0 everywhere for v_0 = 0). See Kinematics.of."""
+        """epsilon = exp(-(V / v_0)^2) of the wheel's travel speed V = max(|omega r|, |v|)
+        (m/s): 1 at standstill, 0 to rounding from V = 6 v_0 (0 everywhere for v_0 = 0).
+        See Kinematics.of."""
         if self.standstill_speed == 0.0:
             return np.zeros_like(travel_speed)
         return np.exp(-np.square(travel_speed / self.standstill_speed))

@@ -1,4 +1,5 @@
-"""Tires in groups of their own model: a car whose front and rear tires differ (per-axle parameters).
+"""Tires in groups of their own model: a car whose front and rear tires differ
+(per-axle parameters).
 
 A TireGroups model steps n tires as the models of its groups, each over a slice of the tires
 with its own friction law and load shape; every call is its groups' calls on their slices, and

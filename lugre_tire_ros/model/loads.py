@@ -15,7 +15,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class PiecewisePolynomialLoad:
-    """fn(xi) = sum_k coefficients[j][k] xi^k on [breakpoints[j], breakpoints[j+1]], unit integral."""
+    """fn(xi) = sum_k coefficients[j][k] xi^k on [breakpoints[j], breakpoints[j+1]], unit
+    integral."""
 
     breakpoints: tuple[float, ...]
     coefficients: tuple[tuple[float, ...], ...]  # global-xi coefficients, low order first
@@ -52,14 +53,15 @@ class PiecewisePolynomialLoad:
         return float(total)
 
     def pneumatic_trail(self) -> float:
-        """Small-slip trail t = int xi (xi - L/2) fn / int xi fn, m (positive: behind the centre)."""
+        """Small-slip trail t = int xi (xi - L/2) fn / int xi fn, m (positive: behind the
+        centre)."""
         first = self.integral_of_power(1)
         return (self.integral_of_power(2) - 0.5 * self.patch_length * first) / first
 
     def end_drops(self) -> np.ndarray:
-        """(S, 2): the drops W(xi_j-) - W(xi_j+) of W = fn and W = fn (L/2 - xi) at each segment's right
-        end xi_1..xi_S (W = 0 past L): the boundary terms sum_j drop_j z(xi_j) of int W dz/dxi
-        integrated by parts segment by segment (0 inside a continuous load)."""
+        """(S, 2): the drops W(xi_j-) - W(xi_j+) of W = fn and W = fn (L/2 - xi) at each segment's
+        right end xi_1..xi_S (W = 0 past L): the boundary terms sum_j drop_j z(xi_j) of int W
+        dz/dxi integrated by parts segment by segment (0 inside a continuous load)."""
         ends = np.array([np.polynomial.polynomial.polyval(b, c) for _, b, c in self.segments])
         starts = np.array(
             [np.polynomial.polynomial.polyval(a, c) for a, _, c in self.segments[1:]] + [0.0]
@@ -197,9 +199,10 @@ def quartic(patch_length: float, coefficients) -> PiecewisePolynomialLoad:
 def piecewise(
     patch_length: float, breakpoints, coefficients, degree: int, continuous: bool = True
 ) -> PiecewisePolynomialLoad:
-    """fn = sum_k c_jk u^k on segment j, u = (xi - xi_j) / (xi_(j+1) - xi_j) in [0, 1] its local
-    coordinate, c flattened segment after segment (the load_* parameters; checks as
-    piecewise_shape_error). A measured shape: TVS 2004's moments hold for any piecewise polynomial."""
+    """fn = sum_k c_jk u^k on segment j, u = (xi - xi_j) / (xi_(j+1) - xi_j) in [0, 1]
+    its local coordinate, c flattened segment after segment (the load_* parameters;
+    checks as piecewise_shape_error). A measured shape: TVS 2004's moments hold for any
+    piecewise polynomial."""
     name, problem = piecewise_shape_error(
         breakpoints, coefficients, degree, continuous, patch_length
     )

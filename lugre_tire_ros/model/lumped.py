@@ -40,7 +40,8 @@ class KernelModel(TireModel):
 
     @law.setter
     def law(self, law: FrictionLaw) -> None:
-        """The friction law (and its friction level for every tire), from the next output or step on."""
+        """The friction law (and its friction level for every tire), from the next
+        output or step on."""
         self._law = law
         self.kernel.set_law(
             law.sigma0,
@@ -103,8 +104,9 @@ class KernelModel(TireModel):
         return out
 
     def step(self, inputs: TireInputs) -> int:
-        """Advance one period with the inputs held; returns the largest sub-step count (the exact model's
-        pieces between the kinks of its inflow, or its RK4 sub-steps; the approximate models' RK4 sub-steps)."""
+        """Advance one period with the inputs held; returns the largest sub-step count (the exact
+        model's pieces between the kinks of its inflow, or its RK4 sub-steps; the approximate
+        models' RK4 sub-steps)."""
         self._hold(inputs)
         self.last_substeps = self.kernel.step()
         return self.last_substeps

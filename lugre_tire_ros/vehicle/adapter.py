@@ -73,13 +73,14 @@ class VehicleInputs:
 
     # --- wheel speeds
     def hold_wheel_speeds(self, speeds) -> None:
-        """Four wheel speeds in wheel_speed_unit (rad/s, or m/s of linear speed), before wheel_speed_scale."""
+        """Four wheel speeds in wheel_speed_unit (rad/s, or m/s of linear speed), before
+        wheel_speed_scale."""
         self._speeds = np.asarray(speeds, float)
         self._hold_spin()
 
     def _hold_spin(self) -> None:
-        """omega r of each wheel = speed scale (times its own radius for rad/s), held as the spin at the
-        model's radius (params.model_wheel_radius)."""
+        """omega r of each wheel = speed scale (times its own radius for rad/s), held as the spin
+        at the model's radius (params.model_wheel_radius)."""
         linear = self._speeds * np.asarray(self.params["wheel_speed_scale"])
         if self.params["wheel_speed_unit"] == "rad/s":
             linear = linear * self.geometry.wheel_radii
@@ -92,12 +93,14 @@ class VehicleInputs:
         self._hold_steer()
 
     def hold_steering_wheel_angle(self, angle: float) -> None:
-        """Steering-wheel angle, rad; road-wheel angles by steering_ratio with Ackermann geometry."""
+        """Steering-wheel angle, rad; road-wheel angles by steering_ratio with
+        Ackermann geometry."""
         self._steering = ("steering_wheel", float(angle))
         self._hold_steer()
 
     def hold_road_wheel_angle(self, angle: float) -> None:
-        """Mean front road-wheel angle, rad; split between the front wheels by Ackermann geometry."""
+        """Mean front road-wheel angle, rad; split between the front wheels by
+        Ackermann geometry."""
         self._steering = ("road_wheel", float(angle))
         self._hold_steer()
 
@@ -130,8 +133,8 @@ class VehicleInputs:
             self._hold_loads()
 
     def hold_acceleration(self, ax: float | None = None, ay: float | None = None) -> None:
-        """Body acceleration, m/s^2 (x forward, y left) at the CG: loads with longitudinal and lateral
-        transfer. An axis given as None keeps its held value (0 until one is given)."""
+        """Body acceleration, m/s^2 (x forward, y left) at the CG: loads with longitudinal and
+        lateral transfer. An axis given as None keeps its held value (0 until one is given)."""
         for axis, value in enumerate((ax, ay)):
             if value is not None:
                 self._acceleration[axis] = float(value)
@@ -166,8 +169,8 @@ class VehicleInputs:
 
     @property
     def steering_input(self) -> float:
-        """The held steering input in its own units before steering_offset (the mean of the two joints
-        for joints); NaN before one."""
+        """The held steering input in its own units before steering_offset (the mean of the two
+        joints for joints); NaN before one."""
         if self._steering is None:
             return math.nan
         kind, raw = self._steering
@@ -175,7 +178,8 @@ class VehicleInputs:
 
     @property
     def airspeed(self) -> float:
-        """Forward speed of the held twist (m/s; 0 before one): the airspeed of the aerodynamic forces."""
+        """Forward speed of the held twist (m/s; 0 before one): the airspeed of the
+        aerodynamic forces."""
         return 0.0 if self._twist is None else self._twist[0]
 
     def _derive_acceleration(self, t_ns: int) -> None:
@@ -222,10 +226,11 @@ class VehicleInputs:
     def body_wrench(
         self, forces: np.ndarray, steer: np.ndarray | None = None, airspeed: float | None = None
     ) -> np.ndarray:
-        """Summed force (N) and yaw moment (N m) on the vehicle at reference_point, body frame: the
-        road's through the four tires' (fx, fy, mz) in their wheel frames, plus the aerodynamic drag
-        (aero_drag_coefficient, along -x through the CG): shape (3,). steer and airspeed: the
-        road-wheel angles and forward speed the forces were computed with (default: those held now)."""
+        """Summed force (N) and yaw moment (N m) on the vehicle at reference_point, body frame:
+        the road's through the four tires' (fx, fy, mz) in their wheel frames, plus the
+        aerodynamic drag (aero_drag_coefficient, along -x through the CG): shape (3,). steer and
+        airspeed: the road-wheel angles and forward speed the forces were computed with
+        (default: those held now)."""
         steer = self.steer if steer is None else steer
         # On Python floats: four tires, a step's worth (NumPy's per-call cost would be most of it).
         ref_x, ref_y = self.geometry.reference_point

@@ -21,7 +21,8 @@ WHEELS = ("fl", "fr", "rl", "rr")
 def check_number(
     name: str, value: Any, minimum: float | None = 0.0, inclusive: bool = False
 ) -> float:
-    """``value`` as a finite float above ``minimum`` (or at it, if ``inclusive``); else ParameterError."""
+    """``value`` as a finite float above ``minimum`` (or at it, if ``inclusive``); else
+    ParameterError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ParameterError(name, f"expected a number, got {value!r}")
     value = float(value)
@@ -95,7 +96,8 @@ class VehicleGeometry:
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> VehicleGeometry:
-        """Build from a mapping keyed by the field names (e.g. the ``vehicle:`` section of a YAML file).
+        """Build from a mapping keyed by the field names (e.g. the ``vehicle:`` section of a YAML
+        file).
 
         As for ROS double parameters, numbers must be written as floats (1650.0, not 1650).
         Raises ParameterError (a ValueError) naming an unknown, missing or invalid key.

@@ -59,7 +59,8 @@ def steering_from_wheel_angle(
 
 
 def steering_from_road_wheel_angle(mean_angle, geometry: VehicleGeometry) -> np.ndarray:
-    """Road-wheel angles (rad), shape (..., 4), from the mean of the two front road-wheel angles (rad).
+    """Road-wheel angles (rad), shape (..., 4), from the mean of the two front
+    road-wheel angles (rad).
 
     The Ackermann split of ``steering_from_wheel_angle`` about the axle-centre angle delta whose
     split has that mean: (delta_l + delta_r) / 2 = delta + O(delta^3), so delta is found by the

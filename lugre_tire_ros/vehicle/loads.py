@@ -24,15 +24,17 @@ LOAD_FLOOR_FRACTION = 0.01
 
 
 def static_loads(geometry: VehicleGeometry) -> np.ndarray:
-    """Corner loads at rest (N), shape (4,): front axle m g b / L, rear m g a / L, halved left/right."""
+    """Corner loads at rest (N), shape (4,): front axle m g b / L, rear m g a / L,
+    halved left/right."""
     m, a, b = geometry.mass, geometry.cg_to_front_axle, geometry.cg_to_rear_axle
     front, rear = m * G * b / geometry.wheelbase, m * G * a / geometry.wheelbase
     return np.array([front, front, rear, rear]) / 2.0
 
 
 def aerodynamic_forces(airspeed, air_density: float, downforce_area: float, drag_area: float):
-    """(downforce, drag) in N for the airspeed vx (m/s, still air: the body's forward speed), shape of
-    vx: downforce 0.5 rho ClA vx^2 (pressing down), drag 0.5 rho CdA vx |vx| (against the motion)."""
+    """(downforce, drag) in N for the airspeed vx (m/s, still air: the body's forward speed),
+    shape of vx: downforce 0.5 rho ClA vx^2 (pressing down), drag 0.5 rho CdA vx |vx|
+    (against the motion)."""
     pressure = 0.5 * air_density * np.asarray(airspeed, dtype=float)
     return downforce_area * pressure * airspeed, drag_area * pressure * np.abs(airspeed)
 
@@ -40,7 +42,8 @@ def aerodynamic_forces(airspeed, air_density: float, downforce_area: float, drag
 def normal_loads(
     geometry: VehicleGeometry, ax=0.0, ay=0.0, downforce=0.0, balance: float = 0.5
 ) -> np.ndarray:
-    """Normal load Fn (N) on each tire, shape (..., 4) for ax, ay, downforce broadcast to shape (...).
+    """Normal load Fn (N) on each tire, shape (..., 4) for ax, ay, downforce broadcast to shape
+    (...).
 
     Longitudinal transfer m ax h / L: the front axle loses it and the rear gains it under
     acceleration (ax > 0), half per wheel. Lateral transfer per wheel m_axle ay h / t_axle,

@@ -1,6 +1,7 @@
-"""lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured TOPIC] [--remap ...]
-[--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ] [--fuse-sideslip HZ] [--force] [--plot fit.png]
-lugre-tire fit TIRE.tir -o FITTED.yaml [--params P.yaml] [--load FZ] [--speed V] [--free NAMES] [--plot fit.png]"""
+"""lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured
+TOPIC] [--remap ...] [--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ]
+[--fuse-sideslip HZ] [--force] [--plot fit.png] lugre-tire fit TIRE.tir -o FITTED.yaml [--params
+P.yaml] [--load FZ] [--speed V] [--free NAMES] [--plot fit.png]"""
 
 from __future__ import annotations
 
