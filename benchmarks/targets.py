@@ -79,7 +79,8 @@ def tick_us(parameters: dict, n: int, steps: int, repeats: int) -> float:
 
 
 def series_s(parameters: dict, inputs, repeats: int) -> float:
-    """Best-of CPU s of model.run over (t, omega, vx, vy) of one tire; parameters over the defaults."""
+    """Best-of CPU s of model.run over (t, omega, vx, vy) of one tire;
+    parameters over the defaults."""
     t, omega, vx, vy = inputs
     series = models.TireInputs(
         omega[:, None].copy(),
@@ -126,7 +127,8 @@ def startup_s(modules: str, repeats: int) -> float:
 
 
 def simulate_phases(csv_in: Path, csv_out: Path) -> dict[str, float]:
-    """CPU s of each phase of the `simulate` verb in this process: read (CSV), model, write (CSV)."""
+    """CPU s of each phase of the `simulate` verb in this process:
+    read (CSV), model, write (CSV)."""
     from lugre_tire_ros.api.simulate import simulate
     from lugre_tire_ros.api.tables import read_inputs, write_forces
 

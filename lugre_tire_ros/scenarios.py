@@ -120,7 +120,8 @@ def walking_pace(wheel_radius: float = 0.3, rate_hz: float = 1000.0) -> Excitati
 def lane_change(
     speed: float = 20.0, wheel_radius: float = 0.3, rate_hz: float = 1000.0, peak_deg: float = 6.0
 ) -> Excitation:
-    """Single lane change: slip angle one sine period to about +/- peak_deg over 2 s, free rolling."""
+    """Single lane change:
+    slip angle one sine period to about +/- peak_deg over 2 s, free rolling."""
     t = _time(3.0, rate_hz)
     alpha = np.radians(peak_deg) * np.where((t > 0.5) & (t < 2.5), np.sin(np.pi * (t - 0.5)), 0.0)
     out = _at_slip_angle(t, 0.0, speed, alpha)

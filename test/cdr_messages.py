@@ -19,5 +19,6 @@ def joint_state(stamp_ns: int, names, velocity) -> bytes:
 
 
 def stamped_vectors(stamp_ns: int, frame_id: str, six) -> bytes:
-    """A header and two Vector3 (x, y, z, x, y, z): the CDR of a TwistStamped and of a WrenchStamped."""
+    """A header and two Vector3 (x, y, z, x, y, z):
+    the CDR of a TwistStamped and of a WrenchStamped."""
     return cdr.encode_one(TWIST, stamp_ns, frame_id, tuple(float(v) for v in six))

@@ -601,7 +601,8 @@ def scratch(tmp_path_factory) -> Path:
 
 
 def assert_cut_recovers_intact_messages_or_says_why(bag, scratch, size):
-    """The bag cut to its first size bytes: one-line BagError, or intact messages and one warning."""
+    """The bag cut to its first size bytes:
+    one-line BagError, or intact messages and one warning."""
     scratch.write_bytes(bag.read_bytes()[:size])
     intact = {(m.topic, m.log_time_ns): m for m in BagReader(bag).messages()}
     try:

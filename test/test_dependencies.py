@@ -126,7 +126,8 @@ def test_package_xml_has_url_author_and_says_how_to_install_the_rest():
 
 
 def venv_route_requirements() -> list[str]:
-    """What `make .venv` installs: requirements-ros*.txt and this package with the Makefile's extras."""
+    """What `make .venv` installs:
+    requirements-ros*.txt and this package with the Makefile's extras."""
     makefile = (ROOT / "Makefile").read_text()
     install = next(line for line in makefile.splitlines() if "pip install" in line)
     roots = []

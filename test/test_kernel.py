@@ -94,7 +94,8 @@ def test_kappa_ss_rates_in_closed_form_equal_adaptive_quadrature(
     pieces = list(zip(load.breakpoints[:-1], load.breakpoints[1:]))
 
     def integral(f, layer):
-        """int_0^L f by pieces, each split where the boundary layer (width layer, m) of its start ends."""
+        """int_0^L f by pieces,
+        each split where the boundary layer (width layer, m) of its start ends."""
         cuts = [
             (a, b, [a + layer * m for m in (1.0, 40.0) if a + layer * m < b]) for a, b in pieces
         ]

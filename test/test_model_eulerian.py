@@ -72,7 +72,8 @@ def test_converges_to_the_distributed_reference_at_the_scheme_order(
 
 @pytest.mark.parametrize("scheme", ["upwind1", "upwind2"])
 def test_stiff_lock_finite_bounded_and_close(scheme):
-    """Wheel lock at 20 m/s (C0 h ~ 16): sub-steps keep RK4 stable; bristles stay below mu_s / sigma0."""
+    """Wheel lock at 20 m/s (C0 h ~ 16): sub-steps keep RK4 stable;
+    bristles stay below mu_s / sigma0."""
     p, excitation, reference_forces = reference("trapezoidal", "lock_and_release")
     m = eulerian(p, 200, scheme)
     forces, bristle = run_eulerian(m, excitation)

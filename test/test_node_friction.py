@@ -26,7 +26,8 @@ OMEGA, VX, ROAD = 60.0, 20.0, 0.7  # rad/s, m/s (10 % braking slip), the road's 
 
 
 def road_force() -> float:
-    """fx of the steady state on the road (theta = ROAD): the torque T = r fx holds omega constant."""
+    """fx of the steady state on the road (theta = ROAD):
+    the torque T = r fx holds omega constant."""
     estimator = TireForceEstimator(dict(PARAMS, friction_level=ROAD))
     estimator.hold_spin(OMEGA)
     estimator.hold_velocity(VX, 0.0)

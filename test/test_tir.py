@@ -70,7 +70,8 @@ STIFFNESS = {
 @pytest.mark.parametrize("axis", ["X", "Y"])
 @pytest.mark.parametrize("factor", [0.5, 1.0, 1.5])
 def test_slope_shifts_and_peak_are_the_formula_s(chrono, axis, factor):
-    """Fx0(kappa) and Fy0(tan alpha): slope K at x = slip + S_H = 0, value S_V there, peaks S_V +- D."""
+    """Fx0(kappa) and Fy0(tan alpha):
+    slope K at x = slip + S_H = 0, value S_V there, peaks S_V +- D."""
     v, fz = chrono.value, factor * chrono.nominal_load
     fz0, dfz = load_terms(chrono, fz)
     mf = MagicFormula(chrono)

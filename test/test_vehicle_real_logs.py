@@ -24,7 +24,8 @@ T0 = 1_000_000_000  # ns, log start
 
 
 def bristle_excess(p: dict, stamps, omega, vx, vy, normal_force, forces) -> float:
-    """max over steps and tires of |F - sigma2 v_r Fn| / (theta mu_s Fn) (1 = on the friction bound)."""
+    """max over steps and tires of |F - sigma2 v_r Fn| / (theta mu_s Fn)
+    (1 = on the friction bound)."""
     law = model.FrictionLaw.from_params(p)
     inputs = model.TireInputs(*(np.ravel(a) for a in (omega, vx, vy, normal_force)))
     kin = model.Kinematics.of(law, inputs, float(np.mean(p["wheel_radius"])))
@@ -114,7 +115,8 @@ def test_any_input_gives_no_force_beyond_the_friction_bound_plus_viscous():
 
 
 def write_log(path, t, speeds, twist, topics: dict | None = None):
-    """A vehicle log: wheel_speeds (m/s) and twist at 25 Hz, plus Float64 / Imu topics {name: (T,) or (T, 2)}."""
+    """A vehicle log: wheel_speeds (m/s) and twist at 25 Hz,
+    plus Float64 / Imu topics {name: (T,) or (T, 2)}."""
     with BagWriter(path) as writer:
         for k, time_s in enumerate(t):
             stamp = T0 + int(round(time_s * NS))
@@ -190,7 +192,8 @@ def test_standstill_with_mm_per_s_noise_stays_within_5_percent_of_the_load():
 
 
 def straight_log(tmp_path, seconds=20.0, offset=1.015, name="log.mcap"):
-    """Straight driving at 20 m/s, with a 2 m/s^2 acceleration for 3 s; wheel speeds read +1.5 %."""
+    """Straight driving at 20 m/s, with a 2 m/s^2 acceleration for 3 s;
+    wheel speeds read +1.5 %."""
     t = np.arange(0.0, seconds, 1.0 / RATE)
     vx = 20.0 + np.clip(t - 5.0, 0.0, 3.0) * 2.0
     return write_log(

@@ -31,7 +31,8 @@ SEED = 20041005
 
 @dataclass(frozen=True)
 class BundledBag:
-    """One bundled bag: its file name, what it shows and its excitation (of the wheel radius, m)."""
+    """One bundled bag: its file name, what it shows and its excitation
+    (of the wheel radius, m)."""
 
     name: str
     description: str

@@ -47,7 +47,8 @@ _INT64 = (-(2**63), 2**63 - 1)
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The ParameterDescriptor of one schema entry: type, description with unit, range, read-only."""
+    """The ParameterDescriptor of one schema entry:
+    type, description with unit, range, read-only."""
     # None: "float or float[]" or an axle's override (unset until given), typed by its
     # value (dynamic typing)
     kind = None if spec.fallback else _TYPES.get(spec.kind)
