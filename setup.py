@@ -30,8 +30,8 @@ class BuildKernel(build_ext):
         headers = os.path.join(sysconfig.get_paths()["include"], "Python.h")
         if shutil.which(compiler[0]) is None or not os.path.exists(headers):
             sys.exit(
-                f"{PACKAGE}: error: building the model kernel needs a C compiler and the Python headers "
-                "(e.g. apt install gcc python3-dev)"
+                f"{PACKAGE}: error: building the model kernel needs a C compiler and the Python "
+                "headers (e.g. apt install gcc python3-dev)"
             )
         super().build_extensions()
 
@@ -41,8 +41,8 @@ def kernel_extensions():
         from Cython.Build import cythonize
     except ImportError:
         sys.exit(
-            f"{PACKAGE}: error: building the model kernel needs Cython >= 3 (pip install 'Cython>=3', "
-            "or apt install cython3)"
+            f"{PACKAGE}: error: building the model kernel needs Cython >= 3 (pip install "
+            "'Cython>=3', or apt install cython3)"
         )
     return cythonize(
         [Extension(f"{PACKAGE}.model._kernel", [f"{PACKAGE}/model/_kernel.py"])],

@@ -130,17 +130,20 @@ def fleet_table(make_bag, directory: Path, quick: bool = False) -> Table:
         (directory / "fleet_loop" / f"{first.stem}.mcap").stat().st_size / 1e6,
     )
     table.notes += [
-        f"speed-up of 2 workers over 1: {one_s / two_s:.2f}x wall (target >= 1.7x on 20 bags of 60 s).",
-        f"Dask's overhead per bag against the plain loop: {(one_cpu - loop_cpu) / count * 1e3:.0f} ms CPU "
-        f"({(one_cpu - loop_cpu) / loop_cpu:.1%} of a bag's {loop_cpu / count:.3f} s), "
-        f"{(one_s - loop_s) / count * 1e3:.0f} ms wall; the one worker was idle {one_idle / count * 1e3:.0f} ms "
-        "per bag (scheduling, transfers); start-up (the cluster, the workers' imports) not included.",
-        f"paper estimate: {FLEET_HOURS:g} h of bags = {bags_needed:.0f} bags of {seconds:g} s at {cpu_per_bag:.3f} "
-        f"CPU s each (replay and Dask) on {NODES} nodes x {CORES_PER_NODE} cores, one worker per core: "
-        f"{cluster_h:.2f} h wall ({FLEET_HOURS / cluster_h:.0f} simulated h per wall h), "
-        f"{bags_needed / (cluster_h * 3600.0):.0f} tasks/s for the scheduler; each bag reads {in_mb:.1f} MB and "
-        f"writes {out_mb:.1f} MB: {bags_needed * (in_mb + out_mb) / (cluster_h * 3600.0):.0f} MB/s of shared storage.",
-        "The machine is shared: the 1-minute load average (runnable processes on its 2 cores) is given "
-        "before and after each run; CPU time is the figure that does not depend on it.",
+        f"speed-up of 2 workers over 1: {one_s / two_s:.2f}x wall (target >= 1.7x on 20 "
+        "bags of 60 s).",
+        "Dask's overhead per bag against the plain loop: "
+        f"{(one_cpu - loop_cpu) / count * 1e3:.0f} ms CPU ({(one_cpu - loop_cpu) / loop_cpu:.1%} "
+        f"of a bag's {loop_cpu / count:.3f} s), {(one_s - loop_s) / count * 1e3:.0f} ms wall; "
+        f"the one worker was idle {one_idle / count * 1e3:.0f} ms per bag (scheduling, "
+        "transfers); start-up (the cluster, the workers' imports) not included.",
+        f"paper estimate: {FLEET_HOURS:g} h of bags = {bags_needed:.0f} bags of {seconds:g} s at "
+        f"{cpu_per_bag:.3f} CPU s each (replay and Dask) on {NODES} nodes x {CORES_PER_NODE} "
+        f"cores, one worker per core: {cluster_h:.2f} h wall ({FLEET_HOURS / cluster_h:.0f} "
+        f"simulated h per wall h), {bags_needed / (cluster_h * 3600.0):.0f} tasks/s for the "
+        f"scheduler; each bag reads {in_mb:.1f} MB and writes {out_mb:.1f} MB: "
+        f"{bags_needed * (in_mb + out_mb) / (cluster_h * 3600.0):.0f} MB/s of shared storage.",
+        "The machine is shared: the 1-minute load average (runnable processes on its 2 cores) "
+        "is given before and after each run; CPU time is the figure that does not depend on it.",
     ]
     return table

@@ -134,9 +134,9 @@ def friction_table(quick: bool = False) -> Table:
     )
     table.rows.append(["node CPU estimating / plain", ratio])
     table.notes += [
-        f"fit: {FREE} free, start at the defaults, log {fit['fit_log_s']:g} s at 1 kHz (exact model at "
-        f"{TRUTH}, 1 % noise); target <= 30 s wall",
-        f"node: 1 kHz, default step_batch, inputs at {node.FEED_HZ:g} Hz; wheel_torque of a road at theta "
-        f"{ROAD}; target ratio <= 2",
+        f"fit: {FREE} free, start at the defaults, log {fit['fit_log_s']:g} s at 1 kHz (exact "
+        f"model at {TRUTH}, 1 % noise); target <= 30 s wall",
+        f"node: 1 kHz, default step_batch, inputs at {node.FEED_HZ:g} Hz; wheel_torque of a road "
+        f"at theta {ROAD}; target ratio <= 2",
     ]
     return table

@@ -610,8 +610,8 @@ def memory_run(bag: str, warm_up_s: float, duration_s: float) -> dict:
         "start": start,
         "end": end,
         "seconds": time.perf_counter() - began,
-        "runs": f"{counts['steps']} steps, {counts['restarts']} restarts, {counts['overruns']} overruns "
-        f"(node state {diagnostics1.get('state')})",
+        "runs": f"{counts['steps']} steps, {counts['restarts']} restarts, {counts['overruns']} "
+        f"overruns (node state {diagnostics1.get('state')})",
         "records": "-",
     }
 

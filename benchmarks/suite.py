@@ -235,11 +235,13 @@ def step_table(quick: bool = False) -> Table:
             ]
         )
     table.notes += [
-        "live: TireInputs.of + model.output + model.step per step (live_250hz: new inputs every 4th step); offline: api.simulate.simulate on an "
-        "InputTable (estimator included; the time loop in the model's kernel, model.run), per output sample. grid_R: GridModel at R points per patch length "
-        "(no offline path: not a `model` parameter).",
+        "live: TireInputs.of + model.output + model.step per step (live_250hz: new inputs every "
+        "4th step); offline: api.simulate.simulate on an InputTable (estimator included; the "
+        "time loop in the model's kernel, model.run), per output sample. grid_R: GridModel at R "
+        "points per patch length (no offline path: not a `model` parameter).",
         step_plan.__doc__.split("\n\n")[1].strip().replace("\n    ", " "),
-        "steps = the first `steps` samples of the scenario (braking ramp 2001, lock_and_release 1501 samples).",
+        "steps = the first `steps` samples of the scenario (braking ramp 2001, lock_and_release "
+        "1501 samples).",
     ]
     return table
 
@@ -354,27 +356,32 @@ def accuracy_table(
 
     ratios, offline_ratios = ratios_at(TARGET_ERROR), ratios_at(TARGET_ERROR, offline_cost)
     table.notes += [
-        "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: distributed model "
-        f"(closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} µs/step); worst_at: where it is. "
-        "Cost: CPU time of the live path (run_live: TireInputs.of + output + step per sample), median of 3 runs "
-        f"when one takes under {REPEAT_BELOW_S:g} s{' (quick: one run)' if quick else ''}.",
-        "exact: moments + closure (ExactLumpedModel). grid: GridModel, particles carried exactly along "
-        "characteristics, trapezoidal forces (resolution: points per patch length). upwind1 / upwind2: "
-        "EulerianModel, method of lines on a fixed grid (resolution: intervals per patch length), first-order / "
-        "second-order (no limiter) upwind dz/dxi, RK4 with held inputs in sub-steps from the CFL + stiffness "
-        "stability bound and C0 dt <= 1, trapezoidal forces with dz/dt from the right-hand side, steady start "
-        "of the discretisation. substeps_per_step: mean of model.step's count; states: model.n_states at the end.",
-        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}, series / exact ({exact_cost:.4g} µs/step): "
+        "error: max over the run of |F - F_ref| / peak |F_ref|, worst of fx, fy, mz; F_ref: "
+        f"distributed model (closed-form characteristics + Gauss-Legendre, {reference_cost:.4g} "
+        "µs/step); worst_at: where it is. Cost: CPU time of the live path (run_live: "
+        "TireInputs.of + output + step per sample), median of 3 runs when one takes under "
+        f"{REPEAT_BELOW_S:g} s{' (quick: one run)' if quick else ''}.",
+        "exact: moments + closure (ExactLumpedModel). grid: GridModel, particles carried "
+        "exactly along characteristics, trapezoidal forces (resolution: points per patch "
+        "length). upwind1 / upwind2: EulerianModel, method of lines on a fixed grid "
+        "(resolution: intervals per patch length), first-order / second-order (no limiter) "
+        "upwind dz/dxi, RK4 with held inputs in sub-steps from the CFL + stiffness stability "
+        "bound and C0 dt <= 1, trapezoidal forces with dz/dt from the right-hand side, steady "
+        "start of the discretisation. substeps_per_step: mean of model.step's count; states: "
+        "model.n_states at the end.",
+        f"**cost ratio at equal accuracy {TARGET_ERROR:.1%}, series / exact "
+        f"({exact_cost:.4g} µs/step): "
         + summary(ratios)
         + "** (piecewise log-log in error through the series; extrapolated from the two nearest "
         "where marked).",
         f"at the exact model's own error ({exact_error:.2g}): "
         + summary(ratios_at(exact_error))
         + ".",
-        f"{OFFLINE_ROW}: the exact model's offline path, api.simulate.simulate of the same inputs (estimator and "
-        f"model.run, the time loop in the kernel, as simulate and replay run it), CPU per output step, median of "
-        f"{1 if quick else OFFLINE_REPEATS}; the distributed solvers have no offline path, so their live cost is "
-        f"set against it. **Cost ratio at equal accuracy {TARGET_ERROR:.1%}, series (live) / exact offline path "
+        f"{OFFLINE_ROW}: the exact model's offline path, api.simulate.simulate of the same "
+        "inputs (estimator and model.run, the time loop in the kernel, as simulate and replay "
+        f"run it), CPU per output step, median of {1 if quick else OFFLINE_REPEATS}; the "
+        "distributed solvers have no offline path, so their live cost is set against it. **Cost "
+        f"ratio at equal accuracy {TARGET_ERROR:.1%}, series (live) / exact offline path "
         f"({offline_cost:.4g} µs/step): "
         + summary(offline_ratios)
         + "** (a different pair of paths from the "
@@ -497,8 +504,8 @@ def streaming_table(directory: Path, bag_s: float) -> Table:
         ["CSV MB", Path(directory, "long_out.csv").stat().st_size / 2**20],
     ]
     table.notes.append(
-        "exact quartic model, defaults; the process's peak RSS includes the interpreter, NumPy, rclpy "
-        "and the model's set-up (the RSS before the replay)."
+        "exact quartic model, defaults; the process's peak RSS includes the interpreter, NumPy, "
+        "rclpy and the model's set-up (the RSS before the replay)."
     )
     return table
 
@@ -534,11 +541,13 @@ def node_table(quick: bool = False) -> Table:
     keys = list(dict.fromkeys(key for result in results for key in result))
     table.rows += [[key, *(result.get(key, "") for result in results)] for key in keys]
     table.notes += [
-        f"two windows of {window_s:g} s each: CPU beside a bare rclpy 1 kHz timer (SingleThreadedExecutor) and a bare "
-        "EventsExecutor timer, then, those stopped, delivery and latency at two subscriber processes: sensor_data "
-        "(best effort, keep last 5) and default QoS (reliable, keep last 10); latency = receipt - step stamp (wall "
+        f"two windows of {window_s:g} s each: CPU beside a bare rclpy 1 kHz timer "
+        "(SingleThreadedExecutor) and a bare EventsExecutor timer, then, those stopped, "
+        "delivery and latency at two subscriber processes: sensor_data (best effort, keep last "
+        "5) and default QoS (reliable, keep last 10); latency = receipt - step stamp (wall "
         "clock). Inputs at 100 Hz from the benchmark's process. Vehicle: tire_force/fl received.",
-        "the machine is shared: load_average is os.getloadavg() at the end of each window; ratios are within one run.",
+        "the machine is shared: load_average is os.getloadavg() at the end of each window; "
+        "ratios are within one run.",
     ]
     return table
 
@@ -637,13 +646,13 @@ def memory_table(bag: Path, bag_s: float, seconds: float) -> Table:
                 ]
             )
     table.notes += [
-        f"looping replay: its memory after {bag_s:g} s of replays (glibc's heap settles over the first "
-        f"~100 replays) and {seconds:g} s later.",
+        f"looping replay: its memory after {bag_s:g} s of replays (glibc's heap settles over the "
+        f"first ~100 replays) and {seconds:g} s later.",
         f"looping input: lock_and_release + braking ramp 4 deg, repeated; bag: {bag.name}. "
         "history_records: model.history.records of the exact model at the end.",
-        f"node: `lugre-tire node` (defaults: exact, step_batch 1) on `lugre-tire play --loop` of the bag "
-        f"in real time (wall clock), its memory after the first {bag_s:g} s of input (one pass) and "
-        f"{seconds:g} s later (benchmarks.node.memory_run).",
+        "node: `lugre-tire node` (defaults: exact, step_batch 1) on `lugre-tire play --loop` of "
+        f"the bag in real time (wall clock), its memory after the first {bag_s:g} s of input "
+        f"(one pass) and {seconds:g} s later (benchmarks.node.memory_run).",
     ]
     return table
 
@@ -697,7 +706,8 @@ def run(
                 table, ratios, offline_ratios = accuracy_table(quick)
                 emit(table)
                 print(
-                    f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / exact lumped: "
+                    f"HEADLINE: cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver / "
+                    "exact lumped: "
                     + "; ".join(
                         f"{series} ({SERIES[series][1]}) {ratio:.3g}x"
                         for series, (ratio, _, _) in ratios.items()
@@ -705,8 +715,9 @@ def run(
                     + "\n"
                 )
                 print(
-                    f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, distributed solver (live) / "
-                    "exact lumped on its offline path (api.simulate): "
+                    f"HEADLINE (offline path): cost at equal accuracy {TARGET_ERROR:.1%}, "
+                    "distributed solver (live) / exact lumped on its offline path "
+                    "(api.simulate): "
                     + "; ".join(
                         f"{series} {ratio:.3g}x"
                         for series, (ratio, _, _) in offline_ratios.items()
@@ -745,8 +756,9 @@ def run(
                     )
                 )
             print(
-                f"[{section}: {time.perf_counter() - began:.1f} s wall, {cpu_seconds() - cpu:.1f} s CPU of this "
-                f"process and its children, load average {os.getloadavg()[0]:.1f}]",
+                f"[{section}: {time.perf_counter() - began:.1f} s wall, "
+                f"{cpu_seconds() - cpu:.1f} s CPU of this process and its children, load average "
+                f"{os.getloadavg()[0]:.1f}]",
                 flush=True,
             )
     return tables

@@ -160,8 +160,8 @@ def replay_phases(bag: Path, out: Path) -> dict[str, float]:
 
 def breakdown_note(verb: str, startup: float, phases: dict[str, float]) -> str:
     return (
-        f"`{verb}` breakdown, CPU s: start-up and imports {startup:.2f} (a child importing what the verb "
-        "imports), then in process "
+        f"`{verb}` breakdown, CPU s: start-up and imports {startup:.2f} (a child importing what "
+        "the verb imports), then in process "
         + ", ".join(f"{name} {value:.2f}" for name, value in phases.items())
     )
 
@@ -256,7 +256,8 @@ def targets_table(quick: bool = False) -> Table:
     worst = worst_steps(10 if quick else 40, 200)
     rows.append(
         [
-            "worst step over the schema's ranges (simulate, 200 steps of each draw; sub-steps or pieces)",
+            "worst step over the schema's ranges (simulate, 200 steps of each draw; "
+            "sub-steps or pieces)",
             "; ".join(f"{m} {us:.1f} µs ({count})" for m, (us, count) in worst.items()),
             "≤ 20 µs",
         ]
@@ -306,14 +307,17 @@ def targets_table(quick: bool = False) -> Table:
             )
         )
     table.notes += [
-        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring (shared machine): "
-        "figures are best-of-N CPU time, or wall time of a whole child process.",
-        "live: estimator.tick() on the drive excitation, new wheel speeds every 4th step; series: model.run of "
-        "60 s at 1 kHz, one tire, from steady state; drive: 20 m/s, slip ±3 % at 0.5 Hz, slip angle ±2° at "
-        "0.3 Hz; braking loop: lock-and-release + 4° braking ramp, looped (the wheel locks every 3.5 s).",
-        "worst step: benchmarks.ranges' draws (seed 26, 40 per model, 10 with --quick) of every tire parameter over "
-        "its schema range at 1 kHz, inputs drawn each step within the node's checks; CPU per step of the run, "
-        "set-up excluded. κ and κ_ss sub-step |omega r| / L, which reaches 3e6 1/s at the ranges' corners.",
+        f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores while measuring "
+        "(shared machine): figures are best-of-N CPU time, or wall time of a whole "
+        "child process.",
+        "live: estimator.tick() on the drive excitation, new wheel speeds every 4th step; "
+        "series: model.run of 60 s at 1 kHz, one tire, from steady state; drive: 20 m/s, slip "
+        "±3 % at 0.5 Hz, slip angle ±2° at 0.3 Hz; braking loop: lock-and-release + 4° braking "
+        "ramp, looped (the wheel locks every 3.5 s).",
+        "worst step: benchmarks.ranges' draws (seed 26, 40 per model, 10 with --quick) of every "
+        "tire parameter over its schema range at 1 kHz, inputs drawn each step within the "
+        "node's checks; CPU per step of the run, set-up excluded. κ and κ_ss sub-step |omega r| "
+        "/ L, which reaches 3e6 1/s at the ranges' corners.",
         "node rows (CPU, delivery, latency): `--only node`; memory rows: `--only memory`.",
         *notes,
     ]

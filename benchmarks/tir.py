@@ -82,11 +82,11 @@ def tir_table() -> Table:
             + [""] * (len(table.columns) - 1)
         )
     table.notes += [
-        "fit: `lugre-tire fit TIRE.tir` in process, default free set (sigma0 per axis, mu_k, mu_s, "
-        "stribeck_velocity), at FNOMIN and LONGVL, |kappa| <= 0.3 and |alpha| <= 12 deg; the times "
-        "repeat on every row of a file",
-        "rms_*_pct: RMS difference of the fitted model's steady state from the MF, % of the MF's peak, "
-        "at load_factor x FNOMIN and speed_factor x LONGVL (combined: a 13 x 9 kappa-alpha grid, where the file has the "
-        "coefficients)",
+        "fit: `lugre-tire fit TIRE.tir` in process, default free set (sigma0 per axis, mu_k, "
+        "mu_s, stribeck_velocity), at FNOMIN and LONGVL, |kappa| <= 0.3 and |alpha| <= 12 deg; "
+        "the times repeat on every row of a file",
+        "rms_*_pct: RMS difference of the fitted model's steady state from the MF, % of the "
+        "MF's peak, at load_factor x FNOMIN and speed_factor x LONGVL (combined: a 13 x 9 "
+        "kappa-alpha grid, where the file has the coefficients)",
     ]
     return table

@@ -81,7 +81,7 @@ def vehicle_fit_table(quick: bool = False) -> Table:
             ]
         )
     table.notes.append(
-        f"free {FREE}, --fuse-sideslip {SIDESLIP_HZ:g}, start at the default tire; target fit <= 10 s "
-        "wall"
+        f"free {FREE}, --fuse-sideslip {SIDESLIP_HZ:g}, start at the default tire; target fit "
+        "<= 10 s wall"
     )
     return table

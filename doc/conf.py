@@ -98,9 +98,9 @@ def _latest_results(results, page):
         lines += [
             table.strip(),
             "",
-            f"Measured {about.get('date', run).split()[0]} ({cores} cores, Python {about.get('python', '?')}, "
-            f"NumPy {about.get('numpy', '?')}); files: `doc/results/{run}/{section}.csv`, "
-            f"`{section}.md`, `machine.csv`.",
+            f"Measured {about.get('date', run).split()[0]} ({cores} cores, Python "
+            f"{about.get('python', '?')}, NumPy {about.get('numpy', '?')}); files: "
+            f"`doc/results/{run}/{section}.csv`, `{section}.md`, `machine.csv`.",
             "",
         ]
     if not lines:

@@ -31,8 +31,9 @@ def main() -> int:
             np.round(t * NS).astype(np.int64), omega, vx, vy, np.full(shape, load)
         )
         print(
-            f"{label}: {len(steps)} steps, wall {time.perf_counter() - wall:.1f} s, "
-            f"CPU {time.process_time() - cpu:.1f} s, max |F|/Fn {np.hypot(*forces[..., :2].T).max() / load:.4f}"
+            f"{label}: {len(steps)} steps, wall {time.perf_counter() - wall:.1f} s, CPU "
+            f"{time.process_time() - cpu:.1f} s, max |F|/Fn "
+            f"{np.hypot(*forces[..., :2].T).max() / load:.4f}"
         )
     return 0
 

@@ -79,8 +79,15 @@ def test_combinations_are_checked_per_axle_and_named():
 def test_a_nested_parameter_file_sets_the_dotted_names(tmp_path):
     path = tmp_path / "car.yaml"
     path.write_text(
-        "lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n      sigma0: [210.0, 210.0]\n"
-        "    rear:\n      sigma0: [300.0, 300.0]\n      mu_s: 1.0\n    rear.mu_k: 0.7\n"
+        "lugre_tire:\n"
+        "  ros__parameters:\n"
+        "    mode: vehicle\n"
+        "    front:\n"
+        "      sigma0: [210.0, 210.0]\n"
+        "    rear:\n"
+        "      sigma0: [300.0, 300.0]\n"
+        "      mu_s: 1.0\n"
+        "    rear.mu_k: 0.7\n"
     )
     p = schema.load_file(path)
     assert p["front.sigma0"] == (210.0, 210.0) and p["rear.sigma0"] == (300.0, 300.0)
@@ -124,7 +131,11 @@ def test_calibrate_keeps_a_files_axle_sections(tmp_path):
 
     path = tmp_path / "car.yaml"
     path.write_text(
-        "lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n      sigma0: [210.0, 210.0]\n"
+        "lugre_tire:\n"
+        "  ros__parameters:\n"
+        "    mode: vehicle\n"
+        "    front:\n"
+        "      sigma0: [210.0, 210.0]\n"
     )
     out = tmp_path / "calibrated.yaml"
     out.write_text(calibrated_file_text(str(path), {"steering_offset": 0.2}, schema.NODE_NAME))

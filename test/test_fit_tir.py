@@ -150,7 +150,13 @@ BAD = {
     "axle_params": ({}, ["--params", "car.yaml"], "a .tir is one tire"),
     "csv_load": (None, ["--free", "mu_k", "--load", "3000"], "for a .tir input only"),
 }
-CAR = "lugre_tire:\n  ros__parameters:\n    mode: vehicle\n    front:\n      sigma0: [300.0, 300.0]\n"
+CAR = (
+    "lugre_tire:\n"
+    "  ros__parameters:\n"
+    "    mode: vehicle\n"
+    "    front:\n"
+    "      sigma0: [300.0, 300.0]\n"
+)
 
 
 @pytest.mark.parametrize("case", BAD)

@@ -37,7 +37,8 @@ def cli(*args):
 def write_params(path: Path, **extra) -> Path:
     values = {**CAR_PARAMETERS, **extra}  # the car as its owner knows it, the default tire
     lines = [
-        f"    {name}: {list(v) if isinstance(v, tuple) else (repr(v) if isinstance(v, str) else v)}"
+        f"    {name}: "
+        f"{list(v) if isinstance(v, tuple) else (repr(v) if isinstance(v, str) else v)}"
         for name, v in values.items()
     ]
     path.write_text("lugre_tire:\n  ros__parameters:\n" + "\n".join(lines) + "\n")

@@ -63,8 +63,8 @@ def test_free_rolling_holds_the_estimate_and_its_standard_deviation_grows():
     assert abs(theta[np.flatnonzero(rolling)[0]] - 0.8) < 0.04  # learnt while braking
     drift = np.abs(theta[rolling] - theta[rolling][0]).max() / (t[rolling][-1] - t[rolling][0])
     print(
-        f"drift while free rolling {drift / theta[rolling][0] * 100:.3f} %/s; std {std[rolling][0]:.4f} -> "
-        f"{std[rolling][-1]:.4f}"
+        f"drift while free rolling {drift / theta[rolling][0] * 100:.3f} %/s; std "
+        f"{std[rolling][0]:.4f} -> {std[rolling][-1]:.4f}"
     )
     assert drift <= 0.02 * theta[rolling][0]
     assert np.all(np.diff(std[rolling]) >= 0.0) and std[rolling][-1] > 2.0 * std[rolling][0]

@@ -102,9 +102,10 @@ class Calibration:
         scale = self.wheel_speed_scale
         if scale.value is None:
             lines.append(
-                f"wheel_speed_scale: too little free rolling ({scale.samples} samples, {scale.seconds:.1f} s; "
-                f"need {MIN_SAMPLES} over {MIN_SECONDS:g} s with |a_x| < {FREE_ROLLING_ACCEL} m/s^2, "
-                f"|r| < {FREE_ROLLING_YAW} rad/s, v > {MIN_SPEED} m/s): not estimated"
+                f"wheel_speed_scale: too little free rolling ({scale.samples} samples, "
+                f"{scale.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s with |a_x| < "
+                f"{FREE_ROLLING_ACCEL} m/s^2, |r| < {FREE_ROLLING_YAW} rad/s, v > {MIN_SPEED} "
+                "m/s): not estimated"
             )
         else:
             cells = ", ".join(
@@ -112,13 +113,15 @@ class Calibration:
                 for w, v, s in zip(("fl", "fr", "rl", "rr"), scale.value, scale.spread)
             )
             lines.append(
-                f"wheel_speed_scale: {cells} ({scale.samples} free-rolling samples, {scale.seconds:.1f} s)"
+                f"wheel_speed_scale: {cells} ({scale.samples} free-rolling samples, "
+                f"{scale.seconds:.1f} s)"
             )
         offset = self.steering_offset
         if offset.value is None:
             lines.append(
                 f"steering_offset: too little straight driving ({offset.samples} samples, "
-                f"{offset.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s): not estimated"
+                f"{offset.seconds:.1f} s; need {MIN_SAMPLES} over {MIN_SECONDS:g} s): "
+                "not estimated"
             )
         else:
             lines.append(
@@ -139,20 +142,22 @@ class Calibration:
             )
             if noise.fusion_hz is not None:
                 lines.append(
-                    f"suggestion: fit with --fuse-sideslip {noise.fusion_hz:g}: the lateral velocity from the "
-                    f"accelerometer and gyro above {noise.fusion_hz:g} Hz and the twist's below (most of the "
-                    "slip noise is the twist's lateral velocity's)"
+                    f"suggestion: fit with --fuse-sideslip {noise.fusion_hz:g}: the lateral "
+                    f"velocity from the accelerometer and gyro above {noise.fusion_hz:g} Hz and "
+                    "the twist's below (most of the slip noise is the twist's "
+                    "lateral velocity's)"
                 )
             if noise.smoothing_hz is not None:
                 lines.append(
-                    f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, for fitting); "
-                    f"input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's forces too, at a lag "
-                    f"of 1 / (2 pi f) = {1000 / (2 * np.pi * noise.smoothing_hz):.0f} ms"
+                    f"suggestion: fit with --smooth-inputs {noise.smoothing_hz:g} (zero phase, "
+                    f"for fitting); input_lowpass_hz: {noise.smoothing_hz:g} smooths the node's "
+                    "forces too, at a lag of 1 / (2 pi f) = "
+                    f"{1000 / (2 * np.pi * noise.smoothing_hz):.0f} ms"
                 )
         if not self.yaw_rate_measured:
             lines.append(
-                "note: the yaw rate is not measured (kinematic_yaw_rate): straight driving is judged by the "
-                "lateral acceleration alone"
+                "note: the yaw rate is not measured (kinematic_yaw_rate): straight driving is "
+                "judged by the lateral acceleration alone"
             )
         return "\n".join(lines)
 

@@ -42,9 +42,10 @@ def _caption(p: dict, extra: str) -> str:
     import textwrap
 
     return textwrap.fill(
-        f"{extra}; sigma1 = {p['sigma1'][0]} s/m, sigma2 = {p['sigma2'][0]} s/m, mu_k = {p['mu_k']}, "
-        f"mu_s = {p['mu_s']}, v_s = {p['stribeck_velocity']} m/s, gamma = {p['stribeck_exponent']}, "
-        f"L = {p['patch_length']} m, r = {p['wheel_radius']} m, Fn = {NORMAL_FORCE:g} N; omega: 32 -> 0 rad/s in 2 s",
+        f"{extra}; sigma1 = {p['sigma1'][0]} s/m, sigma2 = {p['sigma2'][0]} s/m, mu_k = "
+        f"{p['mu_k']}, mu_s = {p['mu_s']}, v_s = {p['stribeck_velocity']} m/s, gamma = "
+        f"{p['stribeck_exponent']}, L = {p['patch_length']} m, r = {p['wheel_radius']} m, Fn = "
+        f"{NORMAL_FORCE:g} N; omega: 32 -> 0 rad/s in 2 s",
         150,
     )
 

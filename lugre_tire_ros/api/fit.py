@@ -327,8 +327,8 @@ def bag_log(
                 or not held.yaw_measured
             ):
                 raise UserError(
-                    "--fuse-sideslip needs vehicle mode with a measured yaw rate and an accelerometer's "
-                    "a_y (acceleration_source imu or topics, imu_axes with y)"
+                    "--fuse-sideslip needs vehicle mode with a measured yaw rate and an "
+                    "accelerometer's a_y (acceleration_source imu or topics, imu_axes with y)"
                 )
             if not held.acceleration_axes[:, 1].any() or len(held.twist_ns) < 3:
                 raise UserError(f"{path}: --fuse-sideslip: too few a_y or body twist samples")
@@ -413,8 +413,8 @@ def _vehicle_log(path, params: dict, held) -> FitLog:
     source = params["acceleration_source"]
     if source == "none":
         raise UserError(
-            "fit in vehicle mode measures the tires by the body acceleration: set acceleration_source "
-            "(imu, topics or twist) in the parameters"
+            "fit in vehicle mode measures the tires by the body acceleration: set "
+            "acceleration_source (imu, topics or twist) in the parameters"
         )
     steps, cutoff = held.stamps_ns / NS, params["accel_filter_hz"]
     streams = []
@@ -586,8 +586,8 @@ def check_log(
     if count < needed or duration < MIN_DURATION:
         held_out = "" if fitted_rows is None else " outside the holdout"
         raise UserError(
-            f"{path}: too short to fit {len(free)} parameter(s): {count} measured samples{held_out} "
-            f"over {duration:.3g} s (need {needed} over {MIN_DURATION} s)"
+            f"{path}: too short to fit {len(free)} parameter(s): {count} measured "
+            f"samples{held_out} over {duration:.3g} s (need {needed} over {MIN_DURATION} s)"
         )
 
 
@@ -729,8 +729,8 @@ def report_text(outcome: FitOutcome) -> str:
         for name, before, after in zip(log.channels, result.rms_before, result.rms_after)
     ]
     lines += [
-        f"explained {name} (1 - SS_residual / SS_measured, vs the zero-force predictor): {before:.3f} -> "
-        f"{after:.3f}"
+        f"explained {name} (1 - SS_residual / SS_measured, vs the zero-force predictor): "
+        f"{before:.3f} -> {after:.3f}"
         for name, before, after in zip(
             log.channels, result.explained_before, result.explained_after
         )
@@ -819,9 +819,9 @@ def run_fit(
     check_log(input_path, log, free, None if held_out is None else ~held_out)
     if held_out is not None and int(held_out.sum()) < SAMPLES_PER_PARAMETER:
         raise UserError(
-            f"{input_path}: --holdout {holdout:g} leaves {int(held_out.sum())} samples to test (need "
-            f"{SAMPLES_PER_PARAMETER}): the log is {float(np.ptp(log.t)):.3g} s, in {HOLDOUT_BLOCK_S:g} s "
-            "blocks"
+            f"{input_path}: --holdout {holdout:g} leaves {int(held_out.sum())} samples to test "
+            f"(need {SAMPLES_PER_PARAMETER}): the log is {float(np.ptp(log.t)):.3g} s, in "
+            f"{HOLDOUT_BLOCK_S:g} s blocks"
         )
     if held_out is None:
         result = fit(

@@ -260,8 +260,8 @@ def run_tir_fit(
     free = free_parameters(free_text or DEFAULT_FREE)
     if has_axle_tires(params) or any(p.parameter.split(".")[0] in AXLES for p in free):
         raise UserError(
-            "a .tir is one tire: fit it with the shared tire parameters (no front.* or rear.*), then "
-            "put the fitted values under front: or rear: of a car whose axles differ"
+            "a .tir is one tire: fit it with the shared tire parameters (no front.* or rear.*), "
+            "then put the fitted values under front: or rear: of a car whose axles differ"
         )
     mf = MagicFormula(tire)
     radius = tire.rolling_radius(load)
@@ -301,8 +301,9 @@ def fitted_text(fitted: TirFit) -> str:
 
     result = fitted.result
     header = [
-        f"# lugre-tire fit of {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = {fitted.load:g} N, "
-        f"V = {fitted.speed:g} m/s, camber 0: {', '.join(p.name for p in result.free)}",
+        f"# lugre-tire fit of {Path(fitted.tire.source).name} ({fitted.tire.format}) at Fz = "
+        f"{fitted.load:g} N, V = {fitted.speed:g} m/s, camber 0: "
+        f"{', '.join(p.name for p in result.free)}",
         f"# wheel_radius: {fitted.radius.source}",
     ]
     header += [

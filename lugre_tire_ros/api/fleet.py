@@ -129,8 +129,8 @@ def plan(sources: list[Path], out_dir: str | os.PathLike, csv_too: bool) -> list
         )
         if name in jobs:
             raise UserError(
-                f"{source} and {jobs[name].source} would both be written to {out_dir / name}.mcap; "
-                "give bags of distinct names"
+                f"{source} and {jobs[name].source} would both be written to "
+                f"{out_dir / name}.mcap; give bags of distinct names"
             )
         job = BagJob(
             name, source, out_dir / f"{name}.mcap", out_dir / f"{name}.csv" if csv_too else None

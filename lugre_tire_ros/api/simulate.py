@@ -110,8 +110,8 @@ def simulate_friction_level(params: dict, table: InputTable):
 
     if table.omega.ndim != 1 or TORQUE not in table.extra:
         raise UserError(
-            f"estimate_friction: the input needs a '{TORQUE}' column (wheel torque about the axle, "
-            "N m, drive minus brake) and one tire's columns"
+            f"estimate_friction: the input needs a '{TORQUE}' column (wheel torque about the "
+            "axle, N m, drive minus brake) and one tire's columns"
         )
     estimator = TireForceEstimator(params)
     p = estimator.params

@@ -272,7 +272,8 @@ class _McapFile:
                 )
         if not header_intact:
             warnings.append(
-                f"{path}: header record damaged (its profile and library unknown); read on without it"
+                f"{path}: header record damaged (its profile and library unknown); read "
+                "on without it"
             )
         self.type_names = {
             channel_id: _type_name(self.schemas.get(channel.schema_id))
@@ -347,8 +348,8 @@ class _McapFile:
             stated = index.chunk_length + index.message_index_length
             if stated > available:
                 self.warn(
-                    f"the chunk at byte {index.chunk_start_offset} states {stated} bytes with its indexes, "
-                    f"the file has {available} after it; read what is there"
+                    f"the chunk at byte {index.chunk_start_offset} states {stated} bytes with "
+                    f"its indexes, the file has {available} after it; read what is there"
                 )
             stream.seek(index.chunk_start_offset)
             raw = stream.read(min(stated, available))

@@ -565,7 +565,7 @@ def table_text(result: FitResult, verdicts: list[Verdict]) -> str:
         )
     for first, second, rho in result.correlated_pairs():
         lines.append(
-            f"warning: {first} and {second} are correlated ({rho:+.3f}): this input hardly tells them apart "
-            "(a model error moves both along their ridge)"
+            f"warning: {first} and {second} are correlated ({rho:+.3f}): this input hardly tells "
+            "them apart (a model error moves both along their ridge)"
         )
     return "\n".join(lines)

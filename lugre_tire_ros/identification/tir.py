@@ -250,8 +250,8 @@ def read_tir(path: str | Path) -> TireProperties:
             raise UserError(f"{path}: {name} must be > 0, got {values[name]:g}")
     if values["PKY2"] == 0.0:
         raise UserError(
-            f"{path}: PKY2 must not be 0 (the cornering stiffness is PKY1 Fz0 sin(PKY4 arctan(Fz / "
-            "(PKY2 Fz0))))"
+            f"{path}: PKY2 must not be 0 (the cornering stiffness is PKY1 Fz0 sin(PKY4 arctan(Fz "
+            "/ (PKY2 Fz0))))"
         )
     return TireProperties(str(path), tire_format, numbers.get("FILE_VERSION"), values)
 

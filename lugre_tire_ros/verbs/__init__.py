@@ -29,11 +29,14 @@ class ProgressBar:
         if done >= total:
             timing = f"done in {_duration_text(elapsed)}"
         elif done > 0 and elapsed > 0:
-            timing = f"{_duration_text(elapsed)} elapsed, ETA {_duration_text(elapsed * (total - done) / done)}"
+            timing = (
+                f"{_duration_text(elapsed)} elapsed, ETA "
+                f"{_duration_text(elapsed * (total - done) / done)}"
+            )
         else:
             timing = f"{_duration_text(elapsed)} elapsed"
         self.stream.write(
-            f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, {timing}\x1b[K"
-            + ("\n" if done >= total else "")
+            f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, "
+            f"{timing}\x1b[K" + ("\n" if done >= total else "")
         )
         self.stream.flush()

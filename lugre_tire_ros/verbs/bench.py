@@ -15,8 +15,8 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     print(
-        "lugre-tire bench: the benchmarks are not installed with the package; in a checkout of the "
-        "repository run `make bench` (or `python -m benchmarks --help`)",
+        "lugre-tire bench: the benchmarks are not installed with the package; in a checkout of "
+        "the repository run `make bench` (or `python -m benchmarks --help`)",
         file=sys.stderr,
     )
     return 2

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-HELP = "estimate vehicle mode's wheel_speed_scale and steering_offset from a log; write a calibrated parameter file"
+HELP = (
+    "estimate vehicle mode's wheel_speed_scale and steering_offset from a log; write a "
+    "calibrated parameter file"
+)
 
 
 def add_arguments(parser) -> None:
@@ -52,7 +55,8 @@ def run(args) -> int:
     changes = result.changes()
     if not changes:
         raise UserError(
-            f"{args.input}: too little free rolling and straight driving to calibrate; nothing written"
+            f"{args.input}: too little free rolling and straight driving to calibrate; "
+            "nothing written"
         )
     text = calibrated_file_text(args.params, changes, NODE_NAME)
     write_atomically(args.output, lambda handle: handle.write(text))

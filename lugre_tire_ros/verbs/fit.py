@@ -8,8 +8,8 @@ from __future__ import annotations
 import sys
 
 HELP = (
-    "fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: body acceleration and mass), "
-    "or to a Magic Formula tire's steady-state curves (.tir)"
+    "fit tire parameters to a log with measured forces (CSV or bag; vehicle mode: body "
+    "acceleration and mass), or to a Magic Formula tire's steady-state curves (.tir)"
 )
 
 
@@ -77,8 +77,9 @@ def add_arguments(parser) -> None:
         type=float,
         default=0.0,
         metavar="HZ",
-        help="vehicle mode: fit on a lateral velocity from the accelerometer and gyro above HZ and the "
-        "twist's below it (a complementary filter): cuts a sideslip sensor's noise, e.g. 0.2",
+        help="vehicle mode: fit on a lateral velocity from the accelerometer and gyro above HZ "
+        "and the twist's below it (a complementary filter): cuts a sideslip sensor's "
+        "noise, e.g. 0.2",
     )
     parser.add_argument(
         "--force",
@@ -156,13 +157,14 @@ def run(args) -> int:
     ]
     if args.force:
         print(
-            f"warning: {', '.join(undetermined)} not determined by this log; written anyway (--force)",
+            f"warning: {', '.join(undetermined)} not determined by this log; written "
+            "anyway (--force)",
             file=sys.stderr,
         )
         return 0
     print(
-        f"lugre-tire fit: {', '.join(undetermined)} not determined by this log: {args.output} not written "
-        "(--force writes it anyway)",
+        f"lugre-tire fit: {', '.join(undetermined)} not determined by this log: {args.output} "
+        "not written (--force writes it anyway)",
         file=sys.stderr,
     )
     return 1

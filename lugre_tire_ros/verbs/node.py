@@ -7,8 +7,8 @@ HELP = "run the tire force estimator node"
 
 def add_arguments(parser) -> None:
     parser.epilog = (
-        "ROS arguments follow --ros-args, e.g. "
-        "lugre-tire node --ros-args --params-file config/lugre_tire.yaml -r joint_states:=/wheel_states"
+        "ROS arguments follow --ros-args, e.g. lugre-tire node --ros-args --params-file "
+        "config/lugre_tire.yaml -r joint_states:=/wheel_states"
     )
 
 

@@ -68,7 +68,8 @@ def run(args) -> int:
             args.wait_for_subscribers
         ):
             print(
-                f"not every topic had a subscriber after {args.wait_for_subscribers:g} s; playing anyway"
+                f"not every topic had a subscriber after {args.wait_for_subscribers:g} s; "
+                "playing anyway"
             )
         while not stop.is_set():
             stats = player.play_once()

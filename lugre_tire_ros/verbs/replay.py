@@ -29,7 +29,8 @@ def add_arguments(parser) -> None:
         action="extend",
         default=[],
         metavar="FROM_IN_BAG:=TO",
-        help="read a bag topic as another, as ros2 bag play does, e.g. /robot/joint_states:=/joint_states",
+        help="read a bag topic as another, as ros2 bag play does, e.g. "
+        "/robot/joint_states:=/joint_states",
     )
     parser.add_argument(
         "--csv",

@@ -7,7 +7,10 @@ import sys
 import time
 from pathlib import Path
 
-HELP = "replay many bags in parallel on Dask (local worker processes or a cluster): DIR/<bag>.mcap each, DIR/index.csv"
+HELP = (
+    "replay many bags in parallel on Dask (local worker processes or a cluster): "
+    "DIR/<bag>.mcap each, DIR/index.csv"
+)
 
 
 def _workers(text: str) -> int:
@@ -61,7 +64,8 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--force",
         action="store_true",
-        help="replay every bag (default: skip those whose outputs are newer than the bag and P.yaml)",
+        help="replay every bag (default: skip those whose outputs are newer than the "
+        "bag and P.yaml)",
     )
 
 
@@ -70,7 +74,8 @@ def _report(progress, outcome) -> None:
     reason = f" ({outcome.error})" if outcome.error else ""
     print(
         f"[{progress.done}/{progress.total}] {outcome.name}: {outcome.status}{reason} | "
-        f"{progress.failed} failed | {progress.simulated_hours_per_wall_hour:.3g} simulated h per wall h",
+        f"{progress.failed} failed | {progress.simulated_hours_per_wall_hour:.3g} simulated "
+        "h per wall h",
         file=sys.stderr,
         flush=True,
     )
