@@ -115,8 +115,8 @@ def spin_limit(wheel_radius) -> float:
 def wheel_spin(
     names: Sequence[str], velocity: Sequence[float], joint: str, limit: float = MAX_SPIN
 ) -> tuple[float | None, str | None]:
-    """The spin rate omega (rad/s) of ``joint`` in a joint state: velocity[i] where names[i] == joint,
-    |omega| at most limit (spin_limit of the wheel)."""
+    """The spin rate omega (rad/s) of ``joint`` in a joint state: velocity[i] where
+    names[i] == joint, |omega| at most limit (spin_limit of the wheel)."""
     names = list(names)
     try:
         i = names.index(joint)

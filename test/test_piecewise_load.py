@@ -163,7 +163,8 @@ def with_changes(**changes):
             "load_coefficients",
             "jumps from 0.9 to 0",
         ),
-        # >= 0 at every breakpoint, negative between: 0.9 - 4 u + 4 u^2 has its minimum -0.1 at u = 1/2
+        # >= 0 at every breakpoint, negative between: 0.9 - 4 u + 4 u^2 has its minimum -0.1
+        # at u = 1/2
         (
             with_changes(
                 load_coefficients=[0.0, 2.4, -2.14, 0.64, 0.9, -4.0, 4.0, 0.0, 0.9, -0.9, 0.0, 0.0]

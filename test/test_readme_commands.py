@@ -53,7 +53,9 @@ TIRE_FORCE_NODE = (
 COVERED = {
     "lugre-tire demo": "test_demo_writes_an_mcap_a_csv_and_a_png",
     "lugre-tire replay": "test_replay_with_the_readme_options",
-    "lugre-tire replay-many": "test_replay_many.py::test_outputs_are_replays_and_bad_bags_fail_alone",
+    "lugre-tire replay-many": (
+        "test_replay_many.py::test_outputs_are_replays_and_bad_bags_fail_alone"
+    ),
     "lugre-tire simulate": "test_simulate_with_the_readme_options",
     "lugre-tire play": "test_play_publishes_every_message_of_a_short_bag",
     "lugre-tire node": "test_node_starts_on_the_readme_params_file",
@@ -62,11 +64,22 @@ COVERED = {
     "python -m benchmarks": "test_bench_quick_writes_every_section",
     "lugre-tire bench": "test_bench_verb_points_to_the_benchmarks",
     "lugre-tire fit": "test_fit.py::test_friction_level_recovered_within_2_percent",
-    "lugre-tire calibrate": "test_vehicle_real_logs.py::test_calibrate_finds_a_wheel_speed_offset_and_removes_its_force_bias",
-    "ros2 launch lugre_tire_ros lugre_tire.launch.py": "test_launch.py::test_launch_file_compiles_and_starts_the_node_with_its_arguments",
-    "rosdep install": "test_dependencies.py::test_package_xml_declares_every_import_with_a_rosdep_key",
-    "python scripts/rav4_check.py": "needs ../shared/data/comma2k19 and replays a minute of a car: run by hand",
-    "python scripts/standstill_cost.py": "a minute at rest against one at speed, CPU seconds: run by hand",
+    "lugre-tire calibrate": (
+        "test_vehicle_real_logs.py::"
+        "test_calibrate_finds_a_wheel_speed_offset_and_removes_its_force_bias"
+    ),
+    "ros2 launch lugre_tire_ros lugre_tire.launch.py": (
+        "test_launch.py::test_launch_file_compiles_and_starts_the_node_with_its_arguments"
+    ),
+    "rosdep install": (
+        "test_dependencies.py::test_package_xml_declares_every_import_with_a_rosdep_key"
+    ),
+    "python scripts/rav4_check.py": (
+        "needs ../shared/data/comma2k19 and replays a minute of a car: run by hand"
+    ),
+    "python scripts/standstill_cost.py": (
+        "a minute at rest against one at speed, CPU seconds: run by hand"
+    ),
     "colcon build": "needs colcon and a ROS workspace: run by hand",
     "scripts/test_under_load.sh": "the suite itself, three times under load: run by hand",
 }

@@ -41,8 +41,9 @@ def test_lumped_models_are_finite_bounded_and_sub_stepped_within_their_rule(mode
 
 
 def test_a_surface_speed_over_the_speed_limit_is_refused_everywhere():
-    """|omega r| above core.MAX_SPEED is no wheel (and would cost the approximate models thousands of
-    sub-steps a step): simulate refuses it with the reason, the node's and replay's checks drop it."""
+    """|omega r| above core.MAX_SPEED is no wheel (and would cost the approximate models thousands
+    of sub-steps a step): simulate refuses it with the reason, the node's and replay's checks drop
+    it."""
     from lugre_tire_ros import simulate
     from lugre_tire_ros.core import MAX_SPEED, spin_limit, wheel_spin
 

@@ -139,9 +139,7 @@ def test_combined_slip_is_pure_on_the_axes_and_weakens_each_force_off_them():
         MagicFormula(read_tir(sedan)).combined(4850.0, kappa, alpha, 16.6)
 
 
-def test_effective_rolling_radius_is_the_mf_tyre_formula_and_the_free_radius_without_its_coefficients(
-    tmp_path,
-):
+def test_rolling_radius_is_the_mf_tyre_formula_else_the_free_radius(tmp_path):
     tire = read_tir(write_tir(tmp_path))
     radius = tire.rolling_radius(4000.0)
     assert radius.value == pytest.approx(0.31 - 4000.0 / 200000.0 * (0.25 * math.atan(8.0) + 0.05))

@@ -601,7 +601,8 @@ class History:
     vr, c0, alpha = C0 / |omega r| (1/m; inf if w = 0 < C0) and q = v_r / C0 (0 if C0 = 0). A
     characteristic that entered in record j, with value zeta_j at its end, has at a later time
 
-        zeta(t) = y(t) + exp(-(lam(t) - lam_j)) (zeta_j - y_j),  zeta_j = q_j - q_j exp(-alpha_j d),
+        zeta(t) = y(t) + exp(-(lam(t) - lam_j)) (zeta_j - y_j),
+        zeta_j = q_j - q_j exp(-alpha_j d),
 
     d the distance from its entry to the record's end. Records whose material has left the
     patch are dropped; beyond `capacity` records (a slow or stopped wheel) the oldest is folded
@@ -1241,13 +1242,15 @@ class ExactKernel(LumpedKernel):
 
             held + exp(C0 u) (decaying - ramp u / span + exp(-beta u) inflow),   u = span - sigma,
 
-        into boundary[HELD .. INFLOW, d, e] (values at the piece's end) and beta span into inflow_decay[d, e]
-        (sec. 3.1, eq. 19; y(t) = steady + exp(-C0 t) (y_n - steady) in the step):
+        into boundary[HELD .. INFLOW, d, e] (values at the piece's end) and beta span into
+        inflow_decay[d, e] (sec. 3.1, eq. 19; y(t) = steady + exp(-C0 t) (y_n - steady) in the
+        step):
         - entered in this step: held = relax(v_r, C0, b / |omega r|);
-        - entered in record j: z = y + exp(lam_j - lam) (q_j - y_j - q_j exp(alpha_j reach)) (History.closed_form),
-          reach = |omega r| sigma + const: held = steady, beta = alpha_j |omega r|;
-        - held by the anchor: z = y + exp(anchor_lam - lam) (anchor profile - anchor_y), the profile linear
-          between its particles (kinks): the ramp."""
+        - entered in record j: z = y + exp(lam_j - lam) (q_j - y_j - q_j exp(alpha_j reach))
+          (History.closed_form), reach = |omega r| sigma + const: held = steady,
+          beta = alpha_j |omega r|;
+        - held by the anchor: z = y + exp(anchor_lam - lam) (anchor profile - anchor_y), the
+          profile linear between its particles (kinks): the ramp."""
         hist: History = self.history
         stop: cython.Py_ssize_t = hist.hi[i]
         last: cython.Py_ssize_t = stop - 1
@@ -1309,7 +1312,8 @@ class ExactKernel(LumpedKernel):
         """The moments over a piece of length span, exactly, with the boundary values of
         _boundary_terms:
 
-            M(span) = exp(span A) M + int_0^span exp(u A) f(span - u) du,  exp(u A) = exp(-C0 u) sum_m (u |omega r| S)^m / m!
+            M(span) = exp(span A) M + int_0^span exp(u A) f(span - u) du,
+            exp(u A) = exp(-C0 u) sum_m (u |omega r| S)^m / m!
 
         and, with N = span |omega r| S (nilpotent) and x = C0 span, the integral is span sum_m
         N^m / m! times E_m(x) f_held + f_decaying / (m + 1) - f_ramp / (m + 2) + E_m(beta span)
@@ -1497,12 +1501,14 @@ class ExactKernel(LumpedKernel):
 
     @cython.cfunc
     def _moments_from_profile(self, i: cython.Py_ssize_t):
-        """Tire i's moments (into scratch) of the closed-form profile of its records, exactly. Record j's
-        band on the patch (the material that entered during it: from the young end now - s_j to the old
-        end now - s_(j-1), clipped to [0, L]; L for the first record) holds
+        """Tire i's moments (into scratch) of the closed-form profile of its records, exactly.
+        Record j's band on the patch (the material that entered during it: from the young end
+        now - s_j to the old end now - s_(j-1), clipped to [0, L]; L for the first record) holds
             z_d = y_now + exp(lam_j - lam_now) (q_j - y_j - q_j exp(-alpha_j (xi - young)))
-        (History.closed_form), P + Q exp(-alpha_j xi'), so on [x0, x1] of a segment (u = u0 + delta v,
-        v in [0, 1]) int z u^p dxi = (x1 - x0) sum_k C(p, k) u0^(p-k) delta^k (P / (k + 1) + Q' E_k(alpha_j (x1 - x0)))."""
+        (History.closed_form), P + Q exp(-alpha_j xi'), so on [x0, x1] of a segment
+        (u = u0 + delta v, v in [0, 1])
+            int z u^p dxi = (x1 - x0) sum_k C(p, k) u0^(p-k) delta^k
+                            (P / (k + 1) + Q' E_k(alpha_j (x1 - x0)))."""
         hist: History = self.history
         last: cython.Py_ssize_t = hist.hi[i] - 1
         now: cython.double = hist.s[i, last]
@@ -1576,7 +1582,8 @@ class ApproximateKernel(LumpedKernel):
     rho(xi) = (1 - exp(-C0 xi / |omega r|)) / C0,
 
         kappa_ss |omega r| / L = int fn exp(-C0 xi/|omega r|) / int fn rho,
-        kappa~_ss |omega r| / L = (|omega r| int fn rho + int fn xi exp(-C0 xi/|omega r|)) / int fn xi rho,
+        kappa~_ss |omega r| / L = (|omega r| int fn rho + int fn xi exp(-C0 xi/|omega r|))
+                                  / int fn xi rho,
 
     in closed form on each segment [a, a + l] of the load, fn = sum_k c_k u^k with
     u = (xi - a) / l: int fn exp(-beta xi) = exp(-beta a) l sum c_k E_k(beta l) and int
