@@ -30,6 +30,48 @@ class ForceSample(NamedTuple):
     substeps: int
 
 
+class InputSamples(NamedTuple):
+    """Time-ordered input samples: stamps_ns (R,) increasing; omega (rad/s), vx, vy (m/s) and
+    normal_force (N; None: the one held), each (R,) or (R, n). With input_hold linear, sampled
+    (R, 4) bool says which rows are samples of omega, vx, vy, normal_force (None: every row of
+    every input; see sample_rows)."""
+
+    stamps_ns: np.ndarray
+    omega: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    normal_force: np.ndarray | None = None
+    sampled: np.ndarray | None = None
+
+
+class HeldSeries(NamedTuple):
+    """The steps a series of samples settles, not yet run: their stamps_ns (T,), the sample row
+    held at each step (T,; -1: the inputs held before the series) and the step inputs (T, n)."""
+
+    stamps_ns: np.ndarray
+    rows: np.ndarray
+    inputs: models.TireInputs
+
+
+class SeriesRun(NamedTuple):
+    """Steps run over a series: their stamps_ns (T,), the forces (T, n, 3) of the road on the
+    tires (fx, fy in N, mz in N m) and the sub-step counts (T,)."""
+
+    stamps_ns: np.ndarray
+    forces: np.ndarray
+    substeps: np.ndarray
+
+
+class FedSteps(NamedTuple):
+    """Steps run over the next part of a series (feed): as SeriesRun, and the sample row held at
+    each step (T,; -1: the inputs held before the part)."""
+
+    stamps_ns: np.ndarray
+    rows: np.ndarray
+    forces: np.ndarray
+    substeps: np.ndarray
+
+
 class TireForceEstimator:
     """One model for n tires, inputs held between samples, stepped at params['rate_hz']."""
 
@@ -41,7 +83,7 @@ class TireForceEstimator:
         self._normal_force = np.full(n, self.params["normal_force"])
         self._held: models.TireInputs | None = None
         self._smoothed: models.TireInputs | None = None  # input_lowpass_hz: the last step's inputs
-        # held_series, input_hold linear: omega, vx, vy, Fn
+        # sample_and_hold, input_hold linear: omega, vx, vy, Fn
         self._linear: list[LinearHold | None] | None = None
         self._t0_ns: int | None = None
         self._k = 0
@@ -182,20 +224,21 @@ class TireForceEstimator:
             out.append(self.tick())
         return out
 
-    def run_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None):
+    def run_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None) -> SeriesRun:
         """A whole time-ordered input series at once (simulate): the same steps, holds and
         start as hold_*() / start() / advance_to() per sample would make, the time loop in the
         model's kernel.
 
         stamps_ns (R,) increasing; inputs (R,) or (R, n). Steps run from stamps_ns[0] through
-        stamps_ns[-1]; step k holds the latest sample at or before t_k. Returns (stamps_ns of
-        the steps (T,), forces (T, n, 3), sub-step counts (T,)).
+        stamps_ns[-1]; step k holds the latest sample at or before t_k.
         """
-        steps, _, series = self.held_series(stamps_ns, omega, vx, vy, normal_force)
-        forces, counts = self.run_held(series)
-        return steps, forces, counts
+        held = self.held_series(InputSamples(stamps_ns, omega, vx, vy, normal_force))
+        forces, counts = self.run_held(held.inputs)
+        return SeriesRun(held.stamps_ns, forces, counts)
 
-    def feed(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, final: bool = False):
+    def feed(
+        self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, final: bool = False
+    ) -> FedSteps:
         """Continue over the next samples of a time-ordered series (a long bag in chunks), from
         the current state, step clock and held inputs: for each sample as advance_to(stamp) then
         hold it; with final, also the steps at the last stamp (advance_to(.., inclusive=True)).
@@ -203,14 +246,12 @@ class TireForceEstimator:
         stopped estimator starts at the first sample (steady state).
 
         stamps_ns (R,) increasing; inputs (R,) or (R, n) (normal_force None: the held one).
-        Returns (stamps_ns of the steps (T,), the sample held at each step (T,), -1 for the
-        inputs held before this chunk, forces (T, n, 3), sub-step counts (T,)).
         """
-        steps, rows, series = self.held_series(
-            stamps_ns, omega, vx, vy, normal_force, inclusive=final
+        held = self.held_series(
+            InputSamples(stamps_ns, omega, vx, vy, normal_force), inclusive=final
         )
-        forces, counts = self.run_held(series)
-        return steps, rows, forces, counts
+        forces, counts = self.run_held(held.inputs)
+        return FedSteps(held.stamps_ns, held.rows, forces, counts)
 
     def _hold_sample(self, row: int, omega, vx, vy, normal_force) -> None:
         self.hold_spin(np.asarray(omega)[row])
@@ -219,37 +260,34 @@ class TireForceEstimator:
             self.hold_normal_force(np.asarray(normal_force)[row])
 
     def held_series(
-        self,
-        stamps_ns: np.ndarray,
-        omega,
-        vx,
-        vy,
-        normal_force=None,
-        end_ns: int | None = None,
-        inclusive: bool = True,
-        sampled=None,
-        low_pass: bool = True,
-    ):
-        """The sample-and-hold part of run_series and feed, for run_held(): returns (stamps_ns of
-        the steps (T,), the sample held at each step (T,), -1 for the inputs held before, the
-        step inputs (T, n)). Not running, it starts at stamps_ns[0] (steady state of the first
-        sample); running, it resumes at its next step. Steps run through end_ns (before it unless
-        inclusive; default stamps_ns[-1]); the last sample stays held.
+        self, samples: InputSamples, end_ns: int | None = None, inclusive: bool = True
+    ) -> HeldSeries:
+        """The sample-and-hold part of run_series and feed, for run_held(): sample_and_hold, the
+        step inputs then low-passed as tick() does (step_inputs) with input_lowpass_hz."""
+        held = self.sample_and_hold(samples, end_ns, inclusive)
+        return held._replace(inputs=self.low_passed_steps(held.inputs))
 
-        With params input_hold = linear each input is interpolated linearly in time between its own
-        samples (LinearHold; held after the latest): sampled (R, 4) bool says which rows are
-        samples of omega, vx, vy, normal_force (default: every row of every input; see
-        sample_rows). Unless inclusive, the steps stop before the earliest of the inputs' latest
-        samples (LinearHold.settled_ns, the samples up to end_ns in), as the next sample of an
-        input decides the steps after its latest: a series fed in parts, the last inclusive, then
-        gives the steps of one call. With
-        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs);
-        unless low_pass, the caller does that by low_passed_steps(), the series returned
-        being the held samples'."""
+    def sample_and_hold(
+        self, samples: InputSamples, end_ns: int | None = None, inclusive: bool = True
+    ) -> HeldSeries:
+        """The steps the samples settle with the samples' values held at each (not low-passed:
+        held_series, or the caller by low_passed_steps()). Not running, it starts at the first
+        sample (steady state of it); running, it resumes at its next step. Steps run through
+        end_ns (before it unless inclusive; default the last sample's stamp); the last sample
+        stays held.
+
+        With params input_hold = linear each input is interpolated linearly in time between its
+        own samples (LinearHold; held after the latest), samples.sampled saying which rows are
+        samples of which input. Unless inclusive, the steps stop before the earliest of the
+        inputs' latest samples (LinearHold.settled_ns, the samples up to end_ns in), as the next
+        sample of an input decides the steps after its latest: a series fed in parts, the last
+        inclusive, then gives the steps of one call."""
+        stamps_ns, omega, vx, vy, normal_force, sampled = samples
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         if not self.running:
             if not len(stamps_ns):
-                return stamps_ns, stamps_ns, models.TireInputs(*(np.zeros((0, self.n)),) * 4)
+                empty = models.TireInputs(*(np.zeros((0, self.n)),) * 4)
+                return HeldSeries(stamps_ns, stamps_ns, empty)
             self._hold_sample(0, omega, vx, vy, normal_force)
             self.start(int(stamps_ns[0]))
             self._linear = None
@@ -302,12 +340,10 @@ class TireForceEstimator:
         series = models.TireInputs(
             *(held(column, current) for column, current in enumerate(before))
         )
-        if low_pass:
-            series = self.low_passed_steps(series)
         if len(stamps_ns):
             self._hold_sample(len(stamps_ns) - 1, omega, vx, vy, normal_force)
         self._k += len(steps)
-        return steps, rows, series
+        return HeldSeries(steps, rows, series)
 
     def low_passed_steps(self, series: models.TireInputs) -> models.TireInputs:
         """Held inputs (T, n) of the next steps as the model gets them: with

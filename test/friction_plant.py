@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from lugre_tire_ros import params as schema
-from lugre_tire_ros.estimator import NS, TireForceEstimator
+from lugre_tire_ros.estimator import NS, InputSamples, TireForceEstimator
 from lugre_tire_ros.model import TireInputs
 
 RATE_HZ = 1000.0
@@ -17,7 +17,7 @@ def plant_forces(p: dict, t: np.ndarray, omega, vx, vy, theta_changes=()) -> np.
     apart), the friction level set to theta at each (time, theta) of theta_changes (no reset)."""
     plant = TireForceEstimator(dict(p, model="distributed"))
     stamps = np.round(t * NS).astype(np.int64)
-    _, _, series = plant.held_series(stamps, omega, vx, vy)
+    series = plant.held_series(InputSamples(stamps, omega, vx, vy)).inputs
     bounds = [0] + [int(np.searchsorted(t, time)) for time, _ in theta_changes] + [len(t)]
     levels = [None] + [theta for _, theta in theta_changes]
     out = np.empty((len(t), 3))

@@ -11,7 +11,7 @@ import pytest
 import friction_plant as plant
 from lugre_tire_ros import params as schema
 from lugre_tire_ros.api.simulate import simulate_friction_level
-from lugre_tire_ros.estimator import NS, TireForceEstimator
+from lugre_tire_ros.estimator import NS, InputSamples, TireForceEstimator
 from lugre_tire_ros.model import TireInputs
 
 
@@ -114,7 +114,7 @@ def test_the_node_feed_gives_the_offline_estimate_however_the_steps_are_grouped(
     p = dict(p, input_lowpass_hz=lowpass_hz)
     estimator = TireForceEstimator(p)
     stamps = np.round(table.t * NS).astype(np.int64)
-    _, rows, series = estimator.held_series(stamps, table.omega, table.vx, table.vy)
+    _, rows, series = estimator.held_series(InputSamples(stamps, table.omega, table.vx, table.vy))
     applied, momentum = wheel_signals(p, table.extra["torque"][rows], table.omega[rows])
     *_, offline = run_tracked(
         estimator, FrictionLevelTracker(p, 1, wheel_measurement), series, applied, momentum
@@ -395,7 +395,7 @@ def test_a_series_tracked_in_parts_gives_what_the_whole_gives():
     for cuts in ([], [137, 512 - 1, 512]):
         estimator = TireForceEstimator(p)
         _, rows, series = estimator.held_series(
-            np.round(t * NS).astype(np.int64), omega, vx, np.zeros_like(t)
+            InputSamples(np.round(t * NS).astype(np.int64), omega, vx, np.zeros_like(t))
         )
         applied, momentum = wheel_signals(p, torque[rows], omega[rows])
         tracker = FrictionLevelTracker(p, 1, wheel_measurement)

@@ -13,7 +13,13 @@ from std_msgs.msg import Float64
 from lugre_tire_ros import cli, model, params
 from lugre_tire_ros.api.replay import replay
 from lugre_tire_ros.bag import BagWriter, open_bag
-from lugre_tire_ros.estimator import NS, LinearHold, TireForceEstimator, low_passed
+from lugre_tire_ros.estimator import (
+    NS,
+    InputSamples,
+    LinearHold,
+    TireForceEstimator,
+    low_passed,
+)
 from lugre_tire_ros.inputs import make_estimator
 from lugre_tire_ros.vehicle.adapter import geometry_from_params
 from lugre_tire_ros.vehicle.kinematics import steering_from_road_wheel_angle
@@ -88,7 +94,7 @@ def test_linear_input_hold_interpolates_between_samples_and_softens_the_jump():
     estimator = TireForceEstimator(dict(p, rate_hz=1000.0))
     stamps = T0 + np.array([0, 40, 80]) * 1_000_000
     _, _, series = estimator.held_series(
-        stamps, [10.0, 20.0, 20.0], [1.0, 1.0, 3.0], [0.0, 0.0, 0.0]
+        InputSamples(stamps, [10.0, 20.0, 20.0], [1.0, 1.0, 3.0], [0.0, 0.0, 0.0])
     )
     np.testing.assert_allclose(
         series.omega[[0, 10, 20, 40, 60]], [[10.0], [12.5], [15.0], [20.0], [20.0]]

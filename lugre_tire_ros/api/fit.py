@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..estimator import NS, TireForceEstimator, low_passed
+from ..estimator import NS, InputSamples, TireForceEstimator, low_passed
 from ..identification.fit import (
     DETERMINED,
     FitResult,
@@ -173,10 +173,10 @@ def csv_log(path: str | Path, params: dict | None = None) -> FitLog:
 def held_steps(params: dict, table) -> tuple[np.ndarray, TireInputs]:
     """(step times (T,) s, held inputs (T, 1)) of a one-tire table, as simulate steps it."""
     stamps = table.stamps_ns(params["rate_hz"])
-    steps, _, series = TireForceEstimator(params).held_series(
-        stamps, table.omega, table.vx, table.vy, table.normal_force
+    held = TireForceEstimator(params).held_series(
+        InputSamples(stamps, table.omega, table.vx, table.vy, table.normal_force)
     )
-    return steps / NS, series
+    return held.stamps_ns / NS, held.inputs
 
 
 def windows_problem(

@@ -61,8 +61,8 @@ class OfflineLevel:
     def run(self, steps_ns: np.ndarray, held_inputs: TireInputs, steer: np.ndarray | None = None):
         """Forces (T, n, 3), theta and its standard deviation applied at each step ((T,) each) and
         the estimates as (stamps_ns (E,), values (E, 3): theta, std, excitation), of the steps'
-        held inputs (held_series(.., low_pass=False)): the wheel's momentum from the held spin, the
-        model's inputs low-passed (input_lowpass_hz), as the node's feed does."""
+        held inputs (TireForceEstimator.sample_and_hold): the wheel's momentum from the held spin,
+        the model's inputs low-passed (input_lowpass_hz), as the node's feed does."""
         p = self.estimator.params
         log_ns, values = zip(*self._signal) if self._signal else ((), ())
         held = held_signal(log_ns, values, steps_ns, self.width)

@@ -31,7 +31,7 @@ from ..bag.block import MessageBlock, interleaved, stacked
 from ..core import MAX_SPEED, spin_limit, within
 from ..errors import UserError
 from ..estimator import NS
-from ..estimator import LinearHold, sample_rows
+from ..estimator import InputSamples, LinearHold, sample_rows
 from ..model import TireInputs
 from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_topics, output_values
 from ..inputs import FLOAT64, friction_routes, required_topics
@@ -464,8 +464,8 @@ class _Samples:
         end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(stamps, extras, sampled)
         if extras_ns is not None and not inclusive:
             end_ns = min(end_ns, extras_ns)
-        steps, rows, held = self.estimator.held_series(stamps, omega, vx, vy, normal_force, end_ns=end_ns,
-                                                       inclusive=inclusive, sampled=sampled, low_pass=low_pass)
+        hold = self.estimator.held_series if low_pass else self.estimator.sample_and_hold
+        steps, rows, held = hold(InputSamples(stamps, omega, vx, vy, normal_force, sampled), end_ns, inclusive)
         return HeldSteps(steps, held, self.steering(steps, rows, stamps, extras))
 
     def extras_settled_ns(self, stamps: np.ndarray, extras, sampled) -> int | None:

@@ -10,7 +10,7 @@ import numpy as np
 from .. import params as schema
 from ..core import MAX_SPEED, column_problem, spin_limit
 from ..errors import UserError
-from ..estimator import NS, TireForceEstimator
+from ..estimator import NS, InputSamples, TireForceEstimator
 from .tables import InputTable
 
 
@@ -31,10 +31,8 @@ def simulate(params: dict, table: InputTable):
         )
     estimator = TireForceEstimator(params, n=tires)
     stamps = table.stamps_ns(params["rate_hz"])
-    steps, forces, substeps = estimator.run_series(
-        stamps, table.omega, table.vx, table.vy, table.normal_force
-    )
-    return steps / NS, forces[:, 0] if tires == 1 else forces, substeps
+    run = estimator.run_series(stamps, table.omega, table.vx, table.vy, table.normal_force)
+    return run.stamps_ns / NS, run.forces[:, 0] if tires == 1 else run.forces, run.substeps
 
 
 def simulate_arrays(t, omega, vx, vy, params=None, **overrides) -> dict[str, np.ndarray]:
@@ -116,11 +114,15 @@ def simulate_friction_level(params: dict, table: InputTable):
     estimator = TireForceEstimator(params)
     p = estimator.params
     stamps = table.stamps_ns(p["rate_hz"])
-    steps, rows, series = estimator.held_series(
-        stamps, table.omega, table.vx, table.vy, table.normal_force
+    held = estimator.held_series(
+        InputSamples(stamps, table.omega, table.vx, table.vy, table.normal_force)
     )
-    applied, momentum = wheel_signals(p, table.extra[TORQUE][rows], table.omega[rows])
+    applied, momentum = wheel_signals(p, table.extra[TORQUE][held.rows], table.omega[held.rows])
     forces, theta, std, _ = run_tracked(
-        estimator, FrictionLevelTracker(p, 1, wheel_measurement), series, applied, momentum
+        estimator, FrictionLevelTracker(p, 1, wheel_measurement), held.inputs, applied, momentum
     )
-    return steps / NS, forces[:, 0], {"friction_level": theta, "friction_level_std": std}
+    return (
+        held.stamps_ns / NS,
+        forces[:, 0],
+        {"friction_level": theta, "friction_level_std": std},
+    )
