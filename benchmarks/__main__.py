@@ -1,4 +1,7 @@
-"""python -m benchmarks [--out DIR] [--results DIR] [--quick] [--only SECTION ...] [--memory-s S]"""
+"""The benchmarks' command line:
+
+python -m benchmarks [--out DIR] [--results DIR] [--quick] [--only SECTION ...] [--memory-s S]
+"""
 
 from __future__ import annotations
 

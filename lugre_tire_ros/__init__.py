@@ -1,7 +1,9 @@
 """lugre_tire_ros: real-time tire force estimation with the exact aggregate LuGre tire model.
 
 Tsiotras, Velenis & Sorine, "A LuGre tire friction model with exact aggregate dynamics",
-Vehicle System Dynamics 42(3), 2004.
+Vehicle System Dynamics 42(3), 2004. `simulate` here runs one tire over arrays of inputs; the
+estimator, the models and the parameters are in the subpackages.
+Guide: doc/api.md.
 """
 
 __version__ = "0.1.0"

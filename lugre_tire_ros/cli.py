@@ -4,6 +4,7 @@
 Each verb module has HELP (one line), add_arguments(parser) and run(args) -> exit status.
 User errors (UserError, ParameterError, BagError, OSError on inputs) print one line on
 stderr and exit with status 2, never a traceback.
+Guides: doc/offline.md, doc/node.md, doc/fleet.md, doc/friction.md, doc/vehicle-fit.md.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ to drop. ``within`` is the one rule behind them all (finite and within a limit);
 it to whole columns of decoded inputs, the node to one message's values, and ``column_problem``
 to a whole input column of a table (simulate, the CSV reader, fit), which is refused rather than
 dropped.
+Guide: doc/inputs.md.
 """
 
 from __future__ import annotations

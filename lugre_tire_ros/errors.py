@@ -1,4 +1,8 @@
-"""Errors a user can cause and fix: printed by the CLI as one line, exit status 2."""
+"""Errors a user can cause and fix, and the check of an output path.
+
+The CLI prints a UserError as one line on stderr and exits with status 2, never a traceback.
+Guide: doc/inputs.md.
+"""
 
 import os
 import stat

@@ -5,6 +5,7 @@ Step k is at t_k = t_0 + k / rate_hz. At t_k the estimator emits the forces of t
 at t_k evaluated with the inputs held at t_k (the latest sample at or before t_k), then
 advances the state to t_(k+1) with those inputs held. The first emission is at the
 steady state of the first complete inputs (sec. 4.4).
+Guides: doc/api.md (the estimator), doc/node.md.
 """
 
 from __future__ import annotations

@@ -2,6 +2,7 @@
 
 Each returns an Excitation sampled at `rate_hz`: wheel spin omega (rad/s) and wheel-centre
 velocity (vx, vy) in the wheel frame (m/s). Slip angle alpha: vy = v sin(alpha).
+Guide: doc/model.md (the paper's figures); the bags they make: bags/README.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""`python -m benchmarks --quick --only step`: the step table's rows and numbers (no timing limits)."""
+"""`python -m benchmarks --quick --only step`: the step table's rows and numbers (no timing
+limits)."""
 
 import csv
 import math

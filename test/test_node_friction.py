@@ -1,4 +1,5 @@
-"""The node with estimate_friction: wheel_torque in, friction_level (Vector3Stamped) out, the model at the estimate."""
+"""The node with estimate_friction: wheel_torque in, friction_level (Vector3Stamped) out, the
+model at the estimate."""
 
 from __future__ import annotations
 

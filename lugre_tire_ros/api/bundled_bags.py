@@ -5,6 +5,7 @@ rad/s) at 250 Hz and /wheel_velocity (geometry_msgs/msg/TwistStamped, linear.x/y
 m/s, frame "wheel") at 100 Hz. Sample times jitter by up to +/-0.5 ms (seeded, so every
 generation is identical); values are the scenario at the jittered time; header stamp =
 publish time = log time, from START_NS.
+Guide: bags/README.md.
 """
 
 from __future__ import annotations

@@ -1,26 +1,10 @@
 """`calibrate`: wheel-speed scales and the steering zero offset of vehicle mode, from a log.
 
-The log's inputs are held as the replay holds them (the vehicle adapter, log time as the clock),
-with the file's wheel_speed_scale and steering_offset set aside. At every wheel-speed sample:
-- free rolling (|a_x| < FREE_ROLLING_ACCEL, yaw rate below FREE_ROLLING_YAW where measured, forward
-  speed above MIN_SPEED; no brake signal is read, so braking is excluded by its deceleration): the
-  scale of wheel i is the wheel centre's speed along the wheel over the measured linear wheel speed,
-  v_x,i / (speed_i [times r_i for rad/s]), since a free-rolling wheel has omega r = v_x;
-- straight driving (|a_y| < STRAIGHT_ACCEL, yaw rate below STRAIGHT_YAW where measured, speed above
-  MIN_SPEED): the steering input is its zero offset.
-Each estimate is the median of its samples, with the half interquartile range as its spread; it
-needs MIN_SAMPLES samples spanning MIN_SECONDS (a 5 Hz steering signal gives 48 samples in 9.6 s).
-Accelerations are the log's (acceleration_source) or, without one, derived from the body twist.
-
-It also reports each signal's white noise, sigma = 1.4826 MAD(second differences) / sqrt(6) over
-its own samples (a smooth signal's second differences are its noise's, whose variance is 6
-sigma^2), and the slip-velocity noise they make, sqrt(sigma_vy^2 + sigma_wheel^2). Answered by the
-bristle damping at every sample, that noise is sigma1 sigma_v per unit load in the force: above
-NOISY_DAMPING the report suggests a remedy for fit: where the lateral velocity's noise is most of
-it and an accelerometer measures a_y and the yaw rate is measured, fusing the lateral velocity from
-them (--fuse-sideslip FUSION_HZ, a complementary filter that is exact for the signal); else
-smoothing the inputs (--smooth-inputs) at SMOOTHING_FACTOR times the frequency below which 95 % of
-the sideslip's and the steering's variance lies, within SMOOTHING_RANGE.
+The log's inputs are held as the replay holds them, with the file's wheel_speed_scale and
+steering_offset set aside; the scales come from free rolling, the offset from straight driving
+(calibrate), each a median with its spread. The report also gives each signal's white noise and
+what the bristle damping makes of it, with a remedy for fit where that is large (noise_of).
+Guides: doc/vehicle.md (calibrate), doc/vehicle-fit.md.
 """
 
 from __future__ import annotations
@@ -174,7 +158,25 @@ def _estimate(values: np.ndarray, selected: np.ndarray, stamps_ns: np.ndarray) -
 def calibrate(
     reader: BagReader, params: dict, remaps: dict[str, str] | None = None
 ) -> Calibration:
-    """Estimate wheel_speed_scale and steering_offset from the log (vehicle mode parameters)."""
+    """Estimate wheel_speed_scale and steering_offset from the log (vehicle mode parameters).
+
+    The log's inputs are held as the replay holds them (the vehicle adapter, log time as the
+    clock), with the file's wheel_speed_scale and steering_offset set aside. At every wheel-speed
+    sample:
+
+    - free rolling (|a_x| < FREE_ROLLING_ACCEL, yaw rate below FREE_ROLLING_YAW where measured,
+      forward speed above MIN_SPEED; no brake signal is read, so braking is excluded by its
+      deceleration): the scale of wheel i is the wheel centre's speed along the wheel over the
+      measured linear wheel speed, v_x,i / (speed_i [times r_i for rad/s]), since a free-rolling
+      wheel has omega r = v_x;
+    - straight driving (|a_y| < STRAIGHT_ACCEL, yaw rate below STRAIGHT_YAW where measured, speed
+      above MIN_SPEED): the steering input is its zero offset.
+
+    Each estimate is the median of its samples, with the half interquartile range as its spread;
+    it needs MIN_SAMPLES samples spanning MIN_SECONDS (a 5 Hz steering signal gives 48 samples in
+    9.6 s). Accelerations are the log's (acceleration_source) or, without one, derived from the
+    body twist.
+    """
     if params["mode"] != "vehicle":
         raise UserError("calibrate needs mode: vehicle in the parameter file")
     neutral = dict(params, wheel_speed_scale=(1.0, 1.0, 1.0, 1.0), steering_offset=0.0)
@@ -280,7 +282,18 @@ def band_95(stamps_ns: np.ndarray, values: np.ndarray, noise: float) -> float | 
 
 def noise_of(raw: dict[str, list], params: dict, unit_radius: np.ndarray) -> Noise | None:
     """The Noise of the log's signals (raw: {route topic: [(log ns, value)]}, values as the
-    routes read them)."""
+    routes read them).
+
+    Each signal's white noise is sigma = 1.4826 MAD(second differences) / sqrt(6) over its own
+    samples (white_noise), and the slip-velocity noise they make sqrt(sigma_vy^2 +
+    sigma_wheel^2). Answered by the bristle damping at every sample, that noise is sigma1 sigma_v
+    per unit load in the force: above NOISY_DAMPING the report suggests a remedy for fit: where the
+    lateral velocity's noise is most of it and an accelerometer measures a_y and the yaw rate is
+    measured, fusing the lateral velocity from them (--fuse-sideslip FUSION_HZ, a complementary
+    filter that is exact for the signal); else smoothing the inputs (--smooth-inputs) at
+    SMOOTHING_FACTOR times the frequency below which 95 % of the sideslip's and the steering's
+    variance lies (band_95), within SMOOTHING_RANGE.
+    """
 
     def series(topic: str, pick) -> tuple[np.ndarray, np.ndarray] | None:
         samples = raw.get(topic)

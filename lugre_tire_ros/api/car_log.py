@@ -1,18 +1,11 @@
 """A synthetic car log with a real car's defects, for `calibrate` -> `fit` -> `replay` (tests, the
 guide).
 
-The car (CAR_PARAMETERS, a small front-engined car whose front tires are 30 % softer than its
-rear ones: TRUE_TIRES) drives a manoeuvre, logged at 50 Hz: straight at 20 m/s, a slalom whose
-lateral acceleration reaches peak_g, straight, a straight-line braking to BRAKING_G, straight.
-The car is driven by its tires: a planar rigid body (simulate_drive) whose four tires are the
-distributed reference solver (model: distributed, not the lumped model that fit fits), with inputs
-that change every plant step; the driver's steering gain and braking slip are tuned to reach the
-manoeuvre's peaks. The IMU reads the body's acceleration, the gyro its yaw rate.
-
-Defects, as a city car's CAN and sensors have them (LogDefects): wheel speeds (m/s) quantised to
-0.05 km/h, a steering-wheel zero offset of 0.2 rad, an IMU that logs only a_y, with a bias of
-0.05 m/s^2 and white noise of 0.05 m/s^2, an optical sideslip sensor (the twist's linear.y) with
-white noise of 0.3 deg, the yaw-rate gyro with 0.005 rad/s.
+The car (CAR_PARAMETERS, front tires 30 % softer than the rear ones: TRUE_TIRES) drives a
+manoeuvre logged at 50 Hz (Manoeuvre), driven by its tires: a planar rigid body whose four tires
+are the distributed reference solver (simulate_drive), not the lumped model that fit fits. The
+log has a city car's CAN and sensor defects (LogDefects).
+Guide: doc/vehicle-fit.md (1. A log).
 """
 
 from __future__ import annotations

@@ -1,4 +1,8 @@
-"""The paper's Figures 4, 5 and 6 regenerated from this code (section-5 excitation), as PNG."""
+"""The paper's Figures 4, 5 and 6 regenerated from this code (section-5 excitation), as PNG.
+
+`lugre-tire figures` and `make docs` draw them with matplotlib, imported here only.
+Guide: doc/model.md (the paper's figures).
+"""
 
 from __future__ import annotations
 

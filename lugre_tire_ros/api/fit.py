@@ -1,20 +1,12 @@
 """`fit`: tire parameters from a log with measured forces (identification.fit on the model's run).
 
-Inputs:
-- a CSV of simulate's input columns plus any of fx, fy, mz (N, N m, the road's force on the
-  tire, REP 103 signs), one tire;
-- a bag with the replay's inputs plus a measured geometry_msgs/WrenchStamped topic (--measured:
-  force.x, force.y, torque.z); wheel mode;
-- a bag in vehicle mode with an acceleration_source (imu, topics or twist): the summed tire forces
-  in the body frame against mass times the body acceleration, on the axes measured (imu_axes; both
-  for twist, whose derived acceleration is low-passed: the model's summed force gets the same
-  low-pass at the twist's samples).
-A bag's inputs are held once as the replay holds them (api.replay.held_log, with its remaps and
-window); each parameter set then runs the model over them. The model's forces are compared at each
-measured sample's time with the step at or after it. A CSV log longer than COARSE_MIN_DURATION is
-first fitted on COARSE_WINDOWS windows of it, all in one model run (a tire per window), and then
-from there on the whole log (identification.fit). With a holdout, interleaved blocks of the log are
-left out of the fit and the fitted and the start parameters are scored on them.
+The log: a CSV of simulate's columns plus any of fx, fy, mz; a wheel-mode bag with a measured
+WrenchStamped topic; or a vehicle-mode bag, whose summed body forces are fitted to mass times the
+body acceleration (and with yaw_inertia the yaw balance). A bag's inputs are held once as the
+replay holds them, then each parameter set runs the model over them; the model is compared at
+each measured sample with the step at or after it. Long logs are fitted coarse first (windows of
+a CSV, a decimated vehicle model); a holdout scores the fit on blocks left out.
+Guides: doc/friction.md (fit), doc/vehicle-fit.md.
 """
 
 from __future__ import annotations

@@ -1,18 +1,11 @@
 """`fit TIRE.tir`: LuGre parameters whose steady-state curves follow a Magic Formula tire's.
 
 The measured curves are the file's steady-state Magic Formula (identification.magic_formula) at
-one load (default FNOMIN) and forward speed V (default LONGVL), camber 0: Fx over the slip ratio
-|kappa| <= KAPPA_MAX at alpha = 0, and Fy over the slip angle |alpha| <= ALPHA_MAX_DEG at kappa = 0,
-POINTS each. The model's curves are its own steady state (TVS 2004, sec. 4.4: the model's
-initialize() at held inputs, then output()), all slip points of both sweeps as the tires of one
-model run. identification.fit fits them (each channel divided by its MF peak). Mz is not fitted: the
-model's cannot follow the MF's (doc/tir.md), and weighing it in would pull sigma0[1] off Fy; its
-difference is reported, as are those at other loads and speeds.
-
-Slip to the package's inputs (wheel frame, REP 103, which are the ISO W axes of the .tir files:
-x forward, y left, z up): vx = V, vy = V tan(alpha), omega = V (1 + kappa) / r. So v_rx = omega r -
-vx = kappa V (positive kappa: traction, fx > 0 in both) and alpha = atan2(vy, vx) (positive: the
-wheel centre moving to its left, fy < 0 in both, as PKY1 < 0).
+one load and forward speed, camber 0: Fx over the slip ratio and Fy over the slip angle; the
+model's are its own steady state, every slip point a tire of one model run (slip_inputs maps
+slip to the package's inputs). identification.fit fits them, each channel divided by its MF peak;
+Mz is reported, not fitted, as are the differences at other loads and speeds.
+Guide: doc/tir.md.
 """
 
 from __future__ import annotations

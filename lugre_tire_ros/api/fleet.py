@@ -6,6 +6,7 @@ one-bag replay (api.replay), so every output is what `replay` writes for that ba
 appear under their final names only complete (written to a temporary name, then renamed); a bag
 is up to date when all its outputs exist and are newer than the bag and the parameter file.
 dask.distributed is imported only when there are bags to replay.
+Guide: doc/fleet.md.
 """
 
 from __future__ import annotations

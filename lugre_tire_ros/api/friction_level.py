@@ -6,6 +6,7 @@ step like the other inputs (the latest message at or before the step's time; 0 b
 then identification.level.run_tracked steps the estimator in the node's update blocks. The
 estimates go to the output bag as /friction_level (geometry_msgs/msg/Vector3Stamped, fields as the
 node's) and to the CSV as columns.
+Guide: doc/friction.md (the online friction level).
 """
 
 from __future__ import annotations

@@ -1,4 +1,9 @@
-"""Parameters for the command-line verbs: the shared YAML file plus overrides, with one-line errors."""
+"""Parameters for the command-line verbs: the shared YAML file plus overrides, with one-line
+errors.
+
+The file is a ROS 2 parameter file (`lugre_tire: ros__parameters:`), as the node reads it.
+Reference: doc/parameters.md.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,11 @@
 """`simulate`: step the estimator through a time-ordered input table (the verb and the Python
-API)."""
+API).
+
+One tire or four (vehicle columns), the inputs zero-order held (or linearly, input_hold), from
+the steady state at the first row; with estimate_friction, the friction level from a torque
+column as the node estimates it.
+Guides: doc/offline.md, doc/api.md (simulating a tire).
+"""
 
 from __future__ import annotations
 

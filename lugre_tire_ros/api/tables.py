@@ -1,4 +1,9 @@
-"""Input and output tables of `simulate`: CSV with a header row, checked with one-line errors."""
+"""Input and output tables of `simulate`: CSV with a header row, checked with one-line errors.
+
+Inputs t,omega,vx,vy[,normal_force] (one tire, or the four wheels' columns), outputs t,fx,fy,mz
+per step; the same reader serves `fit`'s CSV logs.
+Guides: doc/offline.md, doc/inputs.md (files).
+"""
 
 from __future__ import annotations
 

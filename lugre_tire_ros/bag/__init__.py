@@ -1,5 +1,10 @@
 """The codec layer: rosbag2 MCAP bags read and written without rosbag2 (reader, writer, block)
-and the CDR of the fixed-layout messages (cdr)."""
+and the CDR of the fixed-layout messages (cdr).
+
+The fixed-layout messages are decoded in bulk with NumPy; others are decoded one by one by
+rclpy, with their classes found by type name (typesupport).
+Guides: doc/offline.md, doc/inputs.md (files).
+"""
 
 from .block import BagMessage
 from .errors import BagError

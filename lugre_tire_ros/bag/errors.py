@@ -1,4 +1,9 @@
-"""The one exception type of the bag layer."""
+"""The one exception type of the bag layer.
+
+BagError names the bag and says what is wrong with it in one line; the CLI prints it and exits
+with status 2.
+Guide: doc/inputs.md (files).
+"""
 
 from __future__ import annotations
 

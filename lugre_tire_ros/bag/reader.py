@@ -5,7 +5,9 @@ records is decoded in columns (bag.block). Everything else (no chunk indexes, a 
 file, a chunk whose indexes disagree) is read by mcap's StreamReader, in _library_records.
 Every chunk is inflated here, to at most MAX_CHUNK_BYTES, and refused where a record's opcode is 0
 (memory stays bounded for any file). Damage worked around (stated sizes that disagree with the
-bytes, among others) is a line in warnings; anything else raises BagError."""
+bytes, among others) is a line in warnings; anything else raises BagError.
+Guides: doc/offline.md, doc/inputs.md (files).
+"""
 
 from __future__ import annotations
 

@@ -3,7 +3,9 @@
 Message records, message indexes and chunks are assembled here with NumPy, so that a block of
 messages costs array operations, not Python objects per message; every other record (header,
 schemas, channels, chunk records, statistics, summary, footer) is mcap's record class,
-serialised by the library."""
+serialised by the library.
+Guide: doc/offline.md.
+"""
 
 from __future__ import annotations
 

@@ -1,13 +1,12 @@
 """Fitting tire parameters to measured forces: nonlinear least squares over the model's series run.
 
-The residual of a parameter vector x is the model's forces minus the measured ones at the log's
-rows, each channel (fx, fy, mz, or the summed body forces) divided by its measured peak, so that
-a 1 % error weighs the same in every channel; a row without a sample of a channel (NaN) is no
-residual. scipy.optimize.least_squares (bounds from the parameter schema) minimises it; the
-covariance of the estimate is s^2 (J^T J)^-1 at the optimum (J the residuals' Jacobian, s^2 =
-residual sum of squares / (m - p)), hence each parameter's 95 % interval and the correlations.
-Each free parameter is then judged (verdicts): determined, at a bound, or not determined by this
-log, with the reason. scipy is imported here only: the node never loads this module. No rclpy here.
+The residual is the model's forces minus the measured ones, each channel divided by its measured
+peak (a row without a sample of a channel is no residual), minimised by
+scipy.optimize.least_squares within the schema's bounds; the covariance s^2 (J^T J)^-1 at the
+optimum gives each parameter's 95 % interval and the correlations, and each free parameter a
+verdict: determined, at a bound, or not determined by this log, with the reason. scipy is
+imported here only (the node never loads this module); no rclpy here.
+Guides: doc/friction.md (fit), doc/vehicle-fit.md (the verdicts).
 """
 
 from __future__ import annotations

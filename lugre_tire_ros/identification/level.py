@@ -1,32 +1,12 @@
 """Online estimate of the road's friction level theta: a scalar EKF over the exact model.
 
-theta scales the Stribeck curve, g_theta = theta g (Canudas de Wit et al., VSD 39(3), 2003), so
-C0 = sigma0 |v_r| / (theta g) (TVS 2004, eq. 5). The filter's state is theta alone, a random walk
-(d theta = rate_std dW). Its measurement is an impulse of the tire force over one update block
-of B steps (the force integrated over B periods, N s), compared with the model's:
-
-- wheel mode, J d(omega)/dt = T - r fx (T drive minus brake torque about the axle, J the wheel's
-  inertia): y = (int T dt - J (omega_end - omega_start)) / r against int fx dt;
-- vehicle mode, m a = sum F: y = m int a dt (the body accelerations x, y the vehicle adapter holds,
-  from the IMU, Float64 topics or the twist) against the integral of the summed tire forces in
-  the body frame.
-
-Both are y = int applied dt - (momentum_end - momentum_start), one or two components; the
-trapezoidal rule integrates over the block's B intervals, from the last step of the block before.
-
-The measurement function h(theta) is the exact model itself, linearised about a reference level
-theta_r: a pair of model copies (the linearisation models) runs the same held inputs at theta_r
-and theta_r + delta, so h(theta) = h(theta_r) + H (theta - theta_r) with H = (h(theta_r + delta) -
-h(theta_r)) / delta, which includes the state's dependence on theta along the whole trajectory
-(the bristle history), not only the static curve. theta_r stays put while the estimate moves: a
-model whose theta steps answers with a transient (the sigma1 dz/dt term jumps, then the bristles
-relax over about a patch transit) that is no part of h(theta) for a road at constant theta, and
-the estimate fed back into its own linearisation point would chase that transient (a limit cycle
-between the bounds at 200 Hz). The pair moves to the estimate (re-linearisation) once they differ
-by more than RELINEARISE; the blocks within its settling time after a move (TRANSITS patch
-lengths rolled, at least MIN_TIME_CONSTANT) update nothing. The estimate depends only on the
-held inputs and measured signals of the steps, so the node, replay and simulate give the same.
-The model publishing the forces runs at the estimate (the caller applies `theta`). No rclpy here.
+theta scales the Stribeck curve, g_theta = theta g (Canudas de Wit et al., VSD 39(3), 2003). The
+filter's state is theta alone, a random walk; its measurement is the impulse of the tire force
+over an update block (FrictionLevelTracker), against the model's, linearised about a reference
+level that follows the estimate only once they differ by more than RELINEARISE. The estimate
+depends only on the held inputs and measured signals of the steps, so the node, replay and
+simulate give the same. No rclpy here.
+Guide: doc/friction.md (the online friction level: the filter and why).
 """
 
 from __future__ import annotations
@@ -204,6 +184,28 @@ class FrictionLevelTracker:
     Feed it every step, in order, with add() (in pieces of any size: the result is the same); it
     returns the estimates of the blocks that completed. The caller runs its own model at `theta`.
     measurement_of(params) -> Measurement: wheel_measurement, or vehicle_measurement(body_wrench).
+
+    theta is a random walk (d theta = rate_std dW), so C0 = sigma0 |v_r| / (theta g) (TVS 2004,
+    eq. 5). The measurement is an impulse of the tire force over one update block of B steps (N s),
+    compared with the model's:
+
+    - wheel mode, J d(omega)/dt = T - r fx (T drive minus brake torque about the axle, J the
+      wheel's inertia): y = (int T dt - J (omega_end - omega_start)) / r against int fx dt;
+    - vehicle mode, m a = sum F: y = m int a dt (the body accelerations x, y the vehicle adapter
+      holds, from the IMU, Float64 topics or the twist) against the integral of the summed tire
+      forces in the body frame.
+
+    Both are y = int applied dt - (momentum_end - momentum_start), one or two components; the
+    trapezoidal rule integrates over the block's B intervals, from the last step of the block
+    before. The measurement function h(theta) is the exact model itself, linearised about a
+    reference level theta_r: a pair of model copies (the linearisation models) runs the same held
+    inputs at theta_r and theta_r + delta, so h(theta) = h(theta_r) + H (theta - theta_r) with
+    H = (h(theta_r + delta) - h(theta_r)) / delta, which includes the state's dependence on theta
+    along the whole trajectory (the bristle history), not only the static curve. The pair moves to
+    the estimate (re-linearisation) once they differ by more than RELINEARISE; the blocks within
+    its settling time after a move (TRANSITS patch lengths rolled, at least MIN_TIME_CONSTANT)
+    update nothing: the transient of a model whose theta steps is no part of h(theta) for a road
+    at constant theta (doc/friction.md says why).
     """
 
     def __init__(self, params: dict, n: int, measurement_of: Callable[[dict], Measurement]):

@@ -2,16 +2,9 @@
 Vehicle Dynamics", 3rd ed., 2012, sec. 4.3.2, eqs. 4.E1-4.E78, with gamma = 0, no turn
 slip: every zeta_i = 1).
 
-ISO / TYDEX W axes, as the files: x forward, y left, z up; longitudinal slip kappa = -V_sx / V_cx
-(positive: traction, Fx > 0), slip angle alpha with tan alpha = V_cy / V_cx (positive: the wheel
-centre moving to its left, which gives Fy < 0 as PKY1 < 0), V_cx > 0 (forward). The forces are the
-road's on the tire, as this package's. Formats (identification.tir): the pure-slip equations at
-camber 0 are those of PAC2002 and MF 5.2 too, except what only MF 6.x has: the inflation pressure
-terms PPX*, PPY*, PPZ1 (dpi from INFLPRES and NOMPRES, 0 without them), the slip-speed decay of
-friction LMUV (4.E7) and the degressive friction scaling lambda'_mu (4.E8) of the vertical shifts;
-MF 5.2 and PAC2002 scale the shifts by lambda_mu itself. Scaling factors: the file's L* (LFZO, LCX,
-LMUX, LEX, LKX, LHX, LVX, LCY, LMUY, LEY, LKY, LHY, LVY, LTR, LRES, LXAL, LYKA, LVYKA, LS, LMUV).
-No scipy or rclpy here.
+ISO / TYDEX W axes, as the files, which are the package's wheel frame; the forces are the road's
+on the tire. What differs between the formats is in MagicFormula. No scipy or rclpy here.
+Guide: doc/tir.md.
 """
 
 from __future__ import annotations
@@ -123,7 +116,18 @@ def magic_angle(stiffness_factor, shape_factor, curvature, x) -> np.ndarray:
 
 
 class MagicFormula:
-    """The steady-state forces of one .tir file at a load, camber 0 and a forward speed."""
+    """The steady-state forces of one .tir file at a load, camber 0 and a forward speed.
+
+    Longitudinal slip kappa = -V_sx / V_cx (positive: traction, Fx > 0), slip angle alpha with
+    tan alpha = V_cy / V_cx (positive: the wheel centre moving to its left, which gives Fy < 0 as
+    PKY1 < 0), V_cx > 0 (forward). The pure-slip equations at camber 0 of MF 6.x are those of
+    PAC2002 and MF 5.2 too, but for what only MF 6.x has: the inflation pressure terms PPX*,
+    PPY*, PPZ1 (dpi from INFLPRES and NOMPRES, 0 without them), the slip-speed decay of friction
+    LMUV (4.E7) and the degressive friction scaling lambda'_mu (4.E8) of the vertical shifts;
+    MF 5.2 and PAC2002 scale the shifts by lambda_mu itself. Scaling factors: the file's L* (LFZO,
+    LCX, LMUX, LEX, LKX, LHX, LVX, LCY, LMUY, LEY, LKY, LHY, LVY, LTR, LRES, LXAL, LYKA, LVYKA,
+    LS, LMUV).
+    """
 
     def __init__(self, tire: TireProperties):
         self.tire = tire

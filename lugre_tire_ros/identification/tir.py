@@ -1,15 +1,9 @@
 """Magic Formula tire property files (.tir): PAC2002, MF-Tyre 5.2 and MF 6.1 / 6.2.
 
-A .tir file is a TeimOrbit text file: `[SECTION]` headers, `NAME = value $comment` lines, `!` and
-`$` comment lines and tables (e.g. [SHAPE]) of bare numbers, which are skipped. The format is
-named by FITTYP (6 or 21: MF 5.2, 61: MF 6.1, 62: MF 6.2) or, without FITTYP, by
-PROPERTY_FILE_FORMAT ('PAC2002'; 'MF_05': MF 5.2); [MDI_HEADER] FILE_TYPE, where present, must be
-'tir' (FILE_VERSION is kept as read). The [UNITS] section is honoured for the dimensional values
-this package reads (radius, loads, vertical stiffness, speeds, pressures), which are converted to
-SI; the Magic Formula coefficients themselves are dimensionless in every format. Coefficients a
-file leaves out take the formats' defaults (0; scaling factors LXX 1; PKY4 2, its value in PAC2002
-and MF 5.2, whose Ky has it fixed), except those in REQUIRED. Every problem is one UserError line
-naming the file. No scipy or rclpy here.
+read_tir reads one into TireProperties: the format, the dimensional values in SI and the
+coefficients (defaults for those left out); every problem is one UserError line naming the
+file. No scipy or rclpy here.
+Guide: doc/tir.md (1. Get a .tir file: what is read).
 """
 
 from __future__ import annotations
@@ -210,7 +204,18 @@ class TireProperties:
 
 def read_tir(path: str | Path) -> TireProperties:
     """Read a .tir file; UserError (one line, naming the file) for an unreadable file, a format
-    this does not read, an unknown unit or a missing or non-numeric required coefficient."""
+    this does not read, an unknown unit or a missing or non-numeric required coefficient.
+
+    A .tir file is a TeimOrbit text file: `[SECTION]` headers, `NAME = value $comment` lines, `!`
+    and `$` comment lines and tables (e.g. [SHAPE]) of bare numbers, which are skipped. The format
+    is named by FITTYP (6 or 21: MF 5.2, 61: MF 6.1, 62: MF 6.2) or, without FITTYP, by
+    PROPERTY_FILE_FORMAT ('PAC2002'; 'MF_05': MF 5.2); [MDI_HEADER] FILE_TYPE, where present, must
+    be 'tir' (FILE_VERSION is kept as read). The [UNITS] section is honoured for the dimensional
+    values this package reads (radius, loads, vertical stiffness, speeds, pressures), which are
+    converted to SI; the Magic Formula coefficients themselves are dimensionless in every format.
+    Coefficients a file leaves out take the formats' defaults (0; scaling factors LXX 1; PKY4 2,
+    its value in PAC2002 and MF 5.2, whose Ky has it fixed), except those in REQUIRED.
+    """
     path = Path(path)
     try:
         text = path.read_text(errors="replace")

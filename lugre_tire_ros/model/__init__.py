@@ -5,6 +5,7 @@ solvers are in the repository's benchmarks/, not in the package).
 `build(params, n)` makes the model the parameters name; every model has
 initialize(inputs), step(inputs) -> sub-steps, output(inputs) -> (n, 3) [fx, fy, mz];
 run_series(model, inputs) runs held inputs (T, n) from the current state.
+Guides: doc/model.md, doc/integrators.md.
 """
 
 from __future__ import annotations

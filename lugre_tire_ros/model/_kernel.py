@@ -1,27 +1,13 @@
 """The compiled step of every lumped LuGre tire model (TVS 2004), batched over tires.
 
-Cython in pure-Python mode: setup.py compiles this file; the same source also runs as plain
-Python (with Cython's shadow module), which a test holds equal to the compiled module. NumPy
-sets a model up once per parameter set (model/exact.py, model/approximate.py); the kernel
-owns the per-step state and does every loop: held inputs and kinematics (eqs. 5-8), the
-exact model's closure along characteristics with its bounded history (sec. 3.1, eqs.
-17-19), the moment ODEs (eqs. 11-16), the re-derivation of the moments near free rolling,
-and the kappa / kappa_ss models (eqs. 29-33).
-
-The moment ODEs are linear with C0 and |omega r| held over a step, and the closure gives their
-boundary values z(t, b) in closed form: a sum of exponentials in t between the kinks where the
-characteristic reaching b changes record. So the exact model's step is, by default, the
-variation of constants on each piece, exact to rounding (ExactKernel._integrate, _propagate);
-its other integrator (integrator rk4) is the design's classical RK4 on the same pieces, z(t, b)
-from the same closure at each stage's time, sub-stepped where C0 h or |omega r| h / l exceed
-STEP_RATE_LIMIT (ExactKernel._rk4_substeps). The approximate models, whose z~_y is driven by
-z_y, take the exponential RK4 (ETDRK4, Cox & Matthews 2002), each state's decay exactly,
-sub-stepped for the coupling |omega r| / L; at a decay rate of 0 it is the classical RK4, one
-stage code for both (LumpedKernel._rk4). A step from Python is one method call; `run` holds the
-whole time loop of a series.
-
-Sign conventions (model/friction.py): v_r = [omega r - vx, -vy]; outputs are the force and
-moment of the road on the tire, REP 103 (-F, -M_z of the paper).
+Cython in pure-Python mode: setup.py compiles this file; the same source also runs as plain Python
+(Cython's shadow module), which a test holds equal to the compiled module. NumPy sets a model up
+once per parameter set (model/exact.py, model/approximate.py); the kernel owns the per-step state
+and every loop: held inputs and kinematics, the exact model's closure and its history, the moment
+ODEs and their steps (ExactKernel), the kappa / kappa_ss models (LumpedKernel._rk4). Signs
+(model/friction.py): v_r = [omega r - vx, -vy]; outputs are the road's force and moment on the
+tire, REP 103 (-F, -M_z of the paper).
+Guides: doc/model.md (the step and its exactness), doc/integrators.md.
 """
 
 import math
@@ -135,7 +121,12 @@ def substeps(period: cython.double, rate: cython.double) -> cython.int:
 @cython.cclass
 class LumpedKernel:
     """Held inputs, friction law and kinematics of n tires sharing a clock of `period` s; the
-    state, step and output of a model kind are the subclass's (per tire, as if alone)."""
+    state, step and output of a model kind are the subclass's (per tire, as if alone).
+
+    _rk4 is the exponential RK4 (ETDRK4, Cox & Matthews 2002) of the approximate models, whose
+    z~_y is driven by z_y: each state's decay taken exactly, sub-stepped for the coupling
+    |omega r| / L; at a decay rate of 0 it is the classical RK4, one stage code for both. A step
+    from Python is one method call; `run` holds the whole time loop of a series."""
 
     n: cython.Py_ssize_t
     period: cython.double
@@ -933,8 +924,11 @@ class ExactKernel(LumpedKernel):
     E segment ends. dM_r/dt = source_r v_r,d - C0_d M_r + |omega r| shift_r M_(r-1)
     - |omega r| z_d(t, b) [+ |omega r| z_d(t, a) for p = 0 past the first segment] (eqs. 11-12):
     linear, with C0 and |omega r| held over a step and the z(t, .) of the closure (sec. 3.1) in
-    closed form, so a step is integrated exactly, piece by piece between the kinks of z(t, .); or
-    (integrator rk4, set_integrator) by classical RK4 on the same pieces.
+    closed form, so a step is integrated exactly, piece by piece between the kinks of z(t, .),
+    by the variation of constants (_integrate, _propagate); or (integrator rk4, set_integrator) by
+    classical RK4 on the same pieces, z(t, b) from the same closure at each stage's time,
+    sub-stepped where C0 h or |omega r| h / l exceed STEP_RATE_LIMIT (_rk4_substeps). Near free
+    rolling the moments are re-derived from the closure's profile (RESYNC_GROWTH).
     """
 
     size: cython.Py_ssize_t

@@ -2,6 +2,7 @@
 constant, or kappa_ss / kappa~_ss matched to the distributed model's steady state for the load
 (eq. 31 for the uniform load). Their equations are in model/_kernel.py (ApproximateKernel),
 which steps them; this module sets up the load's quadrature.
+Guides: doc/model.md, doc/integrators.md.
 """
 
 from __future__ import annotations

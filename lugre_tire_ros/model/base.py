@@ -1,4 +1,9 @@
-"""What every tire model shares: held inputs, their kinematics and the model interface."""
+"""What every tire model shares: held inputs, their kinematics and the model interface.
+
+TireInputs are the inputs of n tires held over a step (omega, vx, vy, Fn); Kinematics what a
+model derives from them; TireModel the interface of every model (initialize, step, output).
+Guide: doc/model.md (frames, signs and units).
+"""
 
 from __future__ import annotations
 

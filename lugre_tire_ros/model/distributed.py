@@ -1,22 +1,10 @@
 """Distributed (PDE) LuGre tire model, eqs. 1-4, solved by characteristics: the reference.
 
-Independent of the moments: with inputs held over each step, the material that entered
-the patch during step k forms a band on which eq. 1 is solved in closed form along
-characteristics,
-
-    z(t, xi) = A_k(t) relax(v_r,k, C0_k, tau(xi)) + B_k(t),   tau = time from entry to the end of step k,
-
-where (A_k, B_k) is the exact affine map of eq. 19 over the later steps. The initial
-steady profile (eq. 28) is one more band that entered over (-inf, t0]. Forces are Gauss-
-Legendre quadratures of these closed forms on panels graded geometrically from each band's
-young end (its boundary layer of width |omega r| / C0), split at the load's breakpoints:
-converged to rounding at the default `resolution` (nodes per panel). dz/dt at fixed xi
-comes from eq. 1, integrated by parts over each load segment:
-
-    int dz/dt W = v_r int W - C0 int z W - |omega r| (sum_j [W]_j z(t, xi_j) - int z W'),
-
-with W = fn for the forces and W = fn (L/2 - xi) for the aligning moment, [W]_j its drop at
-the segment end xi_j (W(L) at xi = L; nonzero inside only where the load jumps).
+Independent of the moments: with inputs held over each step, eq. 1 is solved in closed form along
+characteristics on the band of material that entered the patch during each step, and the forces
+are Gauss-Legendre quadratures of these closed forms (DistributedModel says how), converged to
+rounding at the default `resolution`.
+Guides: doc/integrators.md, doc/performance.md (accuracy against the reference).
 """
 
 from __future__ import annotations
@@ -80,7 +68,26 @@ class Bands:
 
 
 class DistributedModel(TireModel):
-    """Reference solution of the distributed model for n tires at a fixed period."""
+    """Reference solution of the distributed model for n tires at a fixed period.
+
+    With inputs held over each step, the material that entered the patch during step k forms a
+    band (Bands) on which eq. 1 is solved in closed form along characteristics,
+
+        z(t, xi) = A_k(t) relax(v_r,k, C0_k, tau(xi)) + B_k(t),
+        tau = time from entry to the end of step k,
+
+    where (A_k, B_k) is the exact affine map of eq. 19 over the later steps. The initial steady
+    profile (eq. 28) is one more band that entered over (-inf, t0]. Forces are Gauss-Legendre
+    quadratures of these closed forms on panels graded geometrically from each band's young end
+    (its boundary layer of width |omega r| / C0), split at the load's breakpoints: converged to
+    rounding at the default `resolution` (nodes per panel). dz/dt at fixed xi comes from eq. 1,
+    integrated by parts over each load segment:
+
+        int dz/dt W = v_r int W - C0 int z W - |omega r| (sum_j [W]_j z(t, xi_j) - int z W'),
+
+    with W = fn for the forces and W = fn (L/2 - xi) for the aligning moment, [W]_j its drop at
+    the segment end xi_j (W(L) at xi = L; nonzero inside only where the load jumps).
+    """
 
     def __init__(
         self,

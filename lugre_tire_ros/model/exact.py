@@ -1,15 +1,10 @@
 """The exact lumped LuGre tire model by the method of moments (TVS 2004, secs. 3-4).
 
-One engine for any piecewise-polynomial load. On segment [a, b] of length l with load
-fn = sum_k c_k u^k in the local coordinate u = (xi - a) / l, the moments
-M_p = int_a^b z u^p dxi obey (eqs. 11-12 written in u, a linear change of eq. 9's basis)
-
-    dM_p/dt = l/(p+1) v_r - C0 M_p - |omega r| (z(t, b) - [p = 0] z(t, a)) + |omega r| p/l M_{p-1}.
-
-The forces need p <= deg fn in x and y (eq. 15); the aligning moment one more in y
-(eq. 16). The point values z(t, xi) at segment ends close the system (sec. 3.1) and are
-part of the state: 5 states for the uniform load, 19 trapezoidal, 13 quartic. This module
-lays the moments out in NumPy; the compiled kernel (model/_kernel.py) steps them.
+One engine for any piecewise-polynomial load: the moments of each load segment (MomentLayout)
+and the point values of z at the segment ends that close their ODEs (sec. 3.1) are the state, 5
+for the uniform load, 19 trapezoidal, 13 quartic. This module lays the moments out in NumPy; the
+compiled kernel (model/_kernel.py) steps them (ExactLumpedModel).
+Guide: doc/model.md (equations; the step and its exactness).
 """
 
 from __future__ import annotations
@@ -122,7 +117,19 @@ INTEGRATORS = ("closed_form", "rk4")
 
 class ExactLumpedModel(KernelModel):
     """Exact aggregate LuGre model for n tires, stepped at a fixed period (model/_kernel.py): in
-    closed form (exactly), or by classical RK4 on the moment ODEs."""
+    closed form (exactly), or by classical RK4 on the moment ODEs.
+
+    On segment [a, b] of length l with load fn = sum_k c_k u^k in the local coordinate
+    u = (xi - a) / l, the moments M_p = int_a^b z u^p dxi obey (eqs. 11-12 written in u, a linear
+    change of eq. 9's basis)
+
+        dM_p/dt = l/(p+1) v_r - C0 M_p - |omega r| (z(t, b) - [p = 0] z(t, a))
+                  + |omega r| p/l M_{p-1}.
+
+    The forces need p <= deg fn in x and y (eq. 15); the aligning moment one more in y
+    (eq. 16). The point values z(t, xi) at segment ends close the system (sec. 3.1) and are
+    part of the state.
+    """
 
     def __init__(
         self,

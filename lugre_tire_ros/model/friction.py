@@ -3,6 +3,7 @@
 Sign conventions: the wheel-centre velocity (vx, vy) is over ground in the wheel frame
 (REP 103: x forward, y left). The paper's relative velocity is then
 v_rx = omega r - vx and v_ry = -vy (eqs. 7-8 with v cos(alpha) = vx, v sin(alpha) = vy).
+Guide: doc/model.md (the road's friction level; frames, signs and units).
 """
 
 from __future__ import annotations

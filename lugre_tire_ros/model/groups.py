@@ -4,6 +4,7 @@
 A TireGroups model steps n tires as the models of its groups, each over a slice of the tires
 with its own friction law and load shape; every call is its groups' calls on their slices, and
 the outputs are put back in tire order. With one group a caller uses that group's model itself.
+Guide: doc/vehicle.md (front and rear tires may differ).
 """
 
 from __future__ import annotations

@@ -3,6 +3,7 @@
 xi in [0, L] is measured from the leading edge. Every load here is a *shape*: scaled to
 unit integral, so that fn = normal_force * shape (eq. 14). The lumped state of the exact
 model does not depend on the load's amplitude, only on its shape.
+Guide: doc/loads.md.
 """
 
 from __future__ import annotations

@@ -2,6 +2,7 @@
 
 NumPy sets a model up once per parameter set; every call here is one call into the
 compiled kernel (model/_kernel.py), which owns the state and the loops.
+Guide: doc/model.md.
 """
 
 from __future__ import annotations

@@ -1,13 +1,11 @@
 """The parameter schema (lugre_tire_ros.params.SCHEMA) on an rclpy node.
 
-`declare_schema` declares every schema entry with a descriptor generated from it, so
-`ros2 param describe` shows the unit, range and what a change does; values come from the
-node's overrides (``--ros-args --params-file FILE`` / ``-p name:=value``), read by rclpy.
-`add_parameter_callbacks` makes every later change (the ``set_parameters`` services) pass
-``params.validate`` as a whole set before it is stored, then hands it to the application.
-`serve_set_parameters_as_sets` makes a plain ``set_parameters`` request one set as well when
-that set is valid (rclpy's service sets the request's parameters one at a time), and refuses it
-as a whole when it is not and sets a load-shape parameter (params.LOAD_SHAPE).
+`declare_schema` declares every schema entry with a descriptor generated from it (unit, range,
+what a change does, for `ros2 param describe`); `add_parameter_callbacks` makes every later
+change pass ``params.validate`` as a whole set before it is stored; and
+`serve_set_parameters_as_sets` makes a plain ``set_parameters`` request one set as well (rclpy's
+service sets the request's parameters one at a time).
+Guides: doc/node.md (parameters at run time), doc/parameters.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,9 @@
-"""Vehicle mode: turn car signals into the four tires' inputs (omega, vx, vy, Fn). Pure NumPy."""
+"""Vehicle mode: turn car signals into the four tires' inputs (omega, vx, vy, Fn). Pure NumPy.
+
+geometry: the car and its wheels; kinematics: each wheel's velocity from the body twist and
+steering; loads: the normal loads; adapter: the signals held into a four-tire estimator.
+Guide: doc/vehicle.md.
+"""
 
 from .geometry import WHEELS, VehicleGeometry
 from .kinematics import (

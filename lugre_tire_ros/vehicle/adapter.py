@@ -7,6 +7,7 @@ kinematics); the body acceleration (IMU, Float64 topics or derived from the twis
 downforce -> normal loads (static plus load transfer). The estimator itself is the one the
 single-tire node uses. Parameter changes (reconfigure) re-derive everything from the held raw
 signals, so e.g. steering_offset or wheel_speed_scale change at run time without a reset.
+Guide: doc/vehicle.md (four tires from a car's signals).
 """
 
 from __future__ import annotations

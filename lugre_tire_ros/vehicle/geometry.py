@@ -3,6 +3,7 @@
 Body frame (REP 103): origin at the centre of gravity (CG) projected on the ground plane,
 x forward, y left, z up. Wheels are ordered ``WHEELS``: front-left, front-right, rear-left,
 rear-right; every (..., 4) array in this package follows that order.
+Guide: doc/vehicle.md.
 """
 
 from __future__ import annotations

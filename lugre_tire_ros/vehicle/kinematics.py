@@ -3,6 +3,7 @@
 Angles in rad, positive counter-clockwise seen from above (to the left); yaw rate in
 rad/s, positive to the left; velocities in m/s. Every function broadcasts over leading
 (time or batch) axes; per-wheel results have a last axis of 4 in ``WHEELS`` order.
+Guide: doc/vehicle.md.
 """
 
 from __future__ import annotations

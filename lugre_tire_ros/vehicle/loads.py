@@ -2,11 +2,12 @@
 
 Assumptions: flat, level road; rigid body (suspension dynamics, pitch and roll angles
 ignored); downforce (if given) shared between the axles by its balance, its and the drag's
-pitch moment ignored; lateral load transfer shared between the axles in
-proportion to their static loads (no roll-stiffness distribution is known), so each
-wheel of an axle changes by -/+ m_axle ay h / t_axle. ax, ay (m/s^2) are the CG's
-acceleration in the body frame, positive forward / to the left; a level IMU's x, y
-specific force is that acceleration (transport it to the CG if the IMU is far from it).
+pitch moment ignored; lateral load transfer shared between the axles in proportion to their
+static loads (no roll-stiffness distribution is known), so each wheel of an axle changes by
+-/+ m_axle ay h / t_axle. ax, ay (m/s^2) are the CG's acceleration in the body frame, positive
+forward / to the left; a level IMU's x, y specific force is that acceleration (transport it
+to the CG if the IMU is far from it).
+Guide: doc/vehicle.md.
 """
 
 from __future__ import annotations

@@ -1,4 +1,9 @@
-"""The verbs of `lugre-tire` (one module each), and the output they share."""
+"""The verbs of `lugre-tire` (one module each), and the output they share.
+
+Each verb module has HELP, add_arguments(parser) and run(args) -> exit status (cli.py); the work
+is in lugre_tire_ros.api. ProgressBar is the progress line of the long verbs.
+Guide: doc/offline.md.
+"""
 
 from __future__ import annotations
 

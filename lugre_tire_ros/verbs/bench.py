@@ -1,4 +1,8 @@
-"""lugre-tire bench: a pointer to the benchmarks, which are not part of the installed package."""
+"""lugre-tire bench: a pointer to the benchmarks, which are not part of the installed package.
+
+It says to run `make bench` (or `python -m benchmarks`) in a checkout, and exits with status 2.
+Guide: doc/performance.md.
+"""
 
 from __future__ import annotations
 

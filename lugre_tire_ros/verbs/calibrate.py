@@ -1,4 +1,9 @@
-"""lugre-tire calibrate LOG --params P.yaml -o P_calibrated.yaml [--remap FROM:=TO ...]"""
+"""The `calibrate` verb: vehicle mode's wheel-speed scales and steering offset from a log.
+
+    lugre-tire calibrate LOG --params P.yaml -o P_calibrated.yaml [--remap FROM:=TO ...]
+
+Guides: doc/vehicle.md (calibrate), doc/vehicle-fit.md.
+"""
 
 from __future__ import annotations
 

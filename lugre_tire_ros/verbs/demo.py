@@ -1,4 +1,8 @@
-"""lugre-tire demo --out DIR: replay the bundled braking-ramp bag and plot the forces."""
+"""lugre-tire demo --out DIR: replay the bundled braking-ramp bag and plot the forces.
+
+`make demo` runs it; the plot is the docs' landing-page figure.
+Guide: README.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,9 @@
-"""lugre-tire figures --out DIR"""
+"""The `figures` verb: the paper's Figures 4, 5 and 6 as PNG files.
+
+    lugre-tire figures --out DIR
+
+Guide: doc/model.md (the paper's figures).
+"""
 
 HELP = "regenerate the paper's Figures 4, 5 and 6 as PNG"
 

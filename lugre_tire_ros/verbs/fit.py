@@ -1,7 +1,13 @@
-"""lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml [--measured
-TOPIC] [--remap ...] [--start-offset S] [--duration S] [--holdout F] [--smooth-inputs HZ]
-[--fuse-sideslip HZ] [--force] [--plot fit.png] lugre-tire fit TIRE.tir -o FITTED.yaml [--params
-P.yaml] [--load FZ] [--speed V] [--free NAMES] [--plot fit.png]"""
+"""The `fit` verb: tire parameters from a log with measured forces, or from a .tir file.
+
+    lugre-tire fit INPUT --params P.yaml --free mu_s,mu_k,sigma0,... -o FITTED.yaml
+        [--measured TOPIC] [--remap ...] [--start-offset S] [--duration S] [--holdout F]
+        [--smooth-inputs HZ] [--fuse-sideslip HZ] [--force] [--plot fit.png]
+    lugre-tire fit TIRE.tir -o FITTED.yaml [--params P.yaml] [--load FZ] [--speed V]
+        [--free NAMES] [--plot fit.png]
+
+Guides: doc/friction.md (fit), doc/vehicle-fit.md, doc/tir.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,9 @@
-"""`lugre-tire node --ros-args ...`: run the tire force estimator node (lugre_tire_ros.ros.node)."""
+"""The `node` verb: run the tire force estimator node (lugre_tire_ros.ros.node).
+
+    lugre-tire node --ros-args ...
+
+Guide: doc/node.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,10 @@
-"""lugre-tire play INPUT [--rate R] [--clock [HZ]] [--loop] [--remap FROM_IN_BAG:=TO ...] [--ros-args ...]"""
+"""The `play` verb: publish a bag's messages as `ros2 bag play` does.
+
+    lugre-tire play INPUT [--rate R] [--clock [HZ]] [--loop] [--remap FROM_IN_BAG:=TO ...]
+        [--ros-args ...]
+
+Guide: doc/offline.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,10 @@
-"""lugre-tire replay INPUT -o OUTPUT.mcap [--params P.yaml] [--remap FROM_IN_BAG:=TO ...] [--csv OUT.csv] ..."""
+"""The `replay` verb: the estimator over a recorded bag, written to a bag (and a CSV).
+
+    lugre-tire replay INPUT -o OUTPUT.mcap [--params P.yaml] [--remap FROM_IN_BAG:=TO ...]
+        [--csv OUT.csv] ...
+
+Guide: doc/offline.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,10 @@
-"""lugre-tire replay-many INPUTS... --out-dir DIR [--params P.yaml] [--csv] [--scheduler ADDRESS] [--workers N] [--force]"""
+"""The `replay-many` verb: replay many bags on Dask, one task per bag.
+
+    lugre-tire replay-many INPUTS... --out-dir DIR [--params P.yaml] [--csv]
+        [--scheduler ADDRESS] [--workers N] [--force]
+
+Guide: doc/fleet.md.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,9 @@
-"""lugre-tire simulate --params P.yaml --input IN.csv --output OUT.csv [--model M]"""
+"""The `simulate` verb: the estimator over a CSV of inputs, written to a CSV of forces.
+
+    lugre-tire simulate --params P.yaml --input IN.csv --output OUT.csv [--model M]
+
+Guide: doc/offline.md.
+"""
 
 from __future__ import annotations
 
