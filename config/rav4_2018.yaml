@@ -1,11 +1,11 @@
 # Vehicle mode for a 2018 Toyota RAV4 XLE (4th generation, XA40, 2016 facelift), gasoline,
-# two occupants: the comma2k19 highway log in ../shared/data/comma2k19. SI units.
+# two occupants: the comma2k19 RAV4 minute, a third-party log. SI units.
 # "Spec" = Toyota's published U.S. specifications for the 4th-generation RAV4 (as reprinted
 # in press reviews); "assumption" = an estimate. Replay the log with
 #   lugre-tire replay BAG -o rav4.mcap --params config/rav4_2018.yaml --csv rav4.csv \
 #     --remap /vehicle/wheel_speeds:=/joint_states /vehicle/twist:=/body_twist \
 #             /vehicle/steering_wheel_angle:=/steering_wheel_angle
-# or scripts/rav4_check.py, which also plots the summed forces against m a from the IMU.
+# or scripts/rav4_check.py BAG, which also plots the summed forces against m a from the IMU.
 lugre_tire:
   ros__parameters:
     mode: vehicle

@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Replay the comma2k19 RAV4 minute in vehicle mode and compare the summed tire forces with m a.
 
-    python scripts/rav4_check.py [BAG] [--out DIR]
+    python scripts/rav4_check.py BAG [--out DIR]
 
-BAG defaults to ../shared/data/comma2k19/comma2k19_rav4_2018-08-02_seg40 beside the repo.
+BAG is the comma2k19 RAV4 minute (comma2k19_rav4_2018-08-02_seg40), a third-party log that is
+not in this repository.
 Writes DIR/rav4.csv and DIR/rav4.png (sum Fx vs m a_x, sum Fy vs m a_y from the phone IMU,
 both low-passed to 1 Hz) and prints the agreement (bias, RMS difference, correlation).
 A minute of highway driving with CAN wheel speeds is a plumbing and plausibility check,
@@ -19,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_BAG = ROOT.parent / "shared" / "data" / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
 REMAPS = {
     "/vehicle/wheel_speeds": "/joint_states",
     "/vehicle/twist": "/body_twist",
@@ -94,7 +94,7 @@ def compare(bag: Path, out: Path) -> dict:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("bag", nargs="?", default=str(DEFAULT_BAG))
+    parser.add_argument("bag", help="the comma2k19 RAV4 minute (a rosbag2 bag directory or .mcap)")
     parser.add_argument("--out", default="rav4_output")
     args = parser.parse_args()
     if not Path(args.bag).exists():

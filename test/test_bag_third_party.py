@@ -1,12 +1,9 @@
 """Bag reading on bags written by others: rosbag2's test bags and a rosbags-converted drive.
 
-The data lives beside the repository (../shared/data) and is never copied into it; the tests
-skip when it is absent.
+The data is third-party (test/third_party.py); the tests skip when it is absent.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import pytest
 import yaml
@@ -14,11 +11,15 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from lugre_tire_ros.bag import BagError, BagReader
+from third_party import (
+    RAV4_MINUTE,
+    ROSBAG2_TEST_BAGS,
+    needs_rav4_minute,
+    needs_rosbag2_test_bags,
+)
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-DATA = SHARED / "rosbag2"
-COMMA = SHARED / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"{DATA} is absent")
+DATA = ROSBAG2_TEST_BAGS
+pytestmark = needs_rosbag2_test_bags
 
 TOPIC_COUNTS = {
     "bag_with_topics_and_service_events": {
@@ -155,9 +156,9 @@ def test_multiple_files_without_metadata_read_in_order():
     assert isinstance(first, str) and first
 
 
-@pytest.mark.skipif(not COMMA.is_dir(), reason=f"{COMMA} is absent")
+@needs_rav4_minute
 def test_comma2k19_drive_written_by_rosbags():
-    reader = BagReader(COMMA)
+    reader = BagReader(RAV4_MINUTE)
     assert {t.name: (t.type_name, t.message_count) for t in reader.topics()} == {
         "/vehicle/wheel_speeds": ("sensor_msgs/msg/JointState", 4974),
         "/vehicle/twist": ("geometry_msgs/msg/TwistStamped", 4974),

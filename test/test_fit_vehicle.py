@@ -15,14 +15,7 @@ import pytest
 
 from lugre_tire_ros import params as schema
 from lugre_tire_ros.api.car_log import CAR_PARAMETERS, LogDefects, Manoeuvre, write_car_log
-
-RAV4 = (
-    Path(__file__).resolve().parents[1].parent
-    / "shared"
-    / "data"
-    / "comma2k19"
-    / "comma2k19_rav4_2018-08-02_seg40"
-)
+from third_party import RAV4_MINUTE, needs_rav4_minute
 
 
 def cli(*args):
@@ -308,7 +301,7 @@ def test_the_fit_log_runs_on_time_from_the_log_start_over_the_window(car):
     assert 0.0 <= window.t[0] < 0.05 and window.t[-1] < 4.0 and len(window.t) < 0.3 * len(whole.t)
 
 
-@pytest.mark.skipif(not RAV4.exists(), reason="../shared/data/comma2k19 is absent")
+@needs_rav4_minute
 def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp_path):
     """The real RAV4 log: topics remapped, the window, the phone IMU's x axis as the
     longitudinal measurement."""
@@ -321,7 +314,7 @@ def test_the_comma2k19_minute_is_read_with_remaps_and_only_its_measured_axis(tmp
     )
     result = cli(
         "fit",
-        str(RAV4),
+        str(RAV4_MINUTE),
         "--params",
         str(params),
         "--free",

@@ -13,6 +13,7 @@ from lugre_tire_ros import params as schema
 from lugre_tire_ros.api.simulate import simulate_friction_level
 from lugre_tire_ros.estimator import NS, InputSamples, TireForceEstimator
 from lugre_tire_ros.model import TireInputs
+from third_party import RAV4_MINUTE, needs_rav4_minute
 
 
 @pytest.mark.parametrize("model", ["exact", "kappa", "kappa_ss", "distributed"])
@@ -417,16 +418,7 @@ def test_a_series_tracked_in_parts_gives_what_the_whole_gives():
     assert runs[0][1][-1] == pytest.approx(0.8, rel=0.01)
 
 
-RAV4 = (
-    Path(__file__).resolve().parents[1].parent
-    / "shared"
-    / "data"
-    / "comma2k19"
-    / "comma2k19_rav4_2018-08-02_seg40"
-)
-
-
-@pytest.mark.skipif(not RAV4.exists(), reason="../shared/data/comma2k19 is absent")
+@needs_rav4_minute
 def test_the_rav4_minute_runs_through_vehicle_mode_with_the_estimate_on(tmp_path):
     from lugre_tire_ros.api.params_file import load_params
     from lugre_tire_ros.api.replay import replay
@@ -442,7 +434,7 @@ def test_the_rav4_minute_runs_through_vehicle_mode_with_the_estimate_on(tmp_path
         "/vehicle/twist": "/body_twist",
         "/vehicle/steering_wheel_angle": "/steering_wheel_angle",
     }
-    result = replay(open_bag(RAV4), p, tmp_path / "out.mcap", remaps, duration=2.0)
+    result = replay(open_bag(RAV4_MINUTE), p, tmp_path / "out.mcap", remaps, duration=2.0)
     theta = result.friction_level["friction_level"]
     assert len(theta) == result.steps > 1900
     assert np.all(np.isfinite(theta)) and np.all((theta > 0.0) & (theta <= 2.0))

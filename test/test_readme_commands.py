@@ -75,7 +75,7 @@ COVERED = {
         "test_dependencies.py::test_package_xml_declares_every_import_with_a_rosdep_key"
     ),
     "python scripts/rav4_check.py": (
-        "needs ../shared/data/comma2k19 and replays a minute of a car: run by hand"
+        "needs the third-party comma2k19 log and replays a minute of a car: run by hand"
     ),
     "python scripts/standstill_cost.py": (
         "a minute at rest against one at speed, CPU seconds: run by hand"

@@ -20,10 +20,11 @@ from lugre_tire_ros.bag import BagWriter, cdr, open_bag
 from lugre_tire_ros.estimator import NS
 from lugre_tire_ros.inputs import JOINT_STATE, TWIST
 from lugre_tire_ros.params import defaults
+from third_party import ROSBAG2_TEST_BAGS, needs_rosbag2_test_bags
 
 ROOT = Path(__file__).resolve().parents[1]
 BAG = ROOT / "bags" / "lock_and_release.mcap"
-THIRD_PARTY = ROOT.parent / "shared" / "data" / "rosbag2"
+THIRD_PARTY = ROSBAG2_TEST_BAGS
 PARAMS = {"rate_hz": 500.0}  # half the default rate: the same logic, half the test time
 
 
@@ -325,7 +326,7 @@ def test_damaged_bag_replays_with_one_warning_line(
     assert contents(tmp_path / "out.mcap") == contents(replayed[0])
 
 
-@pytest.mark.skipif(not THIRD_PARTY.is_dir(), reason=f"{THIRD_PARTY} is absent")
+@needs_rosbag2_test_bags
 @pytest.mark.parametrize(
     "name",
     sorted(p.name for p in THIRD_PARTY.iterdir() if p.is_dir() or p.suffix == ".mcap")

@@ -1,17 +1,16 @@
-"""Vehicle mode through the offline replay: the real RAV4 log (skipped without shared data)."""
+"""Vehicle mode through the offline replay: the real RAV4 log (third-party: skipped without it)."""
 
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from lugre_tire_ros.api.params_file import load_params
 from lugre_tire_ros.api.replay import replay
 from lugre_tire_ros.bag import open_bag
 from lugre_tire_ros.inputs import output_topics
+from third_party import RAV4_MINUTE, needs_rav4_minute
 
 ROOT = Path(__file__).resolve().parents[1]
-BAG = ROOT.parent / "shared" / "data" / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
 REMAPS = {
     "/vehicle/wheel_speeds": "/joint_states",
     "/vehicle/twist": "/body_twist",
@@ -19,10 +18,10 @@ REMAPS = {
 }
 
 
-@pytest.mark.skipif(not BAG.exists(), reason="../shared/data/comma2k19 is absent")
+@needs_rav4_minute
 def test_rav4_log_replays_in_vehicle_mode(tmp_path):
     params = load_params(str(ROOT / "config" / "rav4_2018.yaml"))
-    result = replay(open_bag(BAG), params, tmp_path / "out.mcap", REMAPS, duration=1.0)
+    result = replay(open_bag(RAV4_MINUTE), params, tmp_path / "out.mcap", REMAPS, duration=1.0)
     assert result.forces.shape == (result.steps, 5, 3) and result.steps > 900
     assert np.all(np.isfinite(result.forces))
     assert sum(result.dropped.values()) == 0

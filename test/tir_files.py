@@ -7,8 +7,10 @@ from pathlib import Path
 
 import pytest
 
-#: The shared .tir files (Project Chrono, BSD-3), beside the checkout; the tests skip without them.
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "tir"
+from third_party import TIR_FILES
+
+#: The shared .tir files (third-party: test/third_party.py); the tests skip without them.
+SHARED = TIR_FILES
 SHARED_FILES = ("sedan_245_40R18_Pac02.tir", "microbus_185_80R14_Pac02.tir")
 
 #: A made-up PAC2002 tire: every required coefficient and a few more, CRLF line
@@ -92,5 +94,5 @@ def write_tir(folder: Path, text: str = SYNTHETIC, name: str = "tire.tir", **cha
 def shared(name: str) -> Path:
     path = SHARED / name
     if not path.is_file():
-        pytest.skip(f"no shared .tir file {name}")
+        pytest.skip(f"the third-party .tir file {name} is absent")
     return path
