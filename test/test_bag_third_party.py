@@ -86,7 +86,6 @@ def test_cdr_test_payloads_are_intact_cdr():
 
 
 def test_cdr_test_deserializes():
-    pytest.importorskip("test_msgs", reason="test_msgs (ros-jazzy-test-msgs) is not installed")
     reader = BagReader(DATA / "cdr_test")
     basic = [reader.deserialize(m) for m in reader.messages(topics=["/test_topic"])]
     arrays = [reader.deserialize(m) for m in reader.messages(topics=["/array_topic"])]

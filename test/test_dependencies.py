@@ -166,7 +166,6 @@ def installed_closure(requirements: list[str]) -> set[str]:
 
 
 def test_the_venv_route_installs_every_import():
-    pytest.importorskip("packaging")
     try:
         metadata.distribution("lugre_tire_ros")
     except metadata.PackageNotFoundError:

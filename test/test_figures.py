@@ -3,10 +3,6 @@
 import subprocess
 import sys
 
-import pytest
-
-pytest.importorskip("matplotlib")
-
 
 def test_figures_are_written(tmp_path):
     result = subprocess.run(

@@ -17,7 +17,6 @@ SOURCE = Path(_kernel.__file__).with_name("_kernel.py")
 @pytest.fixture(scope="module")
 def pure_kernel():
     """model/_kernel.py imported as plain Python (Cython's shadow module), not the extension."""
-    pytest.importorskip("cython")
     spec = importlib.util.spec_from_file_location("lugre_tire_kernel_uncompiled", SOURCE)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -86,7 +85,8 @@ def test_kappa_ss_rates_in_closed_form_equal_adaptive_quadrature(
     """kappa_ss |omega r| / L and kappa~_ss |omega r| / L (eqs. 31-33 for the load) of the kernel's
     closed form against scipy's adaptive quadrature, from free rolling (C0 L / |omega r| ~ 0.02)
     to a nearly locked wheel (~1e5): the series and the recurrence sides of x = 2 both."""
-    integrate = pytest.importorskip("scipy.integrate")
+    from scipy import integrate
+
     monkeypatch.setattr(approximate, "_kernel", pure_kernel)
     p = params.validate({"model": "kappa_ss", "distribution": distribution})
     tire = model.build(p)

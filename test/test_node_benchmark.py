@@ -3,9 +3,7 @@
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy")
-
-from benchmarks.node import delivery, missed_steps, run, steps_in  # noqa: E402
+from benchmarks.node import delivery, missed_steps, run, steps_in
 
 QOS_KEYS = {
     f"{qos}_{key}"

@@ -5,19 +5,16 @@ from __future__ import annotations
 
 import time
 
-import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
-rclpy = pytest.importorskip("rclpy")
-
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from geometry_msgs.msg import TwistStamped, Vector3Stamped, WrenchStamped  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-
-from lugre_tire_ros.estimator import TireForceEstimator  # noqa: E402
-from lugre_tire_ros.ros.node import STATUS_NAME  # noqa: E402
-from test_node import TIMEOUT, beside_the_node, ros_env, write_params  # noqa: E402,F401
+from lugre_tire_ros.estimator import TireForceEstimator
+from lugre_tire_ros.ros.node import STATUS_NAME
+from test_node import TIMEOUT, beside_the_node, ros_env, write_params  # noqa: F401
 
 # 200 Hz as test_node: on a loaded machine a node that cannot keep up with its step timer (always
 # overdue) starves its 1 Hz diagnostics timer (seen at 500 Hz with load 9 on 2 cores: no

@@ -6,19 +6,16 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
+import rclpy
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
-rclpy = pytest.importorskip("rclpy")
-
-from geometry_msgs.msg import TwistStamped, WrenchStamped  # noqa: E402
-from rcl_interfaces.srv import SetParameters  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import qos_profile_sensor_data  # noqa: E402
-from sensor_msgs.msg import JointState  # noqa: E402
-from std_msgs.msg import Float64  # noqa: E402
-
-from lugre_tire_ros.inputs import make_estimator, output_values  # noqa: E402
-from test_node import TIMEOUT, beside_the_node, ros_env, wrench_forces, write_params  # noqa: E402,F401
+from lugre_tire_ros.inputs import make_estimator, output_values
+from test_node import TIMEOUT, beside_the_node, ros_env, wrench_forces, write_params  # noqa: F401
 
 PARAMS = {
     "mode": "vehicle",

@@ -297,8 +297,10 @@ class Listener:
     """A node of this test, spun by the caller with spin_until(predicate)."""
 
     def __init__(self, name: str):
-        self.rclpy = pytest.importorskip("rclpy")
+        import rclpy
         from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
 
         self.context = self.rclpy.Context()
         self.rclpy.init(context=self.context)

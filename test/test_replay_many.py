@@ -14,14 +14,13 @@ import time
 from pathlib import Path
 
 import pytest
+from dask import distributed
 
 from lugre_tire_ros import cli, scenarios
 from lugre_tire_ros.api.bundled_bags import write_bag
 from lugre_tire_ros.bag import BagWriter, open_bag
 from lugre_tire_ros.params import defaults
 from test_replay import first_chunk, mcap_with
-
-distributed = pytest.importorskip("distributed")
 
 #: s; generous: Dask's worker processes start slowly on a loaded 2-core machine.
 DEADLINE = 300.0
