@@ -80,9 +80,9 @@ def test_ramp_and_sweep_recover_sigma0_mu_k_mu_s_v_s_within_3_percent(logs, tmp_
     assert result.returncode == 0, result.stderr
     print(result.stdout)
     p = fitted(out)  # loadable as a node parameter file
-    for name, truth in plant.TRUE_FIT.items():
+    for name, truth in plant.TRUE_FIT.items():  # the target is 3 %; doc/friction.md states 0.15 %
         for value, expected in zip(np.atleast_1d(p[name]), np.atleast_1d(truth)):
-            assert value == pytest.approx(expected, rel=0.03), name
+            assert value == pytest.approx(expected, rel=0.0015), name
     assert "not determined" not in result.stdout
     rms = [
         line.split(":")[1].split("->")
@@ -112,7 +112,8 @@ def test_friction_level_recovered_within_2_percent(logs, tmp_path):
     )
     assert result.returncode == 0, result.stderr
     print(result.stdout)
-    assert fitted(out)["friction_level"] == pytest.approx(0.7, rel=0.02)
+    # the target is 2 %; doc/friction.md states 0.69995
+    assert fitted(out)["friction_level"] == pytest.approx(0.69995, abs=5e-6)
 
 
 def test_a_start_fitted_on_windows_of_the_log_gives_the_fit_of_the_whole_log(logs):

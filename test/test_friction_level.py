@@ -50,7 +50,7 @@ def test_a_dry_to_wet_step_while_braking_is_tracked_within_5_percent_in_0_3_s():
     outside = np.flatnonzero(wet & (np.abs(theta - 0.6) > 0.05 * 0.6))
     settled = t[outside[-1] + 1] - 1.0
     print(f"tracked within 5 % {settled:.3f} s after the step; std {std[-1]:.4f}")
-    assert settled <= 0.3
+    assert settled == pytest.approx(0.080, abs=5e-4)  # doc/friction.md's figure (target 0.3 s)
     assert np.all(std > 0.0)
 
 
@@ -67,8 +67,10 @@ def test_free_rolling_holds_the_estimate_and_its_standard_deviation_grows():
         f"drift while free rolling {drift / theta[rolling][0] * 100:.3f} %/s; std "
         f"{std[rolling][0]:.4f} -> {std[rolling][-1]:.4f}"
     )
-    assert drift <= 0.02 * theta[rolling][0]
-    assert np.all(np.diff(std[rolling]) >= 0.0) and std[rolling][-1] > 2.0 * std[rolling][0]
+    # doc/friction.md's figures: drift 0.000 %/s (target 2 %), the std from 0.080 to 0.242
+    assert drift <= 5e-6 * theta[rolling][0]
+    assert np.all(np.diff(std[rolling]) >= 0.0)
+    assert (std[rolling][0], std[rolling][-1]) == pytest.approx((0.080, 0.242), abs=5e-4)
 
 
 def node_feed_estimates(p: dict, t: np.ndarray, omega, vx, torque, seed: int):
