@@ -1,9 +1,12 @@
-"""`lugre-tire VERB ...`: one thin module per verb in lugre_tire_ros.verbs (replay-many: replay_many).
+"""`lugre-tire VERB ...`: one thin module per verb in lugre_tire_ros.verbs
+(replay-many: replay_many).
 
 Each verb module has HELP (one line), add_arguments(parser) and run(args) -> exit status.
 User errors (UserError, ParameterError, BagError, OSError on inputs) print one line on
 stderr and exit with status 2, never a traceback.
+Guides: doc/offline.md, doc/node.md, doc/fleet.md, doc/friction.md, doc/vehicle-fit.md.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -13,20 +16,35 @@ import sys
 
 from .errors import UserError
 
-VERBS = ("simulate", "replay", "replay-many", "play", "node", "fit", "figures", "demo", "bench", "calibrate")
+VERBS = (
+    "simulate",
+    "replay",
+    "replay-many",
+    "play",
+    "node",
+    "fit",
+    "figures",
+    "demo",
+    "bench",
+    "calibrate",
+)
 
 
 def ensure_ament_prefix() -> None:
     """In a venv with the ROS 2 PyPI wheels nothing is sourced: point the ament index at it."""
-    if not os.environ.get("AMENT_PREFIX_PATH") and os.path.isdir(os.path.join(sys.prefix, "share", "ament_index")):
+    if not os.environ.get("AMENT_PREFIX_PATH") and os.path.isdir(
+        os.path.join(sys.prefix, "share", "ament_index")
+    ):
         os.environ["AMENT_PREFIX_PATH"] = sys.prefix
 
 
 def _user_error_types():
     from .params import ParameterError
+
     types = [UserError, ParameterError]
     try:
         from .bag import BagError
+
         types.append(BagError)
     except ImportError:
         pass
@@ -82,8 +100,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def tire_force_node() -> int:
-    """The `tire_force_node` console script (`ros2 run lugre_tire_ros tire_force_node --ros-args ...`):
-    the node's main with this module's environment set-up."""
+    """The `tire_force_node` console script
+    (`ros2 run lugre_tire_ros tire_force_node --ros-args ...`): the node's main with this module's
+    environment set-up."""
     ensure_ament_prefix()
     from .ros.node import main as node_main
 

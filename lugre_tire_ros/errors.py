@@ -1,4 +1,9 @@
-"""Errors a user can cause and fix: printed by the CLI as one line, exit status 2."""
+"""Errors a user can cause and fix, and the check of an output path.
+
+The CLI prints a UserError as one line on stderr and exits with status 2, never a traceback.
+Guide: doc/inputs.md.
+"""
+
 import os
 import stat
 
@@ -8,9 +13,9 @@ class UserError(Exception):
 
 
 def output_path_problem(path) -> str | None:
-    """Why no output file can be written at path (str or PathLike), else None: an empty path, one that
-    exists and is not a regular file (a directory, or a device such as /dev/full, which a rename
-    would replace), or one whose directory does not exist."""
+    """Why no output file can be written at path (str or PathLike), else None: an empty path, one
+    that exists and is not a regular file (a directory, or a device such as /dev/full, which a
+    rename would replace), or one whose directory does not exist."""
     text = os.fspath(path)
     if not text:
         return "the output path is empty"

@@ -5,7 +5,9 @@ Step k is at t_k = t_0 + k / rate_hz. At t_k the estimator emits the forces of t
 at t_k evaluated with the inputs held at t_k (the latest sample at or before t_k), then
 advances the state to t_(k+1) with those inputs held. The first emission is at the
 steady state of the first complete inputs (sec. 4.4).
+Guides: doc/api.md (the estimator), doc/node.md.
 """
+
 from __future__ import annotations
 
 import math
@@ -26,8 +28,51 @@ class ForceSample(NamedTuple):
 
     stamp_ns: int
     step: int
-    forces: np.ndarray          # (n, 3)
-    substeps: int               # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
+    forces: np.ndarray  # (n, 3)
+    # sub-steps from this step to the next (model.step: exact pieces or RK4 sub-steps)
+    substeps: int
+
+
+class InputSamples(NamedTuple):
+    """Time-ordered input samples: stamps_ns (R,) increasing; omega (rad/s), vx, vy (m/s) and
+    normal_force (N; None: the one held), each (R,) or (R, n). With input_hold linear, sampled
+    (R, 4) bool says which rows are samples of omega, vx, vy, normal_force (None: every row of
+    every input; see sample_rows)."""
+
+    stamps_ns: np.ndarray
+    omega: np.ndarray
+    vx: np.ndarray
+    vy: np.ndarray
+    normal_force: np.ndarray | None = None
+    sampled: np.ndarray | None = None
+
+
+class HeldSeries(NamedTuple):
+    """The steps a series of samples settles, not yet run: their stamps_ns (T,), the sample row
+    held at each step (T,; -1: the inputs held before the series) and the step inputs (T, n)."""
+
+    stamps_ns: np.ndarray
+    rows: np.ndarray
+    inputs: models.TireInputs
+
+
+class SeriesRun(NamedTuple):
+    """Steps run over a series: their stamps_ns (T,), the forces (T, n, 3) of the road on the
+    tires (fx, fy in N, mz in N m) and the sub-step counts (T,)."""
+
+    stamps_ns: np.ndarray
+    forces: np.ndarray
+    substeps: np.ndarray
+
+
+class FedSteps(NamedTuple):
+    """Steps run over the next part of a series (feed): as SeriesRun, and the sample row held at
+    each step (T,; -1: the inputs held before the part)."""
+
+    stamps_ns: np.ndarray
+    rows: np.ndarray
+    forces: np.ndarray
+    substeps: np.ndarray
 
 
 class TireForceEstimator:
@@ -35,13 +80,14 @@ class TireForceEstimator:
 
     def __init__(self, params: dict[str, Any] | None = None, n: int = 1):
         self.n = n
-        self.params = validate(params or {})     # the property: also the step length and low-pass
+        self.params = validate(params or {})  # the property: also the step length and low-pass
         self.model = self._build(self.params)
         self._omega = self._velocity = None
         self._normal_force = np.full(n, self.params["normal_force"])
         self._held: models.TireInputs | None = None
-        self._smoothed: models.TireInputs | None = None   # input_lowpass_hz: the last step's inputs
-        self._linear: list[LinearHold | None] | None = None  # held_series, input_hold linear: omega, vx, vy, Fn
+        self._smoothed: models.TireInputs | None = None  # input_lowpass_hz: the last step's inputs
+        # sample_and_hold, input_hold linear: omega, vx, vy, Fn
+        self._linear: list[LinearHold | None] | None = None
         self._t0_ns: int | None = None
         self._k = 0
 
@@ -51,8 +97,18 @@ class TireForceEstimator:
         groups = tire_groups(params, self.n)
         if len(groups) == 1:
             return _bounded(models.build(params, self.n), params)
-        return TireGroups([(group.tires, _bounded(models.build(group.params, group.tires.stop - group.tires.start),
-                                                  group.params)) for group in groups])
+        return TireGroups(
+            [
+                (
+                    group.tires,
+                    _bounded(
+                        models.build(group.params, group.tires.stop - group.tires.start),
+                        group.params,
+                    ),
+                )
+                for group in groups
+            ]
+        )
 
     def _group_models(self) -> list:
         """The model of each of tire_groups(params), in order."""
@@ -68,7 +124,9 @@ class TireForceEstimator:
         self._params = params
         self._rate_hz = params["rate_hz"]
         cutoff = params["input_lowpass_hz"]
-        self._lowpass_decay = None if cutoff == 0.0 else float(np.exp(-2.0 * np.pi * cutoff / self._rate_hz))
+        self._lowpass_decay = (
+            None if cutoff == 0.0 else float(np.exp(-2.0 * np.pi * cutoff / self._rate_hz))
+        )
 
     # --- inputs
     def _per_tire(self, value) -> np.ndarray:
@@ -102,7 +160,9 @@ class TireForceEstimator:
     def inputs(self) -> models.TireInputs:
         """The held inputs; the same object until a new sample arrives (models cache on it)."""
         if self._held is None:
-            self._held = models.TireInputs(self._omega, self._velocity[0], self._velocity[1], self._normal_force)
+            self._held = models.TireInputs(
+                self._omega, self._velocity[0], self._velocity[1], self._normal_force
+            )
         return self._held
 
     # --- stepping
@@ -138,7 +198,8 @@ class TireForceEstimator:
 
     @property
     def lowpass_decay(self) -> float | None:
-        """exp(-2 pi f / rate_hz) of the input low-pass per step; None when input_lowpass_hz is 0."""
+        """exp(-2 pi f / rate_hz) of the input low-pass per step; None when
+        input_lowpass_hz is 0."""
         return self._lowpass_decay
 
     def step_inputs(self) -> models.TireInputs:
@@ -163,7 +224,8 @@ class TireForceEstimator:
         return ForceSample(self.step_time_ns(k), k, forces, substeps)
 
     def advance_to(self, t_ns: int, inclusive: bool = False) -> list[ForceSample]:
-        """All steps with t_k < t_ns (<= if inclusive): call before holding a sample taken at t_ns."""
+        """All steps with t_k < t_ns (<= if inclusive): call before holding a sample taken at
+        t_ns."""
         out = []
         while self._t0_ns is not None:
             next_ns = self.step_time_ns(self._k)
@@ -172,20 +234,21 @@ class TireForceEstimator:
             out.append(self.tick())
         return out
 
-    def run_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None):
+    def run_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None) -> SeriesRun:
         """A whole time-ordered input series at once (simulate): the same steps, holds and
         start as hold_*() / start() / advance_to() per sample would make, the time loop in the
         model's kernel.
 
         stamps_ns (R,) increasing; inputs (R,) or (R, n). Steps run from stamps_ns[0] through
-        stamps_ns[-1]; step k holds the latest sample at or before t_k. Returns (stamps_ns of
-        the steps (T,), forces (T, n, 3), sub-step counts (T,)).
+        stamps_ns[-1]; step k holds the latest sample at or before t_k.
         """
-        steps, _, series = self.held_series(stamps_ns, omega, vx, vy, normal_force)
-        forces, counts = self.run_held(series)
-        return steps, forces, counts
+        held = self.held_series(InputSamples(stamps_ns, omega, vx, vy, normal_force))
+        forces, counts = self.run_held(held.inputs)
+        return SeriesRun(held.stamps_ns, forces, counts)
 
-    def feed(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, final: bool = False):
+    def feed(
+        self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, final: bool = False
+    ) -> FedSteps:
         """Continue over the next samples of a time-ordered series (a long bag in chunks), from
         the current state, step clock and held inputs: for each sample as advance_to(stamp) then
         hold it; with final, also the steps at the last stamp (advance_to(.., inclusive=True)).
@@ -193,12 +256,12 @@ class TireForceEstimator:
         stopped estimator starts at the first sample (steady state).
 
         stamps_ns (R,) increasing; inputs (R,) or (R, n) (normal_force None: the held one).
-        Returns (stamps_ns of the steps (T,), the sample held at each step (T,), -1 for the
-        inputs held before this chunk, forces (T, n, 3), sub-step counts (T,)).
         """
-        steps, rows, series = self.held_series(stamps_ns, omega, vx, vy, normal_force, inclusive=final)
-        forces, counts = self.run_held(series)
-        return steps, rows, forces, counts
+        held = self.held_series(
+            InputSamples(stamps_ns, omega, vx, vy, normal_force), inclusive=final
+        )
+        forces, counts = self.run_held(held.inputs)
+        return FedSteps(held.stamps_ns, held.rows, forces, counts)
 
     def _hold_sample(self, row: int, omega, vx, vy, normal_force) -> None:
         self.hold_spin(np.asarray(omega)[row])
@@ -206,49 +269,73 @@ class TireForceEstimator:
         if normal_force is not None:
             self.hold_normal_force(np.asarray(normal_force)[row])
 
-    def held_series(self, stamps_ns: np.ndarray, omega, vx, vy, normal_force=None, end_ns: int | None = None,
-                    inclusive: bool = True, sampled=None, low_pass: bool = True):
-        """The sample-and-hold part of run_series and feed, for run_held(): returns (stamps_ns of
-        the steps (T,), the sample held at each step (T,), -1 for the inputs held before, the
-        step inputs (T, n)). Not running, it starts at stamps_ns[0] (steady state of the first
-        sample); running, it resumes at its next step. Steps run through end_ns (before it unless
-        inclusive; default stamps_ns[-1]); the last sample stays held.
+    def held_series(
+        self, samples: InputSamples, end_ns: int | None = None, inclusive: bool = True
+    ) -> HeldSeries:
+        """The sample-and-hold part of run_series and feed, for run_held(): sample_and_hold, the
+        step inputs then low-passed as tick() does (step_inputs) with input_lowpass_hz."""
+        held = self.sample_and_hold(samples, end_ns, inclusive)
+        return held._replace(inputs=self.low_passed_steps(held.inputs))
+
+    def sample_and_hold(
+        self, samples: InputSamples, end_ns: int | None = None, inclusive: bool = True
+    ) -> HeldSeries:
+        """The steps the samples settle with the samples' values held at each (not low-passed:
+        held_series, or the caller by low_passed_steps()). Not running, it starts at the first
+        sample (steady state of it); running, it resumes at its next step. Steps run through
+        end_ns (before it unless inclusive; default the last sample's stamp); the last sample
+        stays held.
 
         With params input_hold = linear each input is interpolated linearly in time between its
-        own samples (LinearHold; held after the latest): sampled (R, 4) bool says which rows are
-        samples of omega, vx, vy, normal_force (default: every row of every input; see
-        sample_rows). Unless inclusive, the steps stop before the earliest of the inputs' latest
-        samples (LinearHold.settled_ns, the samples up to end_ns in), as the next sample of an input
-        decides the steps after its latest: a series fed in parts, the last inclusive, then gives
-        the steps of one call. With
-        input_lowpass_hz the step inputs are low-passed as tick() does (step_inputs); unless low_pass,
-        the caller does that by low_passed_steps(), the series returned being the held samples'."""
+        own samples (LinearHold; held after the latest), samples.sampled saying which rows are
+        samples of which input. Unless inclusive, the steps stop before the earliest of the
+        inputs' latest samples (LinearHold.settled_ns, the samples up to end_ns in), as the next
+        sample of an input decides the steps after its latest: a series fed in parts, the last
+        inclusive, then gives the steps of one call."""
+        stamps_ns, omega, vx, vy, normal_force, sampled = samples
         stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
         if not self.running:
             if not len(stamps_ns):
-                return stamps_ns, stamps_ns, models.TireInputs(*(np.zeros((0, self.n)),) * 4)
+                empty = models.TireInputs(*(np.zeros((0, self.n)),) * 4)
+                return HeldSeries(stamps_ns, stamps_ns, empty)
             self._hold_sample(0, omega, vx, vy, normal_force)
             self.start(int(stamps_ns[0]))
             self._linear = None
         if end_ns is None:
             end_ns = int(stamps_ns[-1]) if len(stamps_ns) else self.step_time_ns(self._k) - 1
         before = self.inputs()
-        columns = [None if values is None or not len(stamps_ns) else np.broadcast_to(
-            np.asarray(values, float).reshape(len(stamps_ns), -1), (len(stamps_ns), self.n))
-            for values in (omega, vx, vy, normal_force)]
+        columns = [
+            None
+            if values is None or not len(stamps_ns)
+            else np.broadcast_to(
+                np.asarray(values, float).reshape(len(stamps_ns), -1), (len(stamps_ns), self.n)
+            )
+            for values in (omega, vx, vy, normal_force)
+        ]
         linear = self.params["input_hold"] == "linear"
         if linear:
             holds = self._linear = self._linear or [None] * 4
-            sampled = np.ones((len(stamps_ns), 4), bool) if sampled is None else np.asarray(sampled, bool)
+            sampled = (
+                np.ones((len(stamps_ns), 4), bool)
+                if sampled is None
+                else np.asarray(sampled, bool)
+            )
             for column, table in enumerate(columns):
                 if table is not None:
-                    if holds[column] is None:  # the value held at the start (or now) is its first knot
+                    # the value held at the start (or now) is its first knot
+                    if holds[column] is None:
                         holds[column] = LinearHold(self.step_time_ns(self._k), before[column])
                     holds[column].add(stamps_ns, table, sampled[:, column])
             if not inclusive:
-                end_ns = min([int(end_ns)] + [hold.settled_ns(end_ns) for hold in holds if hold is not None])
-        count = max(0, int((int(end_ns) - self._t0_ns) * self.params["rate_hz"] // NS) + 2 - self._k)
-        steps = self._t0_ns + np.rint(np.arange(self._k, self._k + count) * NS / self.params["rate_hz"]).astype(np.int64)
+                end_ns = min(
+                    [int(end_ns)] + [hold.settled_ns(end_ns) for hold in holds if hold is not None]
+                )
+        count = max(
+            0, int((int(end_ns) - self._t0_ns) * self.params["rate_hz"] // NS) + 2 - self._k
+        )
+        steps = self._t0_ns + np.rint(
+            np.arange(self._k, self._k + count) * NS / self.params["rate_hz"]
+        ).astype(np.int64)
         steps = steps[steps <= end_ns] if inclusive else steps[steps < end_ns]
         rows = np.searchsorted(stamps_ns, steps, side="right") - 1
         shape = (len(steps), self.n)
@@ -260,17 +347,18 @@ class TireForceEstimator:
                 return np.broadcast_to(current, shape).copy()
             return np.vstack([current[None, :], columns[column]])[rows + 1]
 
-        series = models.TireInputs(*(held(column, current) for column, current in enumerate(before)))
-        if low_pass:
-            series = self.low_passed_steps(series)
+        series = models.TireInputs(
+            *(held(column, current) for column, current in enumerate(before))
+        )
         if len(stamps_ns):
             self._hold_sample(len(stamps_ns) - 1, omega, vx, vy, normal_force)
         self._k += len(steps)
-        return steps, rows, series
+        return HeldSeries(steps, rows, series)
 
     def low_passed_steps(self, series: models.TireInputs) -> models.TireInputs:
-        """Held inputs (T, n) of the next steps as the model gets them: with input_lowpass_hz low-passed
-        from the last step's (continuing across calls, as tick() does), else themselves."""
+        """Held inputs (T, n) of the next steps as the model gets them: with
+        input_lowpass_hz low-passed from the last step's (continuing across calls, as tick()
+        does), else themselves."""
         decay = self.lowpass_decay
         if decay is None or not len(series.omega):
             return series
@@ -285,7 +373,8 @@ class TireForceEstimator:
 
     # --- parameters
     def reconfigure(self, changes: dict[str, Any]) -> str:
-        """Apply validated parameter changes as a set; returns "unchanged", "next step" or "re-initialise".
+        """Apply validated parameter changes as a set; returns "unchanged", "next step" or
+        "re-initialise".
 
         Raises ParameterError (state untouched) if the new set is invalid. Friction, radius
         and load amplitude take effect on the next step with no reset; model, rate, load
@@ -331,8 +420,8 @@ def _bounded(model, params: dict):
 
 
 def _retuned(model, params: dict) -> None:
-    """The parameters that take effect at the next step, set on a model: friction law, radius, bound, kappa,
-    the exact model's integrator."""
+    """The parameters that take effect at the next step, set on a model: friction law, radius,
+    bound, kappa, the exact model's integrator."""
     model.law = models.FrictionLaw.from_params(params)
     model.wheel_radius = model_wheel_radius(params)
     _bounded(model, params)
@@ -343,8 +432,9 @@ def _retuned(model, params: dict) -> None:
 
 
 def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None) -> np.ndarray:
-    """The estimator's input low-pass over a series (T, n): y_k = u_k + (y_(k-1) - u_k) decay from
-    y_(-1) = last (n,; default u_0); in closed form over each run of equal inputs, u + (y - u) decay^j."""
+    """The estimator's input low-pass over a series (T, n): y_k = u_k + (y_(k-1) - u_k) decay
+    from y_(-1) = last (n,; default u_0); in closed form over each run of equal inputs,
+    u + (y - u) decay^j."""
     out = np.empty_like(values)
     last = values[0] if last is None else last
     changes = np.flatnonzero(np.r_[True, np.any(values[1:] != values[:-1], axis=1)])
@@ -356,9 +446,14 @@ def low_passed(values: np.ndarray, decay: float, last: np.ndarray | None = None)
     return out
 
 
-def low_passed_inputs(series: models.TireInputs, decay: float, last: models.TireInputs) -> models.TireInputs:
-    """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the step before (n,)."""
-    return models.TireInputs(*(low_passed(values, decay, previous) for values, previous in zip(series, last)))
+def low_passed_inputs(
+    series: models.TireInputs, decay: float, last: models.TireInputs
+) -> models.TireInputs:
+    """Every input of series (T, n) low-passed (low_passed) from last, the inputs of the
+    step before (n,)."""
+    return models.TireInputs(
+        *(low_passed(values, decay, previous) for values, previous in zip(series, last))
+    )
 
 
 class LinearHold:
@@ -379,16 +474,18 @@ class LinearHold:
         return int(self.times[-1])
 
     def settled_ns(self, now_ns: int) -> int:
-        """The time before which the steps are settled once every sample up to now_ns is in: the
-        latest sample's, unless it is more than MAX_GAP_NS before now_ns (then held, whatever comes)."""
+        """The time before which the steps are settled once every sample up to now_ns is
+        in: the latest sample's, unless it is more than MAX_GAP_NS before now_ns (then
+        held, whatever comes)."""
         return int(now_ns) if now_ns - self.latest_ns >= self.MAX_GAP_NS else self.latest_ns
 
     def add(self, stamps_ns: np.ndarray, values: np.ndarray, sampled=None) -> None:
-        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are samples.
-        Of knots at one time only the last is kept: an input derived from several signals (vehicle mode's
-        wheel velocities from the twist and the steering) is recomputed by each of their messages, and
-        the value once all those of an instant are in is the sample there (the first, with the others
-        still held from before, would pull the interpolation towards a stale mix)."""
+        """Rows of values (R, m) at stamps_ns (R,), increasing; sampled (R,) bool: those that are
+        samples. Of knots at one time only the last is kept: an input derived from several
+        signals (vehicle mode's wheel velocities from the twist and the steering) is recomputed
+        by each of their messages, and the value once all those of an instant are in is the
+        sample there (the first, with the others still held from before, would pull the
+        interpolation towards a stale mix)."""
         rows = slice(None) if sampled is None else np.asarray(sampled, dtype=bool)
         times = np.r_[self.times, np.asarray(stamps_ns, dtype=np.int64)[rows]]
         values = np.vstack([self.values, np.reshape(values, (len(stamps_ns), -1))[rows]])
@@ -401,16 +498,21 @@ class LinearHold:
         before = np.maximum(np.searchsorted(self.times, steps_ns, side="right") - 1, 0)
         after = np.minimum(before + 1, len(self.times) - 1)
         span = (self.times[after] - self.times[before]).astype(float)
-        fraction = np.divide((steps_ns - self.times[before]).astype(float), span, out=np.zeros(len(steps_ns)),
-                             where=(span > 0) & (span <= self.MAX_GAP_NS))
+        fraction = np.divide(
+            (steps_ns - self.times[before]).astype(float),
+            span,
+            out=np.zeros(len(steps_ns)),
+            where=(span > 0) & (span <= self.MAX_GAP_NS),
+        )
         start, end = self.values[before], self.values[after]
         if len(steps_ns):
-            self.times, self.values = self.times[before[-1]:], self.values[before[-1]:]
+            self.times, self.values = self.times[before[-1] :], self.values[before[-1] :]
         return start + fraction[:, None] * (end - start)
 
 
-def sample_rows(sources: np.ndarray, series: list[np.ndarray], before: list | None,
-                changing: list[set]) -> np.ndarray:
+def sample_rows(
+    sources: np.ndarray, series: list[np.ndarray], before: list | None, changing: list[set]
+) -> np.ndarray:
     """(R, len(series)) bool: which rows of a record series are samples of each input, for
     LinearHold. sources (R,) labels the input message each row records; series[j]: input j's
     values at the rows, before[j] the value held before the first row (None: the first row's).
@@ -429,6 +531,6 @@ def sample_rows(sources: np.ndarray, series: list[np.ndarray], before: list | No
                 if not len(first):
                     continue
                 changing[column].add(source)
-                rows[:first[0]] = False
+                rows[: first[0]] = False
             out[rows, column] = True
     return out

@@ -1,11 +1,9 @@
 """Bag reading on bags written by others: rosbag2's test bags and a rosbags-converted drive.
 
-The data lives beside the repository (../shared/data) and is never copied into it; the tests
-skip when it is absent.
+The data is third-party (test/third_party.py); the tests skip when it is absent.
 """
-from __future__ import annotations
 
-from pathlib import Path
+from __future__ import annotations
 
 import pytest
 import yaml
@@ -13,11 +11,15 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from lugre_tire_ros.bag import BagError, BagReader
+from third_party import (
+    RAV4_MINUTE,
+    ROSBAG2_TEST_BAGS,
+    needs_rav4_minute,
+    needs_rosbag2_test_bags,
+)
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-DATA = SHARED / "rosbag2"
-COMMA = SHARED / "comma2k19" / "comma2k19_rav4_2018-08-02_seg40"
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"{DATA} is absent")
+DATA = ROSBAG2_TEST_BAGS
+pytestmark = needs_rosbag2_test_bags
 
 TOPIC_COUNTS = {
     "bag_with_topics_and_service_events": {
@@ -84,7 +86,6 @@ def test_cdr_test_payloads_are_intact_cdr():
 
 
 def test_cdr_test_deserializes():
-    pytest.importorskip("test_msgs", reason="test_msgs (ros-jazzy-test-msgs) is not installed")
     reader = BagReader(DATA / "cdr_test")
     basic = [reader.deserialize(m) for m in reader.messages(topics=["/test_topic"])]
     arrays = [reader.deserialize(m) for m in reader.messages(topics=["/array_topic"])]
@@ -154,9 +155,9 @@ def test_multiple_files_without_metadata_read_in_order():
     assert isinstance(first, str) and first
 
 
-@pytest.mark.skipif(not COMMA.is_dir(), reason=f"{COMMA} is absent")
+@needs_rav4_minute
 def test_comma2k19_drive_written_by_rosbags():
-    reader = BagReader(COMMA)
+    reader = BagReader(RAV4_MINUTE)
     assert {t.name: (t.type_name, t.message_count) for t in reader.topics()} == {
         "/vehicle/wheel_speeds": ("sensor_msgs/msg/JointState", 4974),
         "/vehicle/twist": ("geometry_msgs/msg/TwistStamped", 4974),
@@ -181,8 +182,14 @@ def test_type_hashes_are_the_ones_rosbag2_records():
             summary = make_reader(stream).get_summary()
         for channel in summary.channels.values():
             if channel.metadata.get("topic_type_hash"):
-                recorded[summary.schemas[channel.schema_id].name] = channel.metadata["topic_type_hash"]
-    assert {"test_msgs/msg/Strings", "rcl_interfaces/msg/Log", "test_msgs/srv/BasicTypes_Event"} <= set(recorded)
+                recorded[summary.schemas[channel.schema_id].name] = channel.metadata[
+                    "topic_type_hash"
+                ]
+    assert {
+        "test_msgs/msg/Strings",
+        "rcl_interfaces/msg/Log",
+        "test_msgs/srv/BasicTypes_Event",
+    } <= set(recorded)
     compared = {type_name: type_hash(type_name) for type_name in recorded if type_hash(type_name)}
     assert compared == {type_name: recorded[type_name] for type_name in compared}
     assert {"test_msgs/msg/Strings", "rcl_interfaces/msg/Log"} <= set(compared)

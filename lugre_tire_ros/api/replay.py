@@ -31,7 +31,7 @@ from ..bag.block import MessageBlock, interleaved, ordered, stacked
 from ..core import MAX_SPEED, spin_limit, within
 from ..errors import UserError
 from ..estimator import NS
-from ..estimator import LinearHold, sample_rows
+from ..estimator import InputSamples, LinearHold, sample_rows
 from ..model import TireInputs
 from ..inputs import JOINT_STATE, TWIST, WRENCH, Route, make_estimator, output_topics, output_values
 from ..inputs import FLOAT64, friction_routes, held_time_ns, required_topics
@@ -486,18 +486,12 @@ class SteppedPart(NamedTuple):
 
 
 class SampleSeries(NamedTuple):
-    """A block's complete samples in time order, for TireForceEstimator.held_series: stamps (R,) ns, the
-    estimator's inputs (R,) or (R, n) (normal_force None: the held one), vehicle mode's road-wheel
-    angles (R, 4) and airspeeds (R,) (else None), and which rows sample which of omega, vx, vy,
-    normal_force, angles, airspeed (R, 6) bool for input_hold linear (None: every row every input)."""
+    """A block's complete samples in time order: the estimator's (InputSamples: sampled says which
+    rows sample which of omega, vx, vy, normal_force, road-wheel angles, airspeed, (R, 6), for
+    input_hold linear) and vehicle mode's steering at each (else None)."""
 
-    stamps_ns: np.ndarray
-    omega: np.ndarray
-    vx: np.ndarray
-    vy: np.ndarray
-    normal_force: np.ndarray | None
+    inputs: InputSamples
     steering: Steering | None
-    sampled: np.ndarray | None
 
 
 class _Samples:
@@ -572,13 +566,12 @@ class _Samples:
         series, self._series = self._series, None
         if not self.estimator.running and series is None:
             return None
-        series = series or SampleSeries(np.zeros(0, dtype=np.int64), *(None,) * 6)
+        series = series or SampleSeries(InputSamples(np.zeros(0, dtype=np.int64), None, None, None), None)
         end_ns, extras_ns = self.latest_ns, self.extras_settled_ns(series)
         if extras_ns is not None and not inclusive:
             end_ns = min(end_ns, extras_ns)
-        steps, rows, held = self.estimator.held_series(series.stamps_ns, series.omega, series.vx, series.vy,
-                                                       series.normal_force, end_ns=end_ns, inclusive=inclusive,
-                                                       sampled=series.sampled, low_pass=low_pass)
+        hold = self.estimator.held_series if low_pass else self.estimator.sample_and_hold
+        steps, rows, held = hold(series.inputs, end_ns, inclusive)
         return HeldSteps(steps, held, self.steering(steps, rows, series))
 
     def extras_settled_ns(self, series: SampleSeries) -> int | None:
@@ -592,8 +585,8 @@ class _Samples:
 
     def hold(self, series: SampleSeries) -> None:
         """The block's complete samples, for run()."""
-        if len(series.stamps_ns):
-            self._series, self.latest_ns = series, int(series.stamps_ns[-1])
+        if len(series.inputs.stamps_ns):
+            self._series, self.latest_ns = series, int(series.inputs.stamps_ns[-1])
 
 
 class _WheelSamples(_Samples):
@@ -646,8 +639,8 @@ class _WheelSamples(_Samples):
         spin, velocity = (column[complete] for column in columns)
         is_spin = is_spin[complete]
         sampled = np.column_stack([is_spin, ~is_spin, ~is_spin, is_spin])   # which rows sample which input
-        self.hold(SampleSeries(block.log_time_ns[order[complete]], spin[:, 0], velocity[:, 0], velocity[:, 1], None,
-                               None, sampled))
+        self.hold(SampleSeries(InputSamples(block.log_time_ns[order[complete]], spin[:, 0], velocity[:, 0],
+                                            velocity[:, 1], None, sampled), None))
 
 
 class _VehicleSamples(_Samples):
@@ -717,16 +710,17 @@ class _VehicleSamples(_Samples):
             log_ns, omega, vx, vy, normal_force, steer, airspeed, sources = (np.array(column) for column in zip(*held))
             sampled = sample_rows(sources, [omega, vx, vy, normal_force, steer, airspeed],
                                   None if before is None else [*before, *self._extras], self._changing)
-            self.hold(SampleSeries(log_ns, omega, vx, vy, normal_force, Steering(steer, airspeed), sampled))
+            self.hold(SampleSeries(InputSamples(log_ns, omega, vx, vy, normal_force, sampled), Steering(steer, airspeed)))
 
     def extras_settled_ns(self, series: SampleSeries) -> int | None:
         if self.estimator.params["input_hold"] != "linear" or (series.steering is None and self._extra_holds is None):
             return None
         if series.steering is not None:
+            stamps = series.inputs.stamps_ns
             if self._extra_holds is None:  # from the first sample on
-                self._extra_holds = [LinearHold(series.stamps_ns[0], values[0]) for values in series.steering]
+                self._extra_holds = [LinearHold(stamps[0], values[0]) for values in series.steering]
             for hold, values, column in zip(self._extra_holds, series.steering, (4, 5)):
-                hold.add(series.stamps_ns, values, series.sampled[:, column])
+                hold.add(stamps, values, series.inputs.sampled[:, column])
         return min(hold.settled_ns(self.latest_ns) for hold in self._extra_holds)
 
     def steering(self, steps: np.ndarray, rows: np.ndarray, series: SampleSeries) -> Steering:
@@ -737,7 +731,7 @@ class _VehicleSamples(_Samples):
             angles, airspeeds = (hold.at(steps) for hold in self._extra_holds)
         else:
             angles, airspeeds = (np.vstack([np.reshape(before, (1, -1))] + ([] if extras is None else [
-                np.reshape(values, (len(series.stamps_ns), -1))]))[rows + 1]
+                np.reshape(values, (len(series.inputs.stamps_ns), -1))]))[rows + 1]
                 for before, values in zip(self._extras, extras or (None, None)))
         if extras is not None:
             self._extras = Steering(extras.angles[-1], np.reshape(extras.airspeeds, -1)[-1:])

@@ -1,14 +1,13 @@
 """The parameter schema (lugre_tire_ros.params.SCHEMA) on an rclpy node.
 
-`declare_schema` declares every schema entry with a descriptor generated from it, so
-`ros2 param describe` shows the unit, range and what a change does; values come from the
-node's overrides (``--ros-args --params-file FILE`` / ``-p name:=value``), read by rclpy.
-`add_parameter_callbacks` makes every later change (the ``set_parameters`` services) pass
-``params.validate`` as a whole set before it is stored, then hands it to the application.
-`serve_set_parameters_as_sets` makes a plain ``set_parameters`` request one set as well when
-that set is valid (rclpy's service sets the request's parameters one at a time), and refuses it
-as a whole when it is not and sets a load-shape parameter (params.LOAD_SHAPE).
+`declare_schema` declares every schema entry with a descriptor generated from it (unit, range,
+what a change does, for `ros2 param describe`); `add_parameter_callbacks` makes every later
+change pass ``params.validate`` as a whole set before it is stored; and
+`serve_set_parameters_as_sets` makes a plain ``set_parameters`` request one set as well (rclpy's
+service sets the request's parameters one at a time).
+Guides: doc/node.md (parameters at run time), doc/parameters.md.
 """
+
 from __future__ import annotations
 
 import array
@@ -16,10 +15,18 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
 from rcl_interfaces.srv import SetParameters
-from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
-                              ParameterNotDeclaredException)
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterNotDeclaredException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_parameters
@@ -38,25 +45,36 @@ _INT64 = (-(2**63), 2**63 - 1)
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The ParameterDescriptor of one schema entry: type, description with unit, range, read-only."""
-    # None: "float or float[]" or an axle's override (unset until given), typed by its value (dynamic typing)
+    """The ParameterDescriptor of one schema entry:
+    type, description with unit, range, read-only."""
+    # None: "float or float[]" or an axle's override (unset until given), typed by its
+    # value (dynamic typing)
     kind = None if spec.fallback else _TYPES.get(spec.kind)
     described = ParameterDescriptor(
-        type=(kind or Parameter.Type.NOT_SET).value, dynamic_typing=kind is None,
+        type=(kind or Parameter.Type.NOT_SET).value,
+        dynamic_typing=kind is None,
         description=f"{spec.description} [{spec.unit}]" if spec.unit else spec.description,
         read_only=spec.on_change == READ_ONLY,
     )
     constraints = []
     if spec.minimum is not None or spec.maximum is not None:
         if spec.kind == "int":
-            low, high = (_INT64[0] if spec.minimum is None else int(spec.minimum),
-                         _INT64[1] if spec.maximum is None else int(spec.maximum))
+            low, high = (
+                _INT64[0] if spec.minimum is None else int(spec.minimum),
+                _INT64[1] if spec.maximum is None else int(spec.maximum),
+            )
             described.integer_range = [IntegerRange(from_value=low, to_value=high, step=0)]
         else:
-            low, high = (-math.inf if spec.minimum is None else float(spec.minimum),
-                         math.inf if spec.maximum is None else float(spec.maximum))
-            described.floating_point_range = [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
-        constraints.append(f"{'each value ' if spec.kind.endswith('[]') else ''}in {spec.range_text}")
+            low, high = (
+                -math.inf if spec.minimum is None else float(spec.minimum),
+                math.inf if spec.maximum is None else float(spec.maximum),
+            )
+            described.floating_point_range = [
+                FloatingPointRange(from_value=low, to_value=high, step=0.0)
+            ]
+        constraints.append(
+            f"{'each value ' if spec.kind.endswith('[]') else ''}in {spec.range_text}"
+        )
     if spec.choices:
         constraints.append(f"one of: {', '.join(spec.choices)}")
     if spec.kind == "float or float[]":
@@ -83,7 +101,9 @@ def declare_schema(node: Node) -> None:
             node.declare_parameter(spec.name, default, descriptor(spec))
         except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
             # Read the rejected override untyped, to report it in params.validate's words.
-            rejected = node.declare_parameter(spec.name, descriptor=ParameterDescriptor(dynamic_typing=True))
+            rejected = node.declare_parameter(
+                spec.name, descriptor=ParameterDescriptor(dynamic_typing=True)
+            )
             spec.check(_plain(rejected.value))
             raise ParameterError(spec.name, str(exc)) from None
 
@@ -138,16 +158,21 @@ def serve_set_parameters_as_sets(node: Node) -> None:
     is the set's refusal (breakpoints refused and coefficients applied would be a load nobody
     asked for). ``~/set_parameters_atomically`` is unchanged (all or nothing).
     """
-    name = f"{node.get_name()}/set_parameters"           # as rclpy's ParameterService names it
+    name = f"{node.get_name()}/set_parameters"  # as rclpy's ParameterService names it
     for service in list(node.services):
         if service.service_name == node.resolve_service_name(name):
             node.destroy_service(service)
 
-    def set_parameters(request: SetParameters.Request, response: SetParameters.Response) -> SetParameters.Response:
+    def set_parameters(
+        request: SetParameters.Request, response: SetParameters.Response
+    ) -> SetParameters.Response:
         parameters = [Parameter.from_parameter_msg(p) for p in request.parameters]
         response.results = [_set_atomically(node, parameters)] * len(parameters)
-        if len(parameters) > 1 and not response.results[0].successful and \
-                not LOAD_SHAPE.intersection(p.name for p in parameters):
+        if (
+            len(parameters) > 1
+            and not response.results[0].successful
+            and not LOAD_SHAPE.intersection(p.name for p in parameters)
+        ):
             response.results = [_set_atomically(node, [parameter]) for parameter in parameters]
         return response
 

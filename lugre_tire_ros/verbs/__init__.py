@@ -1,4 +1,10 @@
-"""The verbs of `lugre-tire` (one module each), and the output they share."""
+"""The verbs of `lugre-tire` (one module each), and the output they share.
+
+Each verb module has HELP, add_arguments(parser) and run(args) -> exit status (cli.py); the work
+is in lugre_tire_ros.api. ProgressBar is the progress line of the long verbs.
+Guide: doc/offline.md.
+"""
+
 from __future__ import annotations
 
 import sys
@@ -28,9 +34,14 @@ class ProgressBar:
         if done >= total:
             timing = f"done in {_duration_text(elapsed)}"
         elif done > 0 and elapsed > 0:
-            timing = f"{_duration_text(elapsed)} elapsed, ETA {_duration_text(elapsed * (total - done) / done)}"
+            timing = (
+                f"{_duration_text(elapsed)} elapsed, ETA "
+                f"{_duration_text(elapsed * (total - done) / done)}"
+            )
         else:
             timing = f"{_duration_text(elapsed)} elapsed"
-        self.stream.write(f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, {timing}\x1b[K"
-                          + ("\n" if done >= total else ""))
+        self.stream.write(
+            f"\r[{'#' * filled}{'.' * (self.WIDTH - filled)}] {done}/{total} messages, "
+            f"{timing}\x1b[K" + ("\n" if done >= total else "")
+        )
         self.stream.flush()
