@@ -178,8 +178,8 @@ class TireForceEstimator:
         return None if self._t0_ns is None else self.step_time_ns(self._k)
 
     def start(self, t_ns: int) -> None:
-        """Initialise at the steady state of the held inputs; the first step is at t_ns (with input_time
-        header at the first step of the clock's grid at or after it: first_step_ns)."""
+        """Initialise at the steady state of the held inputs; the first step is at t_ns (with
+        input_time header at the first step of the clock's grid at or after it: first_step_ns)."""
         if not self.ready:
             raise RuntimeError("start() needs spin and velocity inputs")
         self.model.initialize(self.inputs())
@@ -187,9 +187,9 @@ class TireForceEstimator:
         self._t0_ns, self._k = self.first_step_ns(t_ns), 0
 
     def first_step_ns(self, t_ns: int) -> int:
-        """The time of a first step at or after t_ns: t_ns, or with input_time header the first multiple of
-        the period since the clock's epoch (grid_ns), so that a node and a replay that start at different
-        samples (a lost first message, a restart) step at the same times."""
+        """The time of a first step at or after t_ns: t_ns, or with input_time header the first
+        multiple of the period since the clock's epoch (grid_ns), so that a node and a replay that
+        start at different samples (a lost first message, a restart) step at the same times."""
         return grid_ns(t_ns, self._rate_hz) if self.params["input_time"] == "header" else int(t_ns)
 
     def stop(self) -> None:
@@ -399,13 +399,14 @@ class TireForceEstimator:
             self.hold_normal_force(new["normal_force"])
         next_ns = self.step_time_ns(self._k) if self.running and "rate_hz" in changed else None
         self.params = new
-        if next_ns is not None:        # the step clock goes on at the new rate from the next step
+        if next_ns is not None:  # the step clock goes on at the new rate from the next step
             self._t0_ns, self._k = self.first_step_ns(next_ns), 0
         return REINITIALISES if reinitialise else "next step"
 
 
 def grid_ns(t_ns: int, rate_hz: float) -> int:
-    """The first time (ns) at or after t_ns of the grid j / rate_hz, j an integer (exact arithmetic)."""
+    """The first time (ns) at or after t_ns of the grid j / rate_hz, j an integer (exact
+    arithmetic)."""
     period_ns = Fraction(NS) / Fraction(rate_hz)
     return round(math.ceil(Fraction(int(t_ns)) / period_ns) * period_ns)
 
