@@ -17,17 +17,18 @@ $(STAMP): setup.py pyproject.toml lugre_tire_ros/model/_kernel.py requirements-r
 
 .venv: $(STAMP)
 
-test: .venv
+test: lint
 	$(BIN)/python -m pytest -q test
 
 # The suite without the benchmarks' smoke tests (marked slow); `make test`, what CI runs, has them.
 test-fast: .venv
 	$(BIN)/python -m pytest -q -m "not slow" test
 
-# ruff (line length 99, pyproject.toml; the test extra installs it); not yet part of `make test`.
+# ruff (line length 99, pyproject.toml; the test extra installs it); `make test` runs it first.
 LINTED := lugre_tire_ros test benchmarks scripts bags launch setup.py doc/conf.py
 lint: .venv
 	$(BIN)/ruff check $(LINTED)
+	$(BIN)/ruff format --check $(LINTED)
 
 demo: .venv
 	$(BIN)/lugre-tire demo --out demo_output

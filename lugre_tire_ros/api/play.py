@@ -4,6 +4,7 @@ Publishers are created with each topic's message class and publish the recorded 
 unchanged (rclpy publish_raw). With a clock rate, rosgraph_msgs/msg/Clock on /clock follows
 bag time at that rate, as `ros2 bag play --clock` does.
 """
+
 from __future__ import annotations
 
 import threading
@@ -35,12 +36,21 @@ class Player:
     """Publishes a bag's messages on a node; topics renamed by remaps {FROM_IN_BAG: TO} (BagError,
     naming the bag's topics, for a FROM_IN_BAG it does not have)."""
 
-    def __init__(self, node: Node, reader: BagReader, remaps: dict[str, str] | None = None,
-                 rate: float = 1.0, clock_hz: float | None = None, stop: threading.Event | None = None):
+    def __init__(
+        self,
+        node: Node,
+        reader: BagReader,
+        remaps: dict[str, str] | None = None,
+        rate: float = 1.0,
+        clock_hz: float | None = None,
+        stop: threading.Event | None = None,
+    ):
         if rate <= 0:
             raise ValueError("rate must be > 0")
         self.reader, self.rate, self.node = reader, rate, node
-        self.stop = stop or threading.Event()  # set it (e.g. from a signal handler) to stop playing
+        self.stop = (
+            stop or threading.Event()
+        )  # set it (e.g. from a signal handler) to stop playing
         remaps = remaps or {}
         check_remaps(reader, remaps)
         self._publishers = {}
@@ -49,7 +59,9 @@ class Player:
                 cls = message_class(info.type_name)
             except (LookupError, ValueError) as exc:
                 raise BagError(reader.path, f"topic {info.name}: {exc}") from None
-            self._publishers[info.name] = node.create_publisher(cls, remaps.get(info.name, info.name), QOS)
+            self._publishers[info.name] = node.create_publisher(
+                cls, remaps.get(info.name, info.name), QOS
+            )
         self._clock = node.create_publisher(Clock, CLOCK_TOPIC, QOS) if clock_hz else None
         self._clock_period_ns = round(NS / clock_hz) if clock_hz else 0
 
@@ -57,7 +69,9 @@ class Player:
         """Wait up to timeout (s, wall) until every topic has a subscriber; True if they all do."""
         deadline = time.monotonic() + timeout
         while not self.stop.is_set():
-            if all(publisher.get_subscription_count() > 0 for publisher in self._publishers.values()):
+            if all(
+                publisher.get_subscription_count() > 0 for publisher in self._publishers.values()
+            ):
                 return True
             if time.monotonic() >= deadline:
                 return False

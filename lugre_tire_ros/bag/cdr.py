@@ -7,6 +7,7 @@ every field at the offset CDR aligns it to (from the body, after the 4-byte enca
 that many messages encode or decode as one array. Padding is written as zeros (rclpy leaves it
 uninitialised). A layout is read off a message's own bytes (layout_of), so that the bulk path
 needs no rclpy; everything else goes through rclpy.serialization."""
+
 from __future__ import annotations
 
 import functools
@@ -24,10 +25,22 @@ F8, U4 = np.dtype("<f8"), np.dtype("<u4")
 VALUES = {  # the float64 fields after the header (and strings) of each fixed layout: name, length
     TWIST: [("linear", 3), ("angular", 3)],
     WRENCH: [("force", 3), ("torque", 3)],
-    ODOMETRY: [("position", 3), ("orientation", 4), ("pose_covariance", 36), ("linear", 3), ("angular", 3),
-               ("twist_covariance", 36)],
-    IMU: [("orientation", 4), ("orientation_covariance", 9), ("angular_velocity", 3),
-          ("angular_velocity_covariance", 9), ("linear_acceleration", 3), ("linear_acceleration_covariance", 9)],
+    ODOMETRY: [
+        ("position", 3),
+        ("orientation", 4),
+        ("pose_covariance", 36),
+        ("linear", 3),
+        ("angular", 3),
+        ("twist_covariance", 36),
+    ],
+    IMU: [
+        ("orientation", 4),
+        ("orientation_covariance", 9),
+        ("angular_velocity", 3),
+        ("angular_velocity_covariance", 9),
+        ("linear_acceleration", 3),
+        ("linear_acceleration_covariance", 9),
+    ],
 }
 JOINT_ARRAYS = ("position", "velocity", "effort")
 
@@ -38,13 +51,22 @@ def _string(name: str, text: str) -> list[tuple[str, np.dtype, object]]:
 
 
 @functools.lru_cache(maxsize=256)
-def layout(type_name: str, frame_id: str = "", child_frame_id: str = "", joint: str = "",
-           counts: tuple[int, int, int] = (0, 1, 0)) -> np.ndarray:
+def layout(
+    type_name: str,
+    frame_id: str = "",
+    child_frame_id: str = "",
+    joint: str = "",
+    counts: tuple[int, int, int] = (0, 1, 0),
+) -> np.ndarray:
     """The layout of a message type as a template: one zeroed message (a structured array of
     shape (1,)) with its fixed fields set (encapsulation, string lengths and bytes, sequence
     lengths). joint and counts (position, velocity, effort lengths): of a one-name JointState."""
-    fields = [("encapsulation", np.dtype("u1"), ENCAPSULATION), ("sec", np.dtype("<i4"), None),
-              ("nanosec", U4, None), *_string("frame_id", frame_id)]
+    fields = [
+        ("encapsulation", np.dtype("u1"), ENCAPSULATION),
+        ("sec", np.dtype("<i4"), None),
+        ("nanosec", U4, None),
+        *_string("frame_id", frame_id),
+    ]
     if type_name == JOINT_STATE:
         fields += [("name_count", U4, 1), *_string("name", joint)]
         for name, count in zip(JOINT_ARRAYS, counts):
@@ -54,11 +76,15 @@ def layout(type_name: str, frame_id: str = "", child_frame_id: str = "", joint: 
         fields += [(name, F8, count) for name, count in VALUES[type_name]]
     names, formats, offsets, at = [], [], [], 0
     for name, base, value in fields:
-        shape = (value,) if base == F8 else (len(ENCAPSULATION),) if name == "encapsulation" else ()
+        shape = (
+            (value,) if base == F8 else (len(ENCAPSULATION),) if name == "encapsulation" else ()
+        )
         at += -(at - len(ENCAPSULATION)) % (base.itemsize if base.kind in "iuf" else 1)
         names.append(name), formats.append((base, shape)), offsets.append(at)
         at += base.itemsize * int(np.prod(shape))
-    template = np.zeros(1, np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": at}))
+    template = np.zeros(
+        1, np.dtype({"names": names, "formats": formats, "offsets": offsets, "itemsize": at})
+    )
     for name, base, value in fields:
         if value is not None and base != F8:
             template[name] = value
@@ -76,13 +102,13 @@ def layout_of(type_name: str, data: bytes) -> np.ndarray | None:
     def count() -> int:
         nonlocal at
         at += -(at - len(ENCAPSULATION)) % 4 + 4
-        return int.from_bytes(data[at - 4:at], "little")
+        return int.from_bytes(data[at - 4 : at], "little")
 
     def string() -> str:
         nonlocal at
         length = count()
         at += length
-        raw = data[at - length:at]
+        raw = data[at - length : at]
         if not length or len(raw) < length or raw[-1]:
             raise ValueError("not a CDR string")
         return raw[:-1].decode()
@@ -98,19 +124,31 @@ def layout_of(type_name: str, data: bytes) -> np.ndarray | None:
             counts.append(count())
             if counts[-1]:  # float64s, aligned to 8
                 at += -(at - len(ENCAPSULATION)) % 8 + 8 * counts[-1]
-        return layout(type_name, frame_id, joint=joint, counts=tuple(counts)) if at <= len(data) else None
+        return (
+            layout(type_name, frame_id, joint=joint, counts=tuple(counts))
+            if at <= len(data)
+            else None
+        )
     except ValueError:  # a string cut short or not UTF-8
         return None
 
 
-def encode(type_name: str, stamps_ns, frame_id: str = "", child_frame_id: str = "", joint: str = "",
-           **values) -> np.ndarray:
+def encode(
+    type_name: str,
+    stamps_ns,
+    frame_id: str = "",
+    child_frame_id: str = "",
+    joint: str = "",
+    **values,
+) -> np.ndarray:
     """CDR of T messages, as the rows of a (T, size) uint8 array: header stamps (T,) ns and
     float64 fields (name=(T, length) array, e.g. force=..., torque=...; those not given are 0)."""
     stamps_ns = np.asarray(stamps_ns, dtype=np.int64)
     counts = tuple(np.shape(values[name])[1] if name in values else 0 for name in JOINT_ARRAYS)
     template = layout(type_name, frame_id, child_frame_id, joint, counts)
-    rows = np.tile(template.view(np.uint8), len(stamps_ns)).view(template.dtype)  # padding too, unlike np.repeat
+    rows = np.tile(template.view(np.uint8), len(stamps_ns)).view(
+        template.dtype
+    )  # padding too, unlike np.repeat
     rows["sec"], rows["nanosec"] = np.divmod(stamps_ns, NS)
     for name, column in values.items():
         if np.size(column):  # (T, 0): an empty sequence, no field
@@ -140,24 +178,36 @@ def _packing(type_name: str, frame_id: str) -> tuple[struct.Struct, bytes, bytes
     return packer, raw[:stamp_at], raw[strings_at:floats_at]
 
 
-def decode(type_name: str, records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray,
-           pick: Callable[[np.ndarray], np.ndarray | None], width: int) -> tuple[np.ndarray, np.ndarray]:
-    """(values (N, width), decoded (N,) bool) of the messages records[offsets[i]:offsets[i] + sizes[i]].
+def decode(
+    type_name: str,
+    records: np.ndarray,
+    offsets: np.ndarray,
+    sizes: np.ndarray,
+    pick: Callable[[np.ndarray], np.ndarray | None],
+    width: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(values (N, width), decoded (N,) bool) of the messages
+    records[offsets[i]:offsets[i] + sizes[i]].
 
-    Per size, the first message's bytes give the layout (layout_of); the messages with its fixed
-    fields are viewed through it and pick(rows) returns their values (R, width), or None to leave
-    them undecoded, as are messages of no fixed layout (for the caller to deserialise one by one)."""
+    Per size, the first message's bytes give the layout (layout_of); the messages with its
+    fixed fields are viewed through it and pick(rows) returns their values (R, width), or
+    None to leave them undecoded, as are messages of no fixed layout (for the caller to
+    deserialise one by one)."""
     values, decoded = np.full((len(offsets), width), np.nan), np.zeros(len(offsets), dtype=bool)
     for size in distinct(sizes):
         group = np.flatnonzero(sizes == size)
         start = int(offsets[group[0]])
-        template = layout_of(type_name, records[start:start + size].tobytes())
+        template = layout_of(type_name, records[start : start + size].tobytes())
         if template is None or template.itemsize > size:  # rclpy may append bytes past the message
             continue
         raw = np.lib.stride_tricks.sliding_window_view(records, template.itemsize)[offsets[group]]
-        shared = np.zeros(template.itemsize, dtype=bool)  # the bytes all its messages share: all but stamps, float64s
+        shared = np.zeros(
+            template.itemsize, dtype=bool
+        )  # the bytes all its messages share: all but stamps, float64s
         for name, (base, offset) in template.dtype.fields.items():
-            shared[offset:offset + base.itemsize] = name not in ("sec", "nanosec") and base.base != F8
+            shared[offset : offset + base.itemsize] = (
+                name not in ("sec", "nanosec") and base.base != F8
+            )
         alike = np.all(raw[:, shared] == template.view(np.uint8)[shared], axis=1)
         picked = pick(raw[alike].view(template.dtype)[:, 0]) if alike.any() else None
         if picked is not None:
@@ -165,20 +215,30 @@ def decode(type_name: str, records: np.ndarray, offsets: np.ndarray, sizes: np.n
     return values, decoded
 
 
-#: A stamped message's first bytes: the encapsulation, then its header's stamp (int32 sec, uint32 nanosec).
+#: A stamped message's first bytes:
+#: the encapsulation, then its header's stamp (int32 sec, uint32 nanosec).
 STAMP_HEAD = 12
 
 
 def header_stamps(records: np.ndarray, offsets: np.ndarray, sizes: np.ndarray) -> np.ndarray:
-    """The header stamps (N,) ns of messages whose first field is a std_msgs/Header, their CDR data at
-    records[offsets[i]:offsets[i] + sizes[i]], in each one's byte order; -1 for data too short to hold one."""
+    """The header stamps (N,) ns of messages whose first field is a std_msgs/Header, their CDR
+    data at records[offsets[i]:offsets[i] + sizes[i]], in each one's byte order; -1 for data too
+    short to hold one."""
     stamps = np.full(len(offsets), -1, dtype=np.int64)
     whole = (sizes >= STAMP_HEAD) & (offsets + STAMP_HEAD <= len(records))
     if not whole.any():
         return stamps
-    head = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(records, STAMP_HEAD)[offsets[whole]])
+    head = np.ascontiguousarray(
+        np.lib.stride_tricks.sliding_window_view(records, STAMP_HEAD)[offsets[whole]]
+    )
     for little, order in ((True, "<"), (False, ">")):
-        rows = (head[:, 1] == 1) == little              # encapsulation 0x00 0x01: CDR_LE; 0x00 0x00: CDR_BE
-        fields = head[rows, 4:].copy().view(np.dtype([("sec", order + "i4"), ("nanosec", order + "u4")]))[:, 0]
-        stamps[np.flatnonzero(whole)[rows]] = fields["sec"].astype(np.int64) * NS + fields["nanosec"]
+        rows = (head[:, 1] == 1) == little  # encapsulation 0x00 0x01: CDR_LE; 0x00 0x00: CDR_BE
+        fields = (
+            head[rows, 4:]
+            .copy()
+            .view(np.dtype([("sec", order + "i4"), ("nanosec", order + "u4")]))[:, 0]
+        )
+        stamps[np.flatnonzero(whole)[rows]] = (
+            fields["sec"].astype(np.int64) * NS + fields["nanosec"]
+        )
     return stamps

@@ -1,4 +1,5 @@
 """ROS 2 message types by name: normalisation, Python classes, MCAP schema text and type hashes."""
+
 from __future__ import annotations
 
 import functools
@@ -83,7 +84,9 @@ def _share_file(package: str, relative: str) -> str:
     try:
         return path.read_text(encoding="utf-8")
     except OSError:
-        raise LookupError(f"no definition of {package}/{Path(relative).with_suffix('')} (looked for {path})") from None
+        raise LookupError(
+            f"no definition of {package}/{Path(relative).with_suffix('')} (looked for {path})"
+        ) from None
 
 
 @functools.lru_cache(maxsize=None)
@@ -95,7 +98,14 @@ def type_hash(type_name: str) -> str:
         hashes = json.loads(_share_file(package, f"{kind}/{base}.json"))["type_hashes"]
     except (LookupError, ValueError, KeyError, TypeError):
         return ""
-    return next((entry["hash_string"] for entry in hashes if entry.get("type_name") == f"{package}/{kind}/{base}"), "")
+    return next(
+        (
+            entry["hash_string"]
+            for entry in hashes
+            if entry.get("type_name") == f"{package}/{kind}/{base}"
+        ),
+        "",
+    )
 
 
 def stamp(t_ns: int):
@@ -113,7 +123,11 @@ def _dependencies(name: str, text: str) -> list[str]:
         field_type = re.split(r"[\s\[<]", line.split("#", 1)[0].strip(), maxsplit=1)[0]
         if field_type and field_type not in _PRIMITIVES:
             if "/" not in field_type:
-                field_type = "std_msgs/Header" if field_type == "Header" else f"{name.split('/')[0]}/{field_type}"
+                field_type = (
+                    "std_msgs/Header"
+                    if field_type == "Header"
+                    else f"{name.split('/')[0]}/{field_type}"
+                )
             dep_package, _, dep_base = normalize_type_name(field_type).split("/")
             found.add(f"{dep_package}/{dep_base}")
     return sorted(found)

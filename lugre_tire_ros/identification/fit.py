@@ -15,6 +15,7 @@ import math
 import multiprocessing
 import os
 import re
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -493,15 +494,21 @@ def _forked(x):
 
 
 class _Columns:
-    """map(points) -> residuals at each, on forked worker processes (in this one if
-    workers <= 1)."""
+    """map(points) -> residuals at each, on forked worker processes (in this one if workers <= 1
+    or other threads run)."""
 
     def __init__(self, residuals: Callable, workers: int):
         self.residuals, self.workers, self.pool = residuals, workers, None
 
     def __enter__(self) -> "_Columns":
         global _RESIDUALS
-        if self.workers > 1 and "fork" in multiprocessing.get_all_start_methods():
+        # Forked only from a process of one Python thread: a fork copies the locks other threads
+        # hold (logging's, an executor's) and a child that needs one waits for ever.
+        if (
+            self.workers > 1
+            and "fork" in multiprocessing.get_all_start_methods()
+            and threading.active_count() == 1
+        ):
             _RESIDUALS = self.residuals
             self.pool = multiprocessing.get_context("fork").Pool(self.workers)
         return self
