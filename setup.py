@@ -83,7 +83,8 @@ setup(
             "mcap-ros2-support>=0.5",
             "matplotlib>=3.6",
             "Cython>=3",
-            "ruff>=0.5",
+            # Pinned: make test runs `ruff format --check`, whose output changes between releases.
+            "ruff==0.17.8",
         ],
     },
     zip_safe=False,
