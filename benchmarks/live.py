@@ -239,6 +239,14 @@ def ratio(difference: np.ndarray, scale: np.ndarray) -> np.ndarray:
     )
 
 
+def override_value(name: str, text: str):
+    """A -p NAME:=VALUE's text as the schema's type of NAME (float, int, else the text)."""
+    from lugre_tire_ros.params import SPECS
+
+    kind = SPECS[name].kind
+    return float(text) if kind == "float" else int(text) if kind == "int" else text
+
+
 def live_against_replay(
     bag: Path,
     params_file: Path,
@@ -257,14 +265,10 @@ def live_against_replay(
     from lugre_tire_ros.api.replay import input_topics, parse_remaps, replay
     from lugre_tire_ros.bag import open_bag
     from lugre_tire_ros.inputs import make_estimator, output_topics
-    from lugre_tire_ros.params import SPECS
 
-    params = load_params(str(params_file))
-    for name, text in overrides.items():
-        kind = SPECS[name].kind
-        params[name] = float(text) if kind == "float" else int(text) if kind == "int" else text
-    estimator, routes, _ = make_estimator(params)
-    params = estimator.params
+    values = {name: override_value(name, text) for name, text in overrides.items()}
+    params = load_params(str(params_file), values)
+    routes = make_estimator(params)[1]
     with tempfile.TemporaryDirectory() as directory:
         played = input_bag(
             bag,

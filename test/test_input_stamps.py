@@ -49,14 +49,21 @@ def input_series() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return stamps, omega, vy
 
 
-def write_bag(path: Path, latency_ns: dict[str, np.ndarray], ahead: int | None = None) -> None:
-    """Both wheel-mode inputs at input_series' stamps, each message logged
-    latency_ns[topic][i] after its stamp; ahead: that wheel_velocity message's stamp put 1 s
-    after its log time instead."""
+def write_bag(
+    path: Path,
+    latency_ns: dict[str, np.ndarray],
+    ahead: int | None = None,
+    shift_ns: dict[str, np.ndarray] | None = None,
+) -> None:
+    """Both wheel-mode inputs at input_series' stamps (moved by shift_ns[topic][i], if given),
+    each message logged latency_ns[topic][i] after its stamp; ahead: that wheel_velocity
+    message's stamp put 1 s after its log time instead."""
     stamps, omega, vy = input_series()
     rows = []
     for topic, latency in latency_ns.items():
-        for i, stamp_ns in enumerate(stamps.tolist()):
+        shift = np.zeros(SAMPLES) if shift_ns is None else shift_ns[topic]
+        for i, sample_ns in enumerate(stamps.tolist()):
+            stamp_ns = sample_ns + int(shift[i])
             header_ns = (
                 stamp_ns + NS + int(latency[i])
                 if (topic == WHEEL_VELOCITY and i == ahead)
@@ -167,34 +174,10 @@ def test_replay_holds_a_sample_later_than_input_delay_at_input_delay_before_its_
         "their stamps, held late"
     ]
     # The same sample stamped (and logged) 5 ms after its stamp gives the same forces.
-    stamps, omega, vy = input_series()
-    with BagWriter(moved) as writer:
-        rows = []
-        for i, stamp_ns in enumerate(stamps.tolist()):
-            spin_ns = stamp_ns + (5 * MS if i == 60 else 0)
-            rows.append(
-                (
-                    spin_ns,
-                    JOINT_STATES,
-                    cdr.encode(
-                        INPUT_TYPES[JOINT_STATES], [spin_ns], joint="wheel", velocity=[[omega[i]]]
-                    )[0].tobytes(),
-                )
-            )
-            rows.append(
-                (
-                    stamp_ns,
-                    WHEEL_VELOCITY,
-                    cdr.encode(
-                        INPUT_TYPES[WHEEL_VELOCITY],
-                        [stamp_ns],
-                        "wheel",
-                        linear=[[9.0, vy[i], 0.0]],
-                    )[0].tobytes(),
-                )
-            )
-        for log_ns, topic, data in sorted(rows, key=lambda row: row[0]):
-            writer.write(topic, INPUT_TYPES[topic], data, log_ns)
+    zeros = {JOINT_STATES: np.zeros(SAMPLES), WHEEL_VELOCITY: np.zeros(SAMPLES)}
+    shift = {JOINT_STATES: np.zeros(SAMPLES), WHEEL_VELOCITY: np.zeros(SAMPLES)}
+    shift[JOINT_STATES][60] = 5 * MS
+    write_bag(moved, zeros, shift_ns=shift)
     np.testing.assert_array_equal(got.forces, replay(moved, params).forces)
 
 

@@ -259,8 +259,7 @@ class TireForceNode(Node):
                 self.state = "stale"
                 self.get_logger().warning("inputs stale: tire_force stopped")
             if self._queue is not None:  # held, not stepped: the queue stays short
-                for sample in self._queue.release(now - self._delay_ns()):
-                    sample.route.hold(sample.value, sample.held_ns)
+                self._hold_queued(now - self._delay_ns())
             self._step_timer.cancel()  # until the next input (_on_input)
             return
         if self._queue is not None:
@@ -300,8 +299,7 @@ class TireForceNode(Node):
             <= timeout_ns
         ):
             self._restart()
-            for sample in self._queue.release(through_ns):
-                sample.route.hold(sample.value, sample.held_ns)
+            self._hold_queued(through_ns)
             self._start(through_ns)
         steps = 0
         for sample in self._queue.release(through_ns):
@@ -313,6 +311,12 @@ class TireForceNode(Node):
         if estimator.running:
             steps += self._emit(self._advance(through_ns, inclusive=True))
         self.overruns += max(0, steps - self._steps_per_tick)
+
+    def _hold_queued(self, through_ns: int) -> None:
+        """input_time header: hold the queued samples of through_ns or before, in order, with no
+        steps between them (the estimator stopped)."""
+        for sample in self._queue.release(through_ns):
+            sample.route.hold(sample.value, sample.held_ns)
 
     def _delay_ns(self) -> int:
         """input_delay, ns."""
