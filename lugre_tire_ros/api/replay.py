@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from ..bag import BagError, BagReader, BagWriter, cdr, open_bag
-from ..bag.block import MessageBlock, interleaved, ordered, stacked
+from ..bag.block import MessageBlock, interleaved, stacked
 from ..core import MAX_SPEED, spin_limit, within
 from ..errors import UserError
 from ..estimator import NS, InputSamples, LinearHold, sample_rows
@@ -249,26 +249,25 @@ class StampOrder:
         return pending
 
     def _timed(self, block: MessageBlock) -> MessageBlock:
-        is_input = np.array([topic in self.roles for topic in block.topics], dtype=bool)[
-            block.topic
-        ]
-        timed = block.take(np.flatnonzero(is_input))
-        held, keep = timed.log_time_ns.copy(), np.ones(len(timed), dtype=bool)
+        """The block's input messages at their held times, in held-time order (equal times in log
+        order), their records copied once."""
+        held, keep = block.log_time_ns.copy(), np.zeros(len(block), dtype=bool)
         for topic, route in self.roles.items():
-            rows = timed.on(topic)
+            rows = block.on(topic)
+            keep[rows] = True
             if not route.stamped or not len(rows):
                 continue
-            stamps, log_ns = (
-                cdr.header_stamps(timed.records, timed.data_offsets[rows], timed.data_sizes[rows]),
-                held[rows],
+            stamps = cdr.header_stamps(
+                block.records, block.data_offsets[rows], block.data_sizes[rows]
             )
-            ahead = stamps - log_ns > self.ahead_ns
+            ahead = stamps - held[rows] > self.ahead_ns
             self.dropped[topic] += int(ahead.sum())
             keep[rows[ahead]] = False
-            held[rows] = held_time_ns(stamps, log_ns, self.delay_ns)
+            held[rows] = held_time_ns(stamps, held[rows], self.delay_ns)
             self.late[topic] += int((held[rows] > stamps).sum())
-        timed = dataclasses.replace(timed, log_time_ns=held).take(np.flatnonzero(keep))
-        return ordered(timed, np.arange(len(timed)))[0]
+        rows = np.flatnonzero(keep)
+        order = rows[np.lexsort((rows, held[rows]))]
+        return dataclasses.replace(block.take(order), log_time_ns=held[order])
 
     def warnings(self) -> list[str]:
         """One line per input topic with samples held late."""
